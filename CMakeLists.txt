@@ -1,0 +1,42 @@
+cmake_minimum_required(VERSION 3.25)
+project(pare VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(PARE_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(PARE_BUILD_BENCH "Build the benchmarks" ON)
+set(PARE_SANITIZE "" CACHE STRING "Sanitizers: '', 'address,undefined' or 'thread'")
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+if(PARE_SANITIZE)
+  add_compile_options(-fsanitize=${PARE_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${PARE_SANITIZE})
+endif()
+
+find_package(TBB CONFIG REQUIRED)
+find_package(spdlog CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+find_package(OpenMP COMPONENTS CXX)
+
+# Dependencies run one way: core <- engine, io, metrics <- partition <- server, cli.
+add_subdirectory(core)
+add_subdirectory(engine)
+add_subdirectory(io)
+add_subdirectory(metrics)
+add_subdirectory(partition)
+add_subdirectory(cli)
+
+if(PARE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(PARE_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

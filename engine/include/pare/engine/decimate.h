@@ -1,0 +1,131 @@
+// Vertex decimation after Schroeder, Zarge & Lorensen (1992) with the normal
+// variation criterion of Keeve et al. ("Adaptive Surface Data Compression",
+// section 3). The engine is pure: caller-owned buffers in, a result out; no
+// files, threads, logging or globals, so many chunks can run at once.
+//
+// Units: distances in mesh units (millimetres for CT/MRI), angles in degrees.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "pare/core/mesh.h"
+#include "pare/core/progress.h"
+
+namespace pare::engine {
+
+// Section 3.3: the five classes a vertex can fall in.
+enum class VertexClass : std::uint8_t { Simple = 0, Complex, Boundary, InteriorEdge, Corner };
+inline constexpr int kVertexClassCount = 5;
+const char* vertex_class_name(VertexClass c);
+
+struct Parameters {
+  // The paper's six (section 3.7).
+  double distance_to_plane = 0.1;     // mm; SIMPLE vertices farther from their average plane stay
+  double distance_to_edge = 0.1;      // mm; INTERIOR_EDGE/BOUNDARY vertices farther from their edge line stay
+  double feature_angle = 60.0;        // degrees; a dihedral angle above it makes a feature edge
+  double aspect_ratio = 25.0;         // a split is rejected when split length / min distance exceeds it
+  double normal_variation = 60.0;     // degrees; keep a vertex whose normal deviates more from a neighbour's
+  int iterations = 10;                // sweeps over all vertices (fixed-threshold mode)
+  bool normal_criterion = true;       // Keeve's extra test; off gives Schroeder's original algorithm
+
+  // Target mode: when target_triangles > 0 the distance thresholds start at
+  // initial_error and rise by error_increment after each sweep until the
+  // triangle count is at or below the target or max_error is passed.
+  // Both distance criteria use the current level.
+  std::uint64_t target_triangles = 0;
+  double initial_error = 0.0;     // mm; 0 = derived: 0.0005 x bounding-box diagonal
+  double error_increment = 0.0;   // mm; 0 = derived: 0.0005 x bounding-box diagonal
+  double max_error = 0.0;         // mm; 0 = derived: 0.05 x bounding-box diagonal
+  // Sweeps allowed at each level before moving on (a sweep that removes nothing moves on at once).
+  int sweeps_per_level = 2;
+
+  // Accumulate each removal's error on its neighbours, so the thresholds bound
+  // the error against the original surface rather than against the last sweep.
+  bool accumulate_error = true;
+};
+
+// OVERALL QUALITY LEVEL (section 3.7): 1 (coarsest) .. 5 (finest). Distances
+// are given as fractions of the bounding-box diagonal and scaled by `diagonal`.
+// The table is documented in README.md and printed by `pare decimate --help`.
+Parameters quality_preset(int level, double diagonal);
+
+// What a user asks for: a quality level, any of the six parameters set
+// explicitly, and optionally a target. Unset values come from the level.
+struct ParameterSpec {
+  int quality = 3;
+  // Negative means "not set".
+  double distance_to_plane = -1, distance_to_edge = -1;  // mm, or fractions of the diagonal when relative
+  double feature_angle = -1, aspect_ratio = -1, normal_variation = -1;
+  int iterations = -1;
+  bool relative = false;
+  bool normal_criterion = true;
+  double ratio = 0;                    // input/output triangles; 0 = no ratio target
+  std::uint64_t target_triangles = 0;  // 0 = no count target
+  double initial_error = -1, error_increment = -1, max_error = -1;  // mm (or relative)
+};
+
+// Resolves a spec against the whole input's diagonal and triangle count.
+// With a ratio or count target, the distance thresholds become the target
+// mode's schedule; an explicit distance_to_plane then caps max_error.
+Parameters resolve(const ParameterSpec& spec, double diagonal, std::uint64_t input_triangles);
+
+struct SweepStats {
+  double threshold = 0;              // the distance threshold of this sweep
+  std::uint64_t removed = 0;
+  std::uint64_t triangles_after = 0;
+};
+
+struct Stats {
+  std::array<std::uint64_t, kVertexClassCount> initial_classes{};  // before the first sweep
+  std::uint64_t rejected_normal = 0;        // kept by the normal variation test
+  std::uint64_t rejected_distance = 0;      // kept by distance to plane/edge
+  std::uint64_t rejected_triangulation = 0; // no split met the aspect ratio, or it would fold
+  std::uint64_t rejected_topology = 0;      // would create an existing edge or triangle
+  std::vector<SweepStats> sweeps;
+  double seconds_build = 0, seconds_classify = 0, seconds_decimate = 0, seconds_compact = 0;
+  bool target_met = true;                   // false when max_error stopped target mode first
+  double final_threshold = 0;
+  double max_accumulated_error = 0;         // the largest error bound held by a vertex at the end
+  std::size_t peak_engine_bytes = 0;        // the engine's own arrays at their largest
+};
+
+struct Output {
+  std::vector<float> positions;          // surviving vertices, in input order
+  std::vector<VertexIndex> triangles;
+  // For each input vertex, its index in the output or kInvalidVertex if removed
+  // (unreferenced input vertices are dropped too). Used to carry attributes.
+  std::vector<VertexIndex> vertex_map;
+  Stats stats;
+};
+
+struct Input {
+  std::span<const float> positions;      // 3 per vertex
+  std::span<const VertexIndex> triangles;  // 3 per triangle
+  // Optional, one byte per vertex: non-zero means the vertex is locked, i.e.
+  // never removed and never moved (chunk boundaries rely on this).
+  std::span<const std::uint8_t> locked;
+  // Optional: the diagonal the derived target-mode errors scale with. Chunks of
+  // one mesh pass the whole mesh's diagonal so one tolerance holds everywhere.
+  double reference_diagonal = 0;
+};
+
+// Decimates. Triangles are returned in a deterministic order: new triangles
+// take the slots of the ones they replace, and slots are emitted in order. Throws nothing on
+// valid indices; indices out of range are the caller's bug (asserted in debug).
+Output decimate(const Input& input, const Parameters& params, const ProgressFn& progress = {},
+                const CancelToken* cancel = nullptr);
+
+// The class of every vertex of the input under `params` (section 3.3), without
+// decimating. Unreferenced vertices report COMPLEX.
+std::vector<VertexClass> classify_vertices(const Input& input, const Parameters& params);
+
+// Applies `vertex_map` from Output to a mesh's attributes and replaces its
+// geometry with the output: the usual last step after decimate().
+void apply_output(Mesh& mesh, Output&& out);
+
+}  // namespace pare::engine

@@ -1,0 +1,381 @@
+// Vertex decimation: Schroeder, Zarge & Lorensen, "Decimation of Triangle
+// Meshes" (1992), with the normal-variation criterion of Keeve et al.,
+// "Adaptive Surface Data Compression", section 3. The driver runs the paper's
+// phases for one vertex at a time, sweeping vertices in index order:
+//   classify (3.3) -> normal test (3.3) -> distance criterion (3.4)
+//   -> retriangulate (3.5, 3.6) -> update the rings
+// and repeats sweeps (NUMBER OF ITERATIONS, or rising thresholds in target mode).
+//
+// A vertex's last verdict is cached (its cost: the threshold it would need),
+// and only vertices whose neighbourhood changed are evaluated again, so a
+// sweep over vertices that cannot go yet costs a comparison each.
+#include "pare/engine/decimate.h"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "classify.h"
+#include "retriangulate.h"
+#include "state.h"
+
+namespace pare::engine {
+namespace {
+
+constexpr float kNever = std::numeric_limits<float>::infinity();
+constexpr double kPi = 3.14159265358979323846;
+
+enum VertexFlag : std::uint8_t {
+  kDead = 1,      // removed, or never used by a triangle
+  kLocked = 2,    // the caller's lock: never removed
+  kDirty = 4,     // neighbourhood changed since the cached cost was computed
+};
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// What one evaluation concluded.
+enum class Verdict : std::uint8_t { Removed, Never, TooFar, Normal, NoSplit, Topology };
+
+class Decimator {
+ public:
+  Decimator(const Input& in, const Parameters& p) : in_(in), p_(p) {
+    cos_feature_ = std::cos(p.feature_angle * kPi / 180.0);
+    cos_normal_ = std::cos(p.normal_variation * kPi / 180.0);
+    min_ratio_ = p.aspect_ratio > 0 ? 1.0 / p.aspect_ratio : 0.0;
+  }
+
+  Output run(const ProgressFn& progress, const CancelToken* cancel);
+
+ private:
+  void build();
+  void classify_all();
+  void sweep(double threshold, std::uint64_t target, const ProgressFn& progress, const CancelToken* cancel,
+             double progress_base, double progress_span);
+  Verdict evaluate(VertexIndex v, double threshold);
+  void apply(VertexIndex v, float cost);
+  Output compact();
+  double next_candidate_cost() const;
+
+  double plane_threshold(double level) const { return target_mode_ ? level : p_.distance_to_plane; }
+  double edge_threshold(double level) const { return target_mode_ ? level : p_.distance_to_edge; }
+
+  const Input& in_;
+  const Parameters& p_;
+  bool target_mode_ = false;
+  double cos_feature_ = 0, cos_normal_ = 0, min_ratio_ = 0;
+
+  MeshState m_;
+  std::vector<std::uint8_t> flags_;
+  std::vector<float> cost_;   // lower bound of the threshold at which the vertex can go
+  std::vector<float> error_;  // accumulated error bound carried by the vertex
+  std::vector<float> normal_; // cached unit vertex normals, 3 per vertex
+  Stats stats_;
+
+  Fan fan_;
+  ClassifyScratch scratch_;
+  Retriangulator retri_;
+  std::uint64_t removed_in_sweep_ = 0;
+  std::size_t peak_bytes_ = 0;
+};
+
+void Decimator::build() {
+  const std::size_t nv = in_.positions.size() / 3;
+  m_.positions = in_.positions.data();
+  m_.tris.assign(in_.triangles.begin(), in_.triangles.end());
+  m_.rings.build(m_.tris, nv);
+  m_.live_triangles = m_.tris.size() / 3;
+  flags_.assign(nv, kDirty);
+  cost_.assign(nv, 0.0f);
+  error_.assign(nv, 0.0f);
+  normal_.assign(3 * nv, 0.0f);
+  std::vector<std::uint32_t> valence;
+  if (m_.rings.overfull()) {
+    valence.assign(nv, 0);
+    for (VertexIndex v : m_.tris) ++valence[v];
+  }
+  for (std::size_t v = 0; v < nv; ++v) {
+    if (m_.rings.size(VertexIndex(v)) == 0) flags_[v] = kDead;
+    if (!in_.locked.empty() && in_.locked[v]) flags_[v] |= kLocked;
+    // note: a vertex with more triangles than a ring holds keeps a truncated
+    // ring; locking it keeps every decision around it exact.
+    if (!valence.empty() && m_.rings.truncated(VertexIndex(v), valence[v])) flags_[v] |= kLocked;
+  }
+}
+
+void Decimator::classify_all() {
+  const std::size_t nv = flags_.size();
+  for (std::size_t v = 0; v < nv; ++v) {
+    if (flags_[v] & kDead) continue;
+    const Vec3 n = m_.vertex_normal(VertexIndex(v));
+    normal_[3 * v] = float(n.x);
+    normal_[3 * v + 1] = float(n.y);
+    normal_[3 * v + 2] = float(n.z);
+    const VertexClass c = classify(m_, VertexIndex(v), cos_feature_, fan_, scratch_);
+    ++stats_.initial_classes[std::size_t(c)];
+    if (c == VertexClass::Complex || c == VertexClass::Corner) {
+      // note: a COMPLEX or CORNER vertex can only change class when a
+      // neighbour's removal edits its ring, which marks it dirty again.
+      cost_[v] = kNever;
+      flags_[v] &= std::uint8_t(~kDirty);
+    }
+  }
+}
+
+Verdict Decimator::evaluate(VertexIndex v, double level) {
+  const VertexClass c = classify(m_, v, cos_feature_, fan_, scratch_);
+  if (c == VertexClass::Complex || c == VertexClass::Corner) return Verdict::Never;
+
+  // Keeve's normal criterion: keep the vertex if its normal and any
+  // neighbour's differ by more than NORMAL VARIATION ANGLE.
+  if (p_.normal_criterion) {
+    const Vec3 nv = fan_.normal;
+    for (VertexIndex u : fan_.loop) {
+      const float* nu = &normal_[3 * std::size_t(u)];
+      if (nv.x * nu[0] + nv.y * nu[1] + nv.z * nu[2] < cos_normal_) return Verdict::Normal;
+    }
+  }
+
+  // 3.4: SIMPLE by distance to the average plane, INTERIOR_EDGE and BOUNDARY
+  // by distance to the line through the feature-edge or boundary neighbours.
+  const Vec3 p = m_.pos(v);
+  double d, limit;
+  if (c == VertexClass::Simple) {
+    d = std::abs(dot(fan_.normal, p - fan_.centroid));
+    limit = plane_threshold(level);
+  } else {
+    const VertexIndex a = c == VertexClass::Boundary ? fan_.loop.front() : fan_.loop[std::size_t(fan_.feature[0])];
+    const VertexIndex b = c == VertexClass::Boundary ? fan_.loop.back() : fan_.loop[std::size_t(fan_.feature[1])];
+    d = distance_to_line(p, m_.pos(a), m_.pos(b));
+    limit = edge_threshold(level);
+  }
+  const double carried = p_.accumulate_error ? double(error_[v]) : 0.0;
+  if (d + carried > limit) {
+    cost_[v] = float(d + carried);
+    return Verdict::TooFar;
+  }
+
+  const Retri r = retri_.run(m_, fan_, min_ratio_);
+  if (r == Retri::Topology) return Verdict::Topology;
+  if (r != Retri::Ok) return Verdict::NoSplit;
+
+  // Schroeder's implementation: the error of the removal is how far the vertex
+  // ends up from the new triangles, which can exceed its plane distance.
+  const auto& nt = retri_.triangles();
+  double d2 = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < nt.size(); i += 3)
+    d2 = std::min(d2, distance2_to_triangle(p, m_.pos(nt[i]), m_.pos(nt[i + 1]), m_.pos(nt[i + 2])));
+  const double e = std::max(d, std::sqrt(d2)) + carried;
+  if (e > limit) {
+    cost_[v] = float(e);
+    return Verdict::TooFar;
+  }
+  apply(v, float(e));
+  return Verdict::Removed;
+}
+
+void Decimator::apply(VertexIndex v, float cost) {
+  const auto& nt = retri_.triangles();
+  const std::size_t new_count = nt.size() / 3;
+  // Unlink the fan from its loop vertices; the fan's slots take the new triangles.
+  for (std::size_t k = 0; k < fan_.tris.size(); ++k) {
+    const VertexIndex* c = m_.corners(fan_.tris[k]);
+    for (int j = 0; j < 3; ++j)
+      if (c[j] != v) m_.rings.remove(c[j], fan_.tris[k]);
+  }
+  for (std::size_t k = 0; k < fan_.tris.size(); ++k) {
+    const TriIndex slot = fan_.tris[k];
+    VertexIndex* c = m_.tris.data() + 3 * std::size_t(slot);
+    if (k < new_count) {
+      for (int j = 0; j < 3; ++j) {
+        c[j] = nt[3 * k + std::size_t(j)];
+        m_.rings.add(c[j], slot);
+      }
+    } else {
+      c[0] = c[1] = c[2] = kDeadTriangle;
+    }
+  }
+  m_.live_triangles -= fan_.tris.size() - new_count;
+  m_.rings.release(v);
+  flags_[v] = kDead;
+
+  for (VertexIndex u : fan_.loop) {
+    const Vec3 n = m_.vertex_normal(u);
+    normal_[3 * std::size_t(u)] = float(n.x);
+    normal_[3 * std::size_t(u) + 1] = float(n.y);
+    normal_[3 * std::size_t(u) + 2] = float(n.z);
+    if (p_.accumulate_error) error_[u] = std::max(error_[u], cost);
+  }
+  // Loop vertices changed rings; their neighbours see changed normals in the
+  // normal test. Both need a fresh verdict.
+  for (VertexIndex u : fan_.loop)
+    for (TriIndex t : m_.rings.ring(u)) {
+      const VertexIndex* c = m_.corners(t);
+      for (int j = 0; j < 3; ++j) flags_[c[j]] |= kDirty;
+    }
+  stats_.max_accumulated_error = std::max(stats_.max_accumulated_error, double(cost));
+  ++removed_in_sweep_;
+}
+
+void Decimator::sweep(double level, std::uint64_t target, const ProgressFn& progress, const CancelToken* cancel,
+                      double progress_base, double progress_span) {
+  removed_in_sweep_ = 0;
+  const std::size_t nv = flags_.size();
+  const float flevel = float(level);
+  for (std::size_t v = 0; v < nv; ++v) {
+    if ((v & 0x3FFF) == 0) {
+      if (cancel && cancel->cancelled()) return;
+      if (progress) progress("decimate", progress_base + progress_span * double(v) / double(nv));
+    }
+    const std::uint8_t f = flags_[v];
+    if (f & (kDead | kLocked)) continue;
+    if (!(f & kDirty) && cost_[v] > flevel) continue;
+    flags_[v] = std::uint8_t(f & ~kDirty);
+    const Verdict r = evaluate(VertexIndex(v), level);
+    switch (r) {
+      case Verdict::Removed: break;
+      case Verdict::TooFar: ++stats_.rejected_distance; break;
+      case Verdict::Never: cost_[v] = kNever; break;
+      case Verdict::Normal: cost_[v] = kNever; ++stats_.rejected_normal; break;
+      case Verdict::NoSplit: cost_[v] = kNever; ++stats_.rejected_triangulation; break;
+      case Verdict::Topology: cost_[v] = kNever; ++stats_.rejected_topology; break;
+    }
+    if (target && m_.live_triangles <= target) return;
+  }
+}
+
+// The smallest threshold at which some vertex could go: 0 if a vertex awaits
+// a fresh verdict, infinity if every vertex is kept for good.
+double Decimator::next_candidate_cost() const {
+  float best = kNever;
+  for (std::size_t v = 0; v < flags_.size(); ++v) {
+    const std::uint8_t f = flags_[v];
+    if (f & (kDead | kLocked)) continue;
+    if (f & kDirty) return 0.0;
+    best = std::min(best, cost_[v]);
+  }
+  return double(best);
+}
+
+Output Decimator::compact() {
+  Output out;
+  const std::size_t nv = flags_.size();
+  out.vertex_map.assign(nv, kInvalidVertex);
+  VertexIndex next = 0;
+  for (std::size_t v = 0; v < nv; ++v)
+    if (!(flags_[v] & kDead)) out.vertex_map[v] = next++;
+  out.positions.resize(3 * std::size_t(next));
+  for (std::size_t v = 0; v < nv; ++v)
+    if (out.vertex_map[v] != kInvalidVertex)
+      for (int k = 0; k < 3; ++k) out.positions[3 * std::size_t(out.vertex_map[v]) + k] = in_.positions[3 * v + k];
+  out.triangles.reserve(3 * m_.live_triangles);
+  for (std::size_t t = 0; t < m_.tris.size(); t += 3) {
+    if (m_.tris[t] == kDeadTriangle) continue;
+    for (int k = 0; k < 3; ++k) out.triangles.push_back(out.vertex_map[m_.tris[t + std::size_t(k)]]);
+  }
+  return out;
+}
+
+Output Decimator::run(const ProgressFn& progress, const CancelToken* cancel) {
+  using clock = std::chrono::steady_clock;
+  auto t0 = clock::now();
+  build();
+  stats_.seconds_build = seconds_since(t0);
+  t0 = clock::now();
+  classify_all();
+  stats_.seconds_classify = seconds_since(t0);
+  peak_bytes_ = m_.tris.capacity() * 4 + m_.rings.bytes() + flags_.size() * (1 + 4 + 4 + 12);
+
+  t0 = clock::now();
+  const std::uint64_t input_tris = m_.live_triangles;
+  target_mode_ = p_.target_triangles > 0;
+  if (!target_mode_) {
+    const int iterations = std::max(1, p_.iterations);
+    for (int it = 0; it < iterations; ++it) {
+      sweep(0.0, 0, progress, cancel, double(it) / iterations, 1.0 / iterations);
+      stats_.sweeps.push_back({p_.distance_to_plane, removed_in_sweep_, m_.live_triangles});
+      if (removed_in_sweep_ == 0 || (cancel && cancel->cancelled())) break;
+    }
+    stats_.final_threshold = p_.distance_to_plane;
+  } else {
+    double diag = in_.reference_diagonal;
+    if (!(diag > 0)) diag = compute_bounds(in_.positions).diagonal();
+    const double initial = p_.initial_error > 0 ? p_.initial_error : 0.0005 * diag;
+    const double step = p_.error_increment > 0 ? p_.error_increment : 0.0005 * diag;
+    const double max_error = p_.max_error > 0 ? p_.max_error : 0.05 * diag;
+    const std::uint64_t target = p_.target_triangles;
+    double level = initial;
+    stats_.target_met = m_.live_triangles <= target;
+    while (!stats_.target_met) {
+      const double done = input_tris > target ? double(input_tris - m_.live_triangles) / double(input_tris - target) : 1;
+      for (int s = 0; s < std::max(1, p_.sweeps_per_level); ++s) {
+        sweep(level, target, progress, cancel, done, 0.0);
+        stats_.sweeps.push_back({level, removed_in_sweep_, m_.live_triangles});
+        if (removed_in_sweep_ == 0 || m_.live_triangles <= target || (cancel && cancel->cancelled())) break;
+      }
+      stats_.final_threshold = level;
+      if (m_.live_triangles <= target) stats_.target_met = true;
+      if (stats_.target_met || (cancel && cancel->cancelled())) break;
+      if (level >= max_error) break;
+      // note: a level below every cached cost removes nothing, so skip straight
+      // to the cheapest one; with no candidate left at all, the mesh is stuck.
+      const double next = next_candidate_cost();
+      if (!(next < std::numeric_limits<double>::infinity())) break;
+      level = std::min(std::max(level + step, next), max_error);
+    }
+  }
+  stats_.seconds_decimate = seconds_since(t0);
+  peak_bytes_ = std::max(peak_bytes_, m_.tris.capacity() * 4 + m_.rings.bytes() + flags_.size() * (1 + 4 + 4 + 12));
+
+  t0 = clock::now();
+  Output out = compact();
+  stats_.seconds_compact = seconds_since(t0);
+  stats_.peak_engine_bytes = peak_bytes_ + out.positions.capacity() * 4 + out.triangles.capacity() * 4 +
+                             out.vertex_map.capacity() * 4;
+  out.stats = stats_;
+  return out;
+}
+
+}  // namespace
+
+const char* vertex_class_name(VertexClass c) {
+  switch (c) {
+    case VertexClass::Simple: return "simple";
+    case VertexClass::Complex: return "complex";
+    case VertexClass::Boundary: return "boundary";
+    case VertexClass::InteriorEdge: return "interior_edge";
+    case VertexClass::Corner: return "corner";
+  }
+  return "?";
+}
+
+Output decimate(const Input& input, const Parameters& params, const ProgressFn& progress, const CancelToken* cancel) {
+  Decimator d(input, params);
+  return d.run(progress, cancel);
+}
+
+std::vector<VertexClass> classify_vertices(const Input& input, const Parameters& params) {
+  MeshState m;
+  m.positions = input.positions.data();
+  m.tris.assign(input.triangles.begin(), input.triangles.end());
+  const std::size_t nv = input.positions.size() / 3;
+  m.rings.build(m.tris, nv);
+  std::vector<VertexClass> out(nv, VertexClass::Complex);
+  Fan fan;
+  ClassifyScratch scratch;
+  const double cos_feature = std::cos(params.feature_angle * kPi / 180.0);
+  for (std::size_t v = 0; v < nv; ++v) out[v] = classify(m, VertexIndex(v), cos_feature, fan, scratch);
+  return out;
+}
+
+void apply_output(Mesh& mesh, Output&& out) {
+  std::size_t kept = 0;
+  for (VertexIndex m : out.vertex_map)
+    if (m != kInvalidVertex) ++kept;
+  compact_vertices(mesh, out.vertex_map, kept);
+  mesh.positions = std::move(out.positions);
+  mesh.triangles = std::move(out.triangles);
+}
+
+}  // namespace pare::engine

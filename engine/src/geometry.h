@@ -1,0 +1,77 @@
+// Small double-precision vector helpers. Positions are stored as float; every
+// decision (normals, distances, split planes) is computed in double so that
+// near-coplanar fans classify the same way on every machine.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+
+namespace pare::engine {
+
+struct Vec3 {
+  double x = 0, y = 0, z = 0;
+};
+
+inline Vec3 operator+(Vec3 a, Vec3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+inline Vec3 operator-(Vec3 a, Vec3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+inline Vec3 operator*(Vec3 a, double s) { return {a.x * s, a.y * s, a.z * s}; }
+inline Vec3& operator+=(Vec3& a, Vec3 b) {
+  a.x += b.x;
+  a.y += b.y;
+  a.z += b.z;
+  return a;
+}
+inline double dot(Vec3 a, Vec3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+inline Vec3 cross(Vec3 a, Vec3 b) {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+inline double length2(Vec3 a) { return dot(a, a); }
+inline double length(Vec3 a) { return std::sqrt(dot(a, a)); }
+inline Vec3 normalized(Vec3 a) {
+  const double l = length(a);
+  return l > 0 ? a * (1.0 / l) : Vec3{};
+}
+
+inline Vec3 load(const float* p) { return {double(p[0]), double(p[1]), double(p[2])}; }
+
+// Distance from p to the infinite line through a and b (a != b).
+inline double distance_to_line(Vec3 p, Vec3 a, Vec3 b) {
+  const Vec3 d = b - a;
+  const double l2 = length2(d);
+  if (l2 <= 0) return length(p - a);
+  return length(cross(p - a, d)) / std::sqrt(l2);
+}
+
+// Squared distance from p to triangle abc: closest-point by Voronoi regions
+// (Ericson, Real-Time Collision Detection, 5.1.5).
+inline double distance2_to_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {
+  const Vec3 ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = dot(ab, ap), d2 = dot(ac, ap);
+  if (d1 <= 0 && d2 <= 0) return length2(ap);
+  const Vec3 bp = p - b;
+  const double d3 = dot(ab, bp), d4 = dot(ac, bp);
+  if (d3 >= 0 && d4 <= d3) return length2(bp);
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+    const double v = d1 / (d1 - d3);
+    return length2(p - (a + ab * v));
+  }
+  const Vec3 cp = p - c;
+  const double d5 = dot(ab, cp), d6 = dot(ac, cp);
+  if (d6 >= 0 && d5 <= d6) return length2(cp);
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+    const double w = d2 / (d2 - d6);
+    return length2(p - (a + ac * w));
+  }
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+    const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+    return length2(p - (b + (c - b) * w));
+  }
+  const double denom = 1.0 / (va + vb + vc);
+  const double v = vb * denom, w = vc * denom;
+  return length2(p - (a + ab * v + ac * w));
+}
+
+}  // namespace pare::engine

@@ -1,0 +1,115 @@
+// The paper's vertex-triangle ring structure (section 3.2, after [Sch92]) in
+// flat arrays: the triangle list, and for each vertex the list of triangles
+// using it. Neighbour lists are not stored: they are read off a vertex's ring
+// (each triangle names the two neighbours it contributes), which saves 12
+// bytes per triangle and cannot fall out of step with the triangles.
+//
+// Each ring lives in one pool with room to grow: built with two spare slots
+// per vertex, a ring that outgrows its room moves to the end of the pool with
+// twice the room. Rings of removed vertices are simply abandoned.
+#pragma once
+
+#include <cassert>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "pare/core/mesh.h"
+
+namespace pare::engine {
+
+using TriIndex = std::uint32_t;
+inline constexpr TriIndex kDeadTriangle = 0xFFFFFFFFu;
+
+class TriangleRings {
+ public:
+  // Returns false when a vertex has more triangles than a ring can hold
+  // (65535); the caller treats such vertices as untouchable.
+  void build(std::span<const VertexIndex> triangles, std::size_t vertex_count) {
+    const std::size_t nt = triangles.size() / 3;
+    count_.assign(vertex_count, 0);
+    std::vector<std::uint32_t> valence(vertex_count, 0);
+    for (std::size_t i = 0; i < nt * 3; ++i) ++valence[triangles[i]];
+    offset_.resize(vertex_count);
+    cap_.resize(vertex_count);
+    std::uint64_t total = 0;
+    for (std::size_t v = 0; v < vertex_count; ++v) {
+      offset_[v] = std::uint32_t(total);
+      const std::uint32_t cap = valence[v] == 0 ? 0 : std::min<std::uint32_t>(valence[v] + kSlack, kMaxRing);
+      cap_[v] = std::uint16_t(cap);
+      total += cap;
+    }
+    // note: a quarter of headroom absorbs ring moves without reallocating the pool.
+    pool_.reserve(std::size_t(total + total / 4 + 16));
+    pool_.resize(std::size_t(total));
+    overfull_ = false;
+    for (std::size_t t = 0; t < nt; ++t)
+      for (int k = 0; k < 3; ++k) {
+        const VertexIndex v = triangles[3 * t + k];
+        if (count_[v] >= cap_[v]) {
+          overfull_ = true;
+          continue;
+        }
+        pool_[offset_[v] + count_[v]++] = TriIndex(t);
+      }
+  }
+
+  // True when some vertex had more triangles than a ring holds; such vertices
+  // have truncated rings and must be marked untouchable by the caller.
+  bool overfull() const { return overfull_; }
+  bool truncated(VertexIndex v, std::uint32_t valence) const { return valence > cap_[v]; }
+
+  std::span<const TriIndex> ring(VertexIndex v) const { return {pool_.data() + offset_[v], count_[v]}; }
+  std::uint32_t size(VertexIndex v) const { return count_[v]; }
+
+  void remove(VertexIndex v, TriIndex t) {
+    TriIndex* r = pool_.data() + offset_[v];
+    const std::uint32_t n = count_[v];
+    for (std::uint32_t i = 0; i < n; ++i)
+      if (r[i] == t) {
+        // note: keep the order of the rest so a vertex's ring order, and with it
+        // every later decision, depends only on the sequence of edits.
+        for (std::uint32_t j = i + 1; j < n; ++j) r[j - 1] = r[j];
+        count_[v] = std::uint16_t(n - 1);
+        return;
+      }
+    assert(false && "triangle not in ring");
+  }
+
+  // Returns false if the ring would exceed kMaxRing.
+  bool can_add(VertexIndex v, std::uint32_t extra) const { return count_[v] + extra <= kMaxRing; }
+
+  void add(VertexIndex v, TriIndex t) {
+    if (count_[v] == cap_[v]) grow(v);
+    pool_[offset_[v] + count_[v]++] = t;
+  }
+
+  void release(VertexIndex v) { count_[v] = 0; }
+
+  std::size_t bytes() const {
+    return pool_.capacity() * sizeof(TriIndex) + offset_.capacity() * 4 + count_.capacity() * 2 + cap_.capacity() * 2;
+  }
+
+  static constexpr std::uint32_t kMaxRing = 65535;
+
+ private:
+  static constexpr std::uint32_t kSlack = 2;
+
+  void grow(VertexIndex v) {
+    const std::uint32_t old_cap = cap_[v];
+    const std::uint32_t new_cap = std::min<std::uint32_t>(std::max<std::uint32_t>(old_cap * 2, 4), kMaxRing);
+    const std::size_t at = pool_.size();
+    pool_.resize(at + new_cap);
+    for (std::uint32_t i = 0; i < count_[v]; ++i) pool_[at + i] = pool_[offset_[v] + i];
+    offset_[v] = std::uint32_t(at);
+    cap_[v] = std::uint16_t(new_cap);
+  }
+
+  std::vector<TriIndex> pool_;
+  std::vector<std::uint32_t> offset_;
+  std::vector<std::uint16_t> count_;
+  std::vector<std::uint16_t> cap_;
+  bool overfull_ = false;
+};
+
+}  // namespace pare::engine

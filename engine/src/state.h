@@ -1,0 +1,54 @@
+// The mutable mesh the decimator works on: the caller's positions (never
+// copied, never moved: vertex decimation only deletes), a private copy of the
+// triangles whose slots are reused by retriangulation, and the rings.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "geometry.h"
+#include "ring.h"
+
+namespace pare::engine {
+
+struct MeshState {
+  const float* positions = nullptr;
+  std::vector<VertexIndex> tris;  // 3 per slot; tris[3s] == kDeadTriangle marks a free slot
+  TriangleRings rings;
+  std::uint64_t live_triangles = 0;
+
+  Vec3 pos(VertexIndex v) const { return load(positions + 3 * std::size_t(v)); }
+  const VertexIndex* corners(TriIndex t) const { return tris.data() + 3 * std::size_t(t); }
+
+  static bool has(const VertexIndex* c, VertexIndex v) { return c[0] == v || c[1] == v || c[2] == v; }
+
+  // Is there a triangle using both p and q? (An edge p-q exists.)
+  bool edge_exists(VertexIndex p, VertexIndex q) const {
+    for (TriIndex t : rings.ring(p))
+      if (has(corners(t), q)) return true;
+    return false;
+  }
+
+  bool triangle_exists(VertexIndex a, VertexIndex b, VertexIndex c) const {
+    for (TriIndex t : rings.ring(a)) {
+      const VertexIndex* k = corners(t);
+      if (has(k, b) && has(k, c)) return true;
+    }
+    return false;
+  }
+
+  // Area-weighted normal: the sum of the ring's triangle cross products
+  // (each is twice the triangle's area along its unit normal), normalised.
+  Vec3 vertex_normal(VertexIndex v) const {
+    Vec3 n;
+    for (TriIndex t : rings.ring(v)) {
+      const VertexIndex* k = corners(t);
+      const Vec3 a = pos(k[0]);
+      n += cross(pos(k[1]) - a, pos(k[2]) - a);
+    }
+    return normalized(n);
+  }
+};
+
+}  // namespace pare::engine

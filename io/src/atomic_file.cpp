@@ -1,0 +1,134 @@
+// Atomic replace on POSIX: write a uniquely named temporary in the target's
+// directory (rename is only atomic within one filesystem), fsync it so the
+// data is on disk before the name points at it, then rename(2) over the target.
+#include "atomic_file.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <random>
+
+namespace pare::io::detail {
+namespace {
+
+std::string errno_text(int err) {
+  // strerror is not thread-safe; strerror_r (GNU form, which _GNU_SOURCE gives us
+  // with g++) returns a pointer that may or may not be into our buffer.
+  char buf[256];
+  const char* s = strerror_r(err, buf, sizeof buf);
+  return s ? std::string(s) : std::string("errno ") + std::to_string(err);
+}
+
+std::uint64_t random_suffix() {
+  // Unique per process and per call; unpredictability does not matter because
+  // the file is created with O_EXCL and a collision just retries.
+  static std::atomic<std::uint64_t> counter{0};
+  static const std::uint64_t seed = [] {
+    std::random_device rd;
+    return (std::uint64_t{rd()} << 32) ^ rd() ^
+           static_cast<std::uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count());
+  }();
+  std::uint64_t x = seed + 0x9E3779B97F4A7C15ull * (counter.fetch_add(1) + 1);
+  x ^= x >> 30;
+  x *= 0xBF58476D1CE4E5B9ull;
+  x ^= x >> 27;
+  x *= 0x94D049BB133111EBull;
+  x ^= x >> 31;
+  return x;
+}
+
+}  // namespace
+
+AtomicFile::~AtomicFile() {
+  if (!committed_) abort();
+}
+
+Status AtomicFile::fail(std::string_view what, int err) {
+  abort();
+  std::string m = path_;
+  m.append(": ").append(what).append(": ").append(errno_text(err));
+  return Status(ErrorCode::IoError, std::move(m));
+}
+
+Status AtomicFile::open(const std::string& path) {
+  path_ = path;
+  if (path.empty()) return Status(ErrorCode::InvalidArgument, "write: empty output path");
+  const std::size_t slash = path.rfind('/');
+  dir_ = slash == std::string::npos ? std::string(".") : path.substr(0, slash == 0 ? 1 : slash);
+  const std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
+  if (base.empty() || base == "." || base == "..")
+    return Status(ErrorCode::InvalidArgument, path + ": output path names a directory");
+
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    char suffix[17];
+    std::snprintf(suffix, sizeof suffix, "%016llx", static_cast<unsigned long long>(random_suffix()));
+    std::string tmp = (slash == std::string::npos ? std::string() : path.substr(0, slash + 1)) + "." +
+                      base + ".tmp-" + std::to_string(::getpid()) + "-" + suffix;
+    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    if (fd >= 0) {
+      fd_ = fd;
+      temp_path_ = std::move(tmp);
+      return Status::ok();
+    }
+    if (errno != EEXIST) {
+      const int err = errno;
+      std::string m = path_;
+      m.append(": cannot create a temporary file in '").append(dir_).append("': ").append(errno_text(err));
+      return Status(ErrorCode::IoError, std::move(m));
+    }
+  }
+  return Status(ErrorCode::IoError, path_ + ": cannot find a free temporary file name in '" + dir_ + "'");
+}
+
+Status AtomicFile::write(std::string_view bytes) {
+  if (fd_ < 0) return Status(ErrorCode::Internal, path_ + ": write on a closed file");
+  const char* p = bytes.data();
+  std::size_t left = bytes.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd_, p, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return fail("write failed", errno);
+    }
+    if (n == 0) return fail("write failed", EIO);
+    p += n;
+    left -= static_cast<std::size_t>(n);
+  }
+  return Status::ok();
+}
+
+Status AtomicFile::commit() {
+  if (fd_ < 0) return Status(ErrorCode::Internal, path_ + ": commit on a closed file");
+  if (::fsync(fd_) != 0) return fail("fsync failed", errno);
+  const int fd = fd_;
+  fd_ = -1;
+  // close can report a deferred write error (NFS, quota): then the data is not safe.
+  if (::close(fd) != 0) return fail("close failed", errno);
+  if (::rename(temp_path_.c_str(), path_.c_str()) != 0) return fail("rename failed", errno);
+  committed_ = true;
+  const int dfd = ::open(dir_.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd >= 0) {
+    (void)::fsync(dfd);
+    ::close(dfd);
+  }
+  return Status::ok();
+}
+
+void AtomicFile::abort() {
+  if (fd_ >= 0) {
+    ::close(fd_);
+    fd_ = -1;
+  }
+  if (!committed_ && !temp_path_.empty()) {
+    ::unlink(temp_path_.c_str());
+    temp_path_.clear();
+  }
+}
+
+}  // namespace pare::io::detail

@@ -1,0 +1,239 @@
+// Format dispatch, whole-file reads, the pre-write mesh check and the helpers
+// every format shares.
+#include "pare/io/mesh_io.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <memory>
+
+#include "atomic_file.h"
+#include "io_common.h"
+
+namespace pare::io {
+namespace detail {
+
+std::string quoted(std::string_view token) {
+  static constexpr char kHex[] = "0123456789abcdef";
+  std::string out = "'";
+  const std::size_t n = std::min<std::size_t>(token.size(), 40);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto c = static_cast<unsigned char>(token[i]);
+    if (c >= 0x20 && c < 0x7f && c != '\'') {
+      out.push_back(static_cast<char>(c));
+    } else {
+      out.append("\\x").push_back(kHex[c >> 4]);
+      out.push_back(kHex[c & 15]);
+    }
+  }
+  if (token.size() > n) out.append("...");
+  out.push_back('\'');
+  return out;
+}
+
+void put_scalar_text(OutBuffer& out, const std::byte* p, ScalarType type) {
+  switch (type) {
+    case ScalarType::Float32: out.put_float(load<float>(p)); return;
+    case ScalarType::Float64: out.put_double(load<double>(p)); return;
+    default: out.put_int(scalar_as_int(p, type)); return;
+  }
+}
+
+const VertexAttribute* find_attribute(const Mesh& mesh, AttributeSemantic semantic) {
+  for (const VertexAttribute& a : mesh.attributes)
+    if (a.semantic == semantic) return &a;
+  return nullptr;
+}
+
+}  // namespace detail
+
+namespace {
+
+using detail::Bytes;
+
+char lower(char c) { return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c; }
+
+std::string errno_text(int err) {
+  char buf[256];
+  const char* s = strerror_r(err, buf, sizeof buf);
+  return s ? std::string(s) : std::string("errno ") + std::to_string(err);
+}
+
+Status io_error(const std::string& path, std::string_view what, int err) {
+  std::string m = path;
+  m.append(": ").append(what).append(": ").append(errno_text(err));
+  return Status(ErrorCode::IoError, std::move(m));
+}
+
+struct FileBytes {
+  // Not a std::vector: value-initialising hundreds of megabytes before
+  // overwriting them would cost as much as the read itself.
+  std::unique_ptr<std::byte[]> data;
+  std::size_t size = 0;
+};
+
+Result<FileBytes> read_whole_file(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return io_error(path, "cannot open", errno);
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) return io_error(path, "cannot stat", errno);
+  if (S_ISDIR(st.st_mode)) return io_error(path, "cannot read", EISDIR);
+
+  FileBytes out;
+  std::size_t cap = S_ISREG(st.st_mode) ? static_cast<std::size_t>(st.st_size) : std::size_t{1} << 20;
+  out.data = std::make_unique_for_overwrite<std::byte[]>(cap + 1);
+  for (;;) {
+    if (out.size == cap + 1) {
+      // The file grew, or is a pipe: double the buffer.
+      const std::size_t ncap = 2 * (cap + 1);
+      auto bigger = std::make_unique_for_overwrite<std::byte[]>(ncap + 1);
+      std::memcpy(bigger.get(), out.data.get(), out.size);
+      out.data = std::move(bigger);
+      cap = ncap;
+    }
+    const ssize_t n = ::read(fd, out.data.get() + out.size, cap + 1 - out.size);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return io_error(path, "read failed", errno);
+    }
+    if (n == 0) break;
+    out.size += static_cast<std::size_t>(n);
+  }
+  return out;
+}
+
+Format sniff(Bytes bytes) {
+  if (detail::looks_like_ply(bytes)) return Format::Ply;
+  if (detail::looks_like_stl(bytes)) return Format::Stl;
+  return Format::Unknown;
+}
+
+Status validate_for_write(const Mesh& mesh) {
+  if (mesh.positions.size() % 3 != 0)
+    return Status(ErrorCode::InvalidArgument, "mesh: positions size is not a multiple of 3");
+  if (mesh.triangles.size() % 3 != 0)
+    return Status(ErrorCode::InvalidArgument, "mesh: triangles size is not a multiple of 3");
+  const std::size_t n = mesh.vertex_count();
+  if (n >= kInvalidVertex) return Status(ErrorCode::InvalidArgument, "mesh: too many vertices");
+  for (std::size_t i = 0; i < mesh.positions.size(); ++i)
+    if (!std::isfinite(mesh.positions[i]))
+      return Status(ErrorCode::InvalidArgument,
+                    "mesh: vertex " + std::to_string(i / 3) + " has a non-finite coordinate");
+  for (std::size_t i = 0; i < mesh.triangles.size(); ++i)
+    if (mesh.triangles[i] >= n)
+      return Status(ErrorCode::InvalidArgument, "mesh: triangle " + std::to_string(i / 3) +
+                                                    " uses vertex " + std::to_string(mesh.triangles[i]) +
+                                                    " of " + std::to_string(n));
+  for (const VertexAttribute& a : mesh.attributes) {
+    if (a.components == 0 || scalar_size(a.type) == 0)
+      return Status(ErrorCode::InvalidArgument, "mesh: attribute '" + a.name + "' has no components");
+    if (a.data.size() != n * a.stride())
+      return Status(ErrorCode::InvalidArgument, "mesh: attribute '" + a.name + "' holds " +
+                                                    std::to_string(a.data.size()) + " bytes, expected " +
+                                                    std::to_string(n * a.stride()));
+    if (!a.component_names.empty() && a.component_names.size() != a.components)
+      return Status(ErrorCode::InvalidArgument,
+                    "mesh: attribute '" + a.name + "' has a component name count unlike its components");
+  }
+  return Status::ok();
+}
+
+Status encode_into(const Mesh& mesh, Format format, const WriteOptions& options, detail::OutBuffer& out) {
+  switch (format) {
+    case Format::Ply: return detail::encode_ply(mesh, options.encoding, out);
+    case Format::Stl: return detail::encode_stl(mesh, options.encoding, out);
+    case Format::Obj: return detail::encode_obj(mesh, out);
+    case Format::Unknown: break;
+  }
+  return Status(ErrorCode::InvalidArgument, "encode: unknown format");
+}
+
+}  // namespace
+
+Format format_from_path(std::string_view path) {
+  const std::size_t slash = path.find_last_of('/');
+  const std::string_view base = slash == std::string_view::npos ? path : path.substr(slash + 1);
+  const std::size_t dot = base.rfind('.');
+  if (dot == std::string_view::npos) return Format::Unknown;
+  std::string ext;
+  for (char c : base.substr(dot + 1)) ext.push_back(lower(c));
+  if (ext == "ply") return Format::Ply;
+  if (ext == "stl") return Format::Stl;
+  if (ext == "obj") return Format::Obj;
+  return Format::Unknown;
+}
+
+std::string_view format_name(Format f) {
+  switch (f) {
+    case Format::Ply: return "PLY";
+    case Format::Stl: return "STL";
+    case Format::Obj: return "OBJ";
+    case Format::Unknown: break;
+  }
+  return "unknown";
+}
+
+Result<Mesh> read_mesh_from_memory(std::span<const std::byte> bytes, Format format, std::string_view name,
+                                   ReadInfo* info) {
+  ReadInfo local;
+  ReadInfo& ri = info ? *info : local;
+  ri = ReadInfo{};
+  ri.file_bytes = bytes.size();
+  if (bytes.empty()) return detail::error_in_file(name, "file is empty");
+  if (format == Format::Unknown) format = sniff(bytes);
+  ri.format = format;
+  switch (format) {
+    case Format::Ply: return detail::read_ply(bytes, name, ri);
+    case Format::Stl: return detail::read_stl(bytes, name, ri);
+    case Format::Obj: return detail::read_obj(bytes, name, ri);
+    case Format::Unknown: break;
+  }
+  return detail::error_in_file(name, "unknown mesh format (expected .ply, .stl or .obj)", ErrorCode::Unsupported);
+}
+
+Result<Mesh> read_mesh(const std::string& path, ReadInfo* info) {
+  Result<FileBytes> file = read_whole_file(path);
+  if (!file) return file.status();
+  return read_mesh_from_memory(std::span<const std::byte>(file->data.get(), file->size), format_from_path(path),
+                               path, info);
+}
+
+Result<std::string> encode_mesh(const Mesh& mesh, Format format, const WriteOptions& options) {
+  if (Status s = validate_for_write(mesh); !s) return s;
+  detail::OutBuffer out;
+  if (Status s = encode_into(mesh, format, options, out); !s) return s;
+  return std::move(out.buf());
+}
+
+Status write_mesh(const Mesh& mesh, const std::string& path, const WriteOptions& options) {
+  const Format format = format_from_path(path);
+  if (format == Format::Unknown)
+    return Status(ErrorCode::InvalidArgument, path + ": cannot tell the format from the extension (.ply, .stl, .obj)");
+  if (Status s = validate_for_write(mesh); !s) return s;
+  if (format == Format::Stl && options.encoding == Encoding::BinaryBigEndian)
+    return Status(ErrorCode::InvalidArgument, path + ": STL has no big-endian encoding");
+  detail::AtomicFile file;
+  if (Status s = file.open(path); !s) return s;
+  detail::OutBuffer out(&file);
+  if (Status s = encode_into(mesh, format, options, out); !s) return s;
+  if (!out.flush()) return out.status();
+  return file.commit();
+}
+
+Status write_file_atomically(const std::string& path, std::string_view bytes) {
+  detail::AtomicFile file;
+  if (Status s = file.open(path); !s) return s;
+  if (Status s = file.write(bytes); !s) return s;
+  return file.commit();
+}
+
+}  // namespace pare::io

@@ -1,0 +1,1 @@
+# Benchmarks: small programs over fixed inputs, one uniform line per case.

@@ -1,0 +1,55 @@
+// Progress for long work: a single rewritten line on a terminal, or a log
+// line per stage and every tenth otherwise (pipes and log files stay readable).
+#pragma once
+
+#include <chrono>
+#include <cstdio>
+#include <mutex>
+#include <string>
+#include <string_view>
+
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+namespace pare::cli {
+
+class ProgressLine {
+ public:
+  explicit ProgressLine(bool quiet) : quiet_(quiet), tty_(isatty(STDERR_FILENO) != 0) {}
+  ~ProgressLine() { finish(); }
+
+  void operator()(std::string_view stage, double fraction) {
+    if (quiet_) return;
+    std::lock_guard lock(mu_);
+    const auto now = std::chrono::steady_clock::now();
+    const int pct = int(fraction * 100.0 + 0.5);
+    if (tty_) {
+      if (stage == stage_ && now - last_ < std::chrono::milliseconds(100)) return;
+      last_ = now;
+      stage_ = std::string(stage);
+      std::fprintf(stderr, "\r\033[K%-10s %3d%%", stage_.c_str(), pct);
+      std::fflush(stderr);
+      drawn_ = true;
+    } else if (stage != stage_ || pct / 10 != last_decile_) {
+      stage_ = std::string(stage);
+      last_decile_ = pct / 10;
+      spdlog::info("{} {}%", stage_, pct);
+    }
+  }
+
+  void finish() {
+    std::lock_guard lock(mu_);
+    if (drawn_) std::fprintf(stderr, "\r\033[K");
+    drawn_ = false;
+  }
+
+ private:
+  bool quiet_, tty_;
+  bool drawn_ = false;
+  std::mutex mu_;
+  std::string stage_;
+  int last_decile_ = -1;
+  std::chrono::steady_clock::time_point last_{};
+};
+
+}  // namespace pare::cli

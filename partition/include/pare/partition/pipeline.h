@@ -1,0 +1,61 @@
+// The decimation job from file to file: read, decimate, write, report. The
+// only module that knows io feeds engine. The same path serves a 10k-triangle
+// test mesh and a scan too large for memory (chunked; see docs/pipeline.md).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "pare/core/progress.h"
+#include "pare/core/status.h"
+#include "pare/engine/decimate.h"
+#include "pare/io/mesh_io.h"
+
+namespace pare::partition {
+
+struct DecimateJob {
+  std::string input;
+  std::string output;
+  engine::ParameterSpec spec;
+  io::WriteOptions write;
+  int threads = 0;                  // 0 = all cores
+  std::uint64_t memory_bytes = 0;   // 0 = no limit given
+  std::int64_t chunk_triangles = -1;  // -1 = from memory and threads; 0 = one chunk
+  bool measure = false;             // compare output against input (Hausdorff, normals)
+};
+
+struct Measurement {
+  double hausdorff = 0, mean_distance = 0, rms_distance = 0;  // symmetric, mm
+  double hausdorff_percent_of_diagonal = 0;
+  double normal_deviation_mean_deg = 0, normal_deviation_p95_deg = 0;
+  std::string json;  // the full comparison, as `pare compare --json` prints it
+};
+
+struct JobReport {
+  std::string input, output;
+  std::uint64_t input_triangles = 0, output_triangles = 0;
+  std::uint64_t input_vertices = 0, output_vertices = 0;
+  double ratio = 0;
+  double seconds = 0, seconds_read = 0, seconds_decimate = 0, seconds_write = 0;
+  std::uint64_t peak_rss_bytes = 0;
+  int threads = 1;
+  std::uint64_t chunks = 1;
+  engine::Parameters parameters;
+  double diagonal = 0;
+  engine::Stats stats;
+  io::ReadInfo read_info;
+  bool measured = false;
+  Measurement measurement;
+};
+
+// Runs the job. Progress reports stages "read", "decimate", "write", "measure".
+Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progress = {},
+                               const CancelToken* cancel = nullptr);
+
+std::string report_to_json(const JobReport& r);
+
+// Peak resident set size of this process so far (VmHWM), in bytes.
+std::uint64_t peak_rss_bytes();
+
+}  // namespace pare::partition

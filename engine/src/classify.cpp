@@ -35,25 +35,39 @@ VertexClass classify(const MeshState& m, VertexIndex v, double cos_feature, Fan&
     s.b[i] = b;
   }
 
-  // A neighbour that starts (or ends) two loop edges means an edge shared by
-  // more than two triangles, or two triangles facing opposite ways: not
-  // two-manifold, so COMPLEX.
-  s.next.assign(n, -1);
-  s.has_prev.assign(n, 0);
-  for (std::size_t i = 0; i < n; ++i)
-    for (std::size_t j = i + 1; j < n; ++j)
-      if (s.a[i] == s.a[j] || s.b[i] == s.b[j]) return fan.cls = VertexClass::Complex;
-  for (std::size_t i = 0; i < n; ++i)
+  // Link each loop edge a -> b to the one starting at b. Two-manifold at v
+  // means the links form one chain: no value may start (or end) two loop
+  // edges (an edge shared by more than two triangles, or two triangles
+  // facing opposite ways), and at most one edge may lack a predecessor.
+  s.next.resize(n);
+  s.has_prev.resize(n);
+  int* next = s.next.data();
+  std::uint8_t* has_prev = s.has_prev.data();
+  const VertexIndex* sa = s.a.data();
+  const VertexIndex* sb = s.b.data();
+  for (std::size_t i = 0; i < n; ++i) {
+    next[i] = -1;
+    has_prev[i] = 0;
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const VertexIndex bi = sb[i];
+    int found = -1, matches = 0;
     for (std::size_t j = 0; j < n; ++j)
-      if (s.a[j] == s.b[i]) {
-        s.next[i] = int(j);
-        s.has_prev[j] = 1;
-        break;
+      if (sa[j] == bi) {
+        found = int(j);
+        ++matches;
       }
+    if (matches > 1) return fan.cls = VertexClass::Complex;
+    if (found >= 0) {
+      if (has_prev[found]) return fan.cls = VertexClass::Complex;
+      has_prev[found] = 1;
+      next[i] = found;
+    }
+  }
 
   int start = -1, starts = 0;
   for (std::size_t i = 0; i < n; ++i)
-    if (!s.has_prev[i]) {
+    if (!has_prev[i]) {
       start = int(i);
       ++starts;
     }
@@ -61,51 +75,61 @@ VertexClass classify(const MeshState& m, VertexIndex v, double cos_feature, Fan&
   fan.closed = starts == 0;
   if (fan.closed) start = 0;
 
+  fan.tris.resize(n);
+  fan.loop.resize(n + 1);
+  std::size_t count = 0;
   int k = start;
   do {
-    fan.tris.push_back(ring[std::size_t(k)]);
-    fan.loop.push_back(s.a[std::size_t(k)]);
-    const int nk = s.next[std::size_t(k)];
+    fan.tris[count] = ring[std::size_t(k)];
+    fan.loop[count] = sa[std::size_t(k)];
+    ++count;
+    const int nk = next[std::size_t(k)];
     if (nk < 0) {
-      fan.loop.push_back(s.b[std::size_t(k)]);
+      fan.loop[count] = sb[std::size_t(k)];
       break;
     }
     k = nk;
-  } while (k != start && fan.tris.size() <= n);
-  // note: a closed walk that returns early found one fan of several (a bowtie of closed fans).
-  if (fan.tris.size() != n) return fan.cls = VertexClass::Complex;
+  } while (k != start && count < n);
+  // note: a walk that ends early found one fan of several (a bowtie of closed fans).
+  if (count != n || (fan.closed && k != start)) return fan.cls = VertexClass::Complex;
+  fan.tris.resize(n);
+  fan.loop.resize(fan.closed ? n : n + 1);
 
   // Geometry: area-weighted average plane. A zero-area triangle has no normal,
   // so its feature edges cannot be judged: such a vertex is treated as COMPLEX.
   const Vec3 p = m.pos(v);
+  const std::size_t nl_loop = fan.loop.size();
+  fan.pts.resize(nl_loop);
+  for (std::size_t i = 0; i < nl_loop; ++i) fan.pts[i] = m.pos(fan.loop[i]);
   Vec3 nsum, csum;
   double wsum = 0;
   fan.tri_cross.resize(n);
+  fan.tri_len.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
-    const Vec3 a = m.pos(fan.loop[i]);
-    const Vec3 b = m.pos(fan.loop[(i + 1) % fan.loop.size()]);
+    const Vec3 a = fan.pts[i];
+    const Vec3 b = fan.pts[i + 1 == nl_loop ? 0 : i + 1];
     const Vec3 c = cross(a - p, b - p);
     const double w = length(c);
     if (!(w > 0)) return fan.cls = VertexClass::Complex;
     fan.tri_cross[i] = c;
+    fan.tri_len[i] = w;
     nsum += c;
-    csum += (p + a + b) * (w / 3.0);
+    csum += (p + a + b) * w;
     wsum += w;
   }
   const double nl = length(nsum);
   if (!(nl > 1e-30 * wsum)) return fan.cls = VertexClass::Complex;  // the fan folds onto itself
   fan.normal = nsum * (1.0 / nl);
-  fan.centroid = csum * (1.0 / wsum);
+  fan.centroid = csum * (1.0 / (3.0 * wsum));
 
   if (!fan.closed) return fan.cls = VertexClass::Boundary;  // 3.3: boundary skips the geometric step
 
   // Edge v-loop[i] is shared by fan triangles i-1 and i.
   int features = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    const Vec3& n0 = fan.tri_cross[(i + n - 1) % n];
-    const Vec3& n1 = fan.tri_cross[i];
-    const double c = dot(n0, n1) / (length(n0) * length(n1));
-    if (c < cos_feature) {
+    const std::size_t h = i == 0 ? n - 1 : i - 1;
+    // cos(angle between the normals) < cos_feature, without the division.
+    if (dot(fan.tri_cross[h], fan.tri_cross[i]) < cos_feature * fan.tri_len[h] * fan.tri_len[i]) {
       if (features < 2) fan.feature[features] = int(i);
       ++features;
     }

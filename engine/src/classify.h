@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "pare/engine/decimate.h"
+#include "scratch.h"
 #include "state.h"
 
 namespace pare::engine {
@@ -16,9 +17,11 @@ struct Fan {
   // Walk order around the vertex v, counter-clockwise seen along the normal:
   // tris[k] = (v, loop[k], loop[k+1]) with loop[n] = loop[0] when closed; a
   // boundary fan has one more loop vertex than triangles.
-  std::vector<VertexIndex> loop;
-  std::vector<TriIndex> tris;
-  std::vector<Vec3> tri_cross;  // cross product of each fan triangle (2 x area x normal)
+  Scratch<VertexIndex> loop;
+  Scratch<TriIndex> tris;
+  Scratch<Vec3> pts;       // positions of the loop vertices
+  Scratch<Vec3> tri_cross;  // cross product of each fan triangle (2 x area x normal)
+  Scratch<double> tri_len;  // |tri_cross|
   int feature[2] = {-1, -1};    // loop positions of the two feature edges (INTERIOR_EDGE)
   Vec3 normal;                  // unit, area-weighted: the average plane's normal
   Vec3 centroid;                // area-weighted centroid: a point of the average plane
@@ -26,7 +29,9 @@ struct Fan {
   void clear() {
     loop.clear();
     tris.clear();
+    pts.clear();
     tri_cross.clear();
+    tri_len.clear();
     feature[0] = feature[1] = -1;
     cls = VertexClass::Complex;
     closed = false;
@@ -36,9 +41,9 @@ struct Fan {
 // Scratch buffers for classify(), reused between calls so the hot loop does
 // not allocate.
 struct ClassifyScratch {
-  std::vector<VertexIndex> a, b;
-  std::vector<int> next;
-  std::vector<std::uint8_t> has_prev;
+  Scratch<VertexIndex> a, b;
+  Scratch<int> next;
+  Scratch<std::uint8_t> has_prev;
 };
 
 // Fills `fan` and returns its class. cos_feature = cos(FEATURE EDGE ANGLE).

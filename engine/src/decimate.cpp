@@ -36,7 +36,8 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }
 
 // What one evaluation concluded.
-enum class Verdict : std::uint8_t { Removed, Never, TooFar, Normal, NoSplit, Topology };
+// Candidate: passed every test short of retriangulation (internal to evaluate).
+enum class Verdict : std::uint8_t { Removed, Never, TooFar, Normal, NoSplit, Topology, Candidate };
 
 class Decimator {
  public:
@@ -50,13 +51,16 @@ class Decimator {
 
  private:
   void build();
-  void classify_all();
+  void classify_all(double level);
+  Verdict screen(VertexIndex v, double level, double& d, double& carried);
+  void record(VertexIndex v, Verdict r);
   void sweep(double threshold, std::uint64_t target, const ProgressFn& progress, const CancelToken* cancel,
              double progress_base, double progress_span);
   Verdict evaluate(VertexIndex v, double threshold);
   void apply(VertexIndex v, float cost);
   Output compact();
   double next_candidate_cost() const;
+  void count_kept();
 
   double plane_threshold(double level) const { return target_mode_ ? level : p_.distance_to_plane; }
   double edge_threshold(double level) const { return target_mode_ ? level : p_.distance_to_edge; }
@@ -71,6 +75,7 @@ class Decimator {
   std::vector<float> cost_;   // lower bound of the threshold at which the vertex can go
   std::vector<float> error_;  // accumulated error bound carried by the vertex
   std::vector<float> normal_; // cached unit vertex normals, 3 per vertex
+  std::vector<Verdict> verdict_;  // the last evaluation's verdict
   Stats stats_;
 
   Fan fan_;
@@ -88,6 +93,7 @@ void Decimator::build() {
   m_.live_triangles = m_.tris.size() / 3;
   flags_.assign(nv, kDirty);
   cost_.assign(nv, 0.0f);
+  verdict_.assign(nv, Verdict::TooFar);
   error_.assign(nv, 0.0f);
   normal_.assign(3 * nv, 0.0f);
   std::vector<std::uint32_t> valence;
@@ -104,7 +110,11 @@ void Decimator::build() {
   }
 }
 
-void Decimator::classify_all() {
+// Normals first (the normal test reads the neighbours'), then every vertex is
+// screened at the first threshold. A vertex the screen rejects keeps that
+// verdict until a removal touches it, so the first sweep evaluates only the
+// candidates: the result is the same, and most vertices are classified once.
+void Decimator::classify_all(double level) {
   const std::size_t nv = flags_.size();
   for (std::size_t v = 0; v < nv; ++v) {
     if (flags_[v] & kDead) continue;
@@ -112,18 +122,39 @@ void Decimator::classify_all() {
     normal_[3 * v] = float(n.x);
     normal_[3 * v + 1] = float(n.y);
     normal_[3 * v + 2] = float(n.z);
-    const VertexClass c = classify(m_, VertexIndex(v), cos_feature_, fan_, scratch_);
-    ++stats_.initial_classes[std::size_t(c)];
-    if (c == VertexClass::Complex || c == VertexClass::Corner) {
-      // note: a COMPLEX or CORNER vertex can only change class when a
-      // neighbour's removal edits its ring, which marks it dirty again.
-      cost_[v] = kNever;
-      flags_[v] &= std::uint8_t(~kDirty);
+  }
+  for (std::size_t v = 0; v < nv; ++v) {
+    if (flags_[v] & kDead) continue;
+    if (flags_[v] & kLocked) {
+      ++stats_.initial_classes[std::size_t(classify(m_, VertexIndex(v), cos_feature_, fan_, scratch_))];
+      continue;
     }
+    double d = 0, carried = 0;
+    const Verdict r = screen(VertexIndex(v), level, d, carried);
+    ++stats_.initial_classes[std::size_t(fan_.cls)];
+    if (r == Verdict::Candidate) continue;  // stays dirty: the first sweep retriangulates it
+    record(VertexIndex(v), r);
+    flags_[v] &= std::uint8_t(~kDirty);
   }
 }
 
-Verdict Decimator::evaluate(VertexIndex v, double level) {
+void Decimator::record(VertexIndex v, Verdict r) {
+  verdict_[v] = r;
+  switch (r) {
+    case Verdict::Removed:
+    case Verdict::Candidate: break;
+    case Verdict::TooFar: ++stats_.rejected_distance; break;
+    case Verdict::Never: cost_[v] = kNever; break;
+    case Verdict::Normal: cost_[v] = kNever; ++stats_.rejected_normal; break;
+    case Verdict::NoSplit: cost_[v] = kNever; ++stats_.rejected_triangulation; break;
+    case Verdict::Topology: cost_[v] = kNever; ++stats_.rejected_topology; break;
+  }
+}
+
+// Classification (3.3), the normal test and the distance criterion (3.4):
+// every verdict short of retriangulating. On Candidate, `d` is the distance
+// criterion's value and `carried` the error the vertex already carries.
+Verdict Decimator::screen(VertexIndex v, double level, double& d, double& carried) {
   const VertexClass c = classify(m_, v, cos_feature_, fan_, scratch_);
   if (c == VertexClass::Complex || c == VertexClass::Corner) return Verdict::Never;
 
@@ -140,21 +171,31 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   // 3.4: SIMPLE by distance to the average plane, INTERIOR_EDGE and BOUNDARY
   // by distance to the line through the feature-edge or boundary neighbours.
   const Vec3 p = m_.pos(v);
-  double d, limit;
+  double limit;
   if (c == VertexClass::Simple) {
     d = std::abs(dot(fan_.normal, p - fan_.centroid));
     limit = plane_threshold(level);
   } else {
-    const VertexIndex a = c == VertexClass::Boundary ? fan_.loop.front() : fan_.loop[std::size_t(fan_.feature[0])];
-    const VertexIndex b = c == VertexClass::Boundary ? fan_.loop.back() : fan_.loop[std::size_t(fan_.feature[1])];
-    d = distance_to_line(p, m_.pos(a), m_.pos(b));
+    const std::size_t ia = c == VertexClass::Boundary ? 0 : std::size_t(fan_.feature[0]);
+    const std::size_t ib = c == VertexClass::Boundary ? fan_.loop.size() - 1 : std::size_t(fan_.feature[1]);
+    d = distance_to_line(p, fan_.pts[ia], fan_.pts[ib]);
     limit = edge_threshold(level);
   }
-  const double carried = p_.accumulate_error ? double(error_[v]) : 0.0;
+  carried = p_.accumulate_error ? double(error_[v]) : 0.0;
   if (d + carried > limit) {
     cost_[v] = float(d + carried);
     return Verdict::TooFar;
   }
+  return Verdict::Candidate;
+}
+
+Verdict Decimator::evaluate(VertexIndex v, double level) {
+  double d = 0, carried = 0;
+  const Verdict screened = screen(v, level, d, carried);
+  if (screened != Verdict::Candidate) return screened;
+  const VertexClass c = fan_.cls;
+  const Vec3 p = m_.pos(v);
+  const double limit = c == VertexClass::Simple ? plane_threshold(level) : edge_threshold(level);
 
   const Retri r = retri_.run(m_, fan_, min_ratio_);
   if (r == Retri::Topology) return Verdict::Topology;
@@ -176,6 +217,8 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
 }
 
 void Decimator::apply(VertexIndex v, float cost) {
+  stats_.max_accumulated_error = std::max(stats_.max_accumulated_error, double(cost));
+  ++removed_in_sweep_;
   const auto& nt = retri_.triangles();
   const std::size_t new_count = nt.size() / 3;
   // Unlink the fan from its loop vertices; the fan's slots take the new triangles.
@@ -207,15 +250,18 @@ void Decimator::apply(VertexIndex v, float cost) {
     normal_[3 * std::size_t(u) + 2] = float(n.z);
     if (p_.accumulate_error) error_[u] = std::max(error_[u], cost);
   }
-  // Loop vertices changed rings; their neighbours see changed normals in the
-  // normal test. Both need a fresh verdict.
+  // Loop vertices changed rings: they need a fresh verdict. Their neighbours
+  // only see changed normals, which matter solely to a vertex the normal test
+  // held back; any other verdict (distance, triangulation, class) depends on
+  // the vertex's own fan alone, and a later evaluation redoes the normal test.
+  for (VertexIndex u : fan_.loop) flags_[u] |= kDirty;
+  if (!p_.normal_criterion) return;
   for (VertexIndex u : fan_.loop)
     for (TriIndex t : m_.rings.ring(u)) {
       const VertexIndex* c = m_.corners(t);
-      for (int j = 0; j < 3; ++j) flags_[c[j]] |= kDirty;
+      for (int j = 0; j < 3; ++j)
+        if (verdict_[c[j]] == Verdict::Normal) flags_[c[j]] |= kDirty;
     }
-  stats_.max_accumulated_error = std::max(stats_.max_accumulated_error, double(cost));
-  ++removed_in_sweep_;
 }
 
 void Decimator::sweep(double level, std::uint64_t target, const ProgressFn& progress, const CancelToken* cancel,
@@ -232,15 +278,7 @@ void Decimator::sweep(double level, std::uint64_t target, const ProgressFn& prog
     if (f & (kDead | kLocked)) continue;
     if (!(f & kDirty) && cost_[v] > flevel) continue;
     flags_[v] = std::uint8_t(f & ~kDirty);
-    const Verdict r = evaluate(VertexIndex(v), level);
-    switch (r) {
-      case Verdict::Removed: break;
-      case Verdict::TooFar: ++stats_.rejected_distance; break;
-      case Verdict::Never: cost_[v] = kNever; break;
-      case Verdict::Normal: cost_[v] = kNever; ++stats_.rejected_normal; break;
-      case Verdict::NoSplit: cost_[v] = kNever; ++stats_.rejected_triangulation; break;
-      case Verdict::Topology: cost_[v] = kNever; ++stats_.rejected_topology; break;
-    }
+    record(VertexIndex(v), evaluate(VertexIndex(v), level));
     if (target && m_.live_triangles <= target) return;
   }
 }
@@ -256,6 +294,24 @@ double Decimator::next_candidate_cost() const {
     best = std::min(best, cost_[v]);
   }
   return double(best);
+}
+
+void Decimator::count_kept() {
+  Stats::Kept& k = stats_.kept;
+  for (std::size_t v = 0; v < flags_.size(); ++v) {
+    if (flags_[v] & kDead) continue;
+    if (flags_[v] & kLocked) {
+      ++k.locked;
+      continue;
+    }
+    switch (verdict_[v]) {
+      case Verdict::Never: ++k.classification; break;
+      case Verdict::Normal: ++k.normal; break;
+      case Verdict::NoSplit: ++k.triangulation; break;
+      case Verdict::Topology: ++k.topology; break;
+      default: ++k.distance; break;
+    }
+  }
 }
 
 Output Decimator::compact() {
@@ -282,14 +338,17 @@ Output Decimator::run(const ProgressFn& progress, const CancelToken* cancel) {
   auto t0 = clock::now();
   build();
   stats_.seconds_build = seconds_since(t0);
+  target_mode_ = p_.target_triangles > 0;
+  double diag = in_.reference_diagonal;
+  if (target_mode_ && !(diag > 0)) diag = compute_bounds(in_.positions).diagonal();
+  const double initial = p_.initial_error > 0 ? p_.initial_error : 0.0005 * diag;
   t0 = clock::now();
-  classify_all();
+  classify_all(target_mode_ ? initial : 0.0);
   stats_.seconds_classify = seconds_since(t0);
   peak_bytes_ = m_.tris.capacity() * 4 + m_.rings.bytes() + flags_.size() * (1 + 4 + 4 + 12);
 
   t0 = clock::now();
   const std::uint64_t input_tris = m_.live_triangles;
-  target_mode_ = p_.target_triangles > 0;
   if (!target_mode_) {
     const int iterations = std::max(1, p_.iterations);
     for (int it = 0; it < iterations; ++it) {
@@ -299,9 +358,6 @@ Output Decimator::run(const ProgressFn& progress, const CancelToken* cancel) {
     }
     stats_.final_threshold = p_.distance_to_plane;
   } else {
-    double diag = in_.reference_diagonal;
-    if (!(diag > 0)) diag = compute_bounds(in_.positions).diagonal();
-    const double initial = p_.initial_error > 0 ? p_.initial_error : 0.0005 * diag;
     const double step = p_.error_increment > 0 ? p_.error_increment : 0.0005 * diag;
     const double max_error = p_.max_error > 0 ? p_.max_error : 0.05 * diag;
     const std::uint64_t target = p_.target_triangles;
@@ -328,6 +384,7 @@ Output Decimator::run(const ProgressFn& progress, const CancelToken* cancel) {
   stats_.seconds_decimate = seconds_since(t0);
   peak_bytes_ = std::max(peak_bytes_, m_.tris.capacity() * 4 + m_.rings.bytes() + flags_.size() * (1 + 4 + 4 + 12));
 
+  count_kept();
   t0 = clock::now();
   Output out = compact();
   stats_.seconds_compact = seconds_since(t0);

@@ -20,13 +20,16 @@ struct Preset {
 // note: Marching Cubes surfaces carry 20-40 degree steps between neighbouring
 // triangles everywhere (the voxel staircase), so feature and normal angles
 // below that would lock the whole surface; the finer levels still guard
-// real creases and bumps.
+// real creases and bumps. The aspect ratios are looser than a clean CAD mesh
+// would need: on MRI skin at ratio 25 a third of the vertices still standing
+// at 8:1 had no split left within the ratio, and the default level must reach
+// 8.5:1 on such a surface (measured on the Colin27 scalp, 1.07M triangles).
 constexpr Preset kPresets[5] = {
-    {0.0040, 80.0, 40.0, 75.0, 20},  // 1: coarsest, for previews
-    {0.0020, 70.0, 30.0, 60.0, 15},  // 2
-    {0.0010, 60.0, 25.0, 50.0, 10},  // 3: default
-    {0.0005, 50.0, 20.0, 40.0, 8},   // 4
-    {0.0002, 40.0, 15.0, 30.0, 6},   // 5: finest
+    {0.0040, 80.0, 60.0, 75.0, 20},  // 1: coarsest, for previews
+    {0.0020, 70.0, 50.0, 65.0, 15},  // 2
+    {0.0010, 60.0, 40.0, 60.0, 10},  // 3: default
+    {0.0005, 50.0, 30.0, 45.0, 8},   // 4
+    {0.0002, 40.0, 20.0, 30.0, 6},   // 5: finest
 };
 }  // namespace
 

@@ -8,6 +8,7 @@
 // that already exists, would change the topology and is refused.
 #include "retriangulate.h"
 
+#include <cmath>
 #include <limits>
 
 namespace pare::engine {
@@ -20,14 +21,14 @@ Retri Retriangulator::run(const MeshState& m, const Fan& fan, double min_ratio) 
 
   if (fan.cls == VertexClass::Simple) {
     if (n == 3 && m.triangle_exists(fan.loop[0], fan.loop[1], fan.loop[2])) return Retri::Topology;  // a tetrahedron
-    return fill(m, fan.loop, fan.normal);
+    return fill(m, fan.loop.data(), fan.pts.data(), n, fan.normal);
   }
 
   if (fan.cls == VertexClass::Boundary) {
     // note: the new boundary edge closes the polygon; if it exists already the
     // removal would collapse a hole (3.6).
     if (m.edge_exists(fan.loop.back(), fan.loop.front())) return Retri::Topology;
-    return fill(m, fan.loop, fan.normal);
+    return fill(m, fan.loop.data(), fan.pts.data(), fan.loop.size(), fan.normal);
   }
 
   if (fan.cls == VertexClass::InteriorEdge) {
@@ -39,15 +40,16 @@ Retri Retriangulator::run(const MeshState& m, const Fan& fan, double min_ratio) 
     if (m.edge_exists(a, b)) return Retri::Topology;
     for (int side = 0; side < 2; ++side) {
       half_.clear();
+      half_pts_.clear();
       Vec3 nsum;
       const int from = side == 0 ? f0 : f1;
       const int to = side == 0 ? f1 : f0 + int(n);
-      for (int k = from; k < to; ++k) {
+      for (int k = from; k <= to; ++k) {
         half_.push_back(fan.loop[std::size_t(k) % n]);
-        nsum += fan.tri_cross[std::size_t(k) % n];
+        half_pts_.push_back(fan.pts[std::size_t(k) % n]);
+        if (k < to) nsum += fan.tri_cross[std::size_t(k) % n];
       }
-      half_.push_back(fan.loop[std::size_t(to) % n]);
-      const Retri r = fill(m, half_, normalized(nsum));
+      const Retri r = fill(m, half_.data(), half_pts_.data(), half_.size(), normalized(nsum));
       if (r != Retri::Ok) return r;
     }
     return Retri::Ok;
@@ -55,67 +57,87 @@ Retri Retriangulator::run(const MeshState& m, const Fan& fan, double min_ratio) 
   return Retri::NoSplit;
 }
 
-Retri Retriangulator::fill(const MeshState& m, const std::vector<VertexIndex>& poly, Vec3 normal) {
-  const std::size_t k = poly.size();
-  verts_.assign(poly.begin(), poly.end());
-  pts_.resize(k);
-  for (std::size_t i = 0; i < k; ++i) pts_[i] = m.pos(poly[i]);
+Retri Retriangulator::fill(const MeshState& m, const VertexIndex* verts, const Vec3* pts, std::size_t k,
+                           Vec3 normal) {
   pool_.clear();
-  pool_.reserve((k + 2) * (k + 2));
-  for (std::size_t i = 0; i < k; ++i) pool_.push_back(int(i));
+  for (std::size_t i = 0; i < k; ++i) pool_.push_back({pts[i], verts[i]});
   const Retri r = split(m, 0, k, normal);
   if (r == Retri::NoSplit && topology_hit_) return Retri::Topology;
   return r;
 }
 
+// The polygon is pool_[offset, offset + count); its halves are pushed after it,
+// so every sub-polygon is contiguous and the hot loops read no indirection.
 Retri Retriangulator::split(const MeshState& m, std::size_t offset, std::size_t count, Vec3 normal) {
-  const int* idx = pool_.data() + offset;
   if (count == 3) {
-    const Vec3 a = pts_[std::size_t(idx[0])], b = pts_[std::size_t(idx[1])], c = pts_[std::size_t(idx[2])];
-    const Vec3 cr = cross(b - a, c - a);
+    const Corner* c = pool_.data() + offset;
+    const Vec3 cr = cross(c[1].p - c[0].p, c[2].p - c[0].p);
     // note: strictly positive against the average plane, so no new triangle is
     // degenerate or flipped relative to the surface it replaces.
     if (!(dot(cr, normal) > 0)) return Retri::Fold;
-    for (int j = 0; j < 3; ++j) out_.push_back(verts_[std::size_t(idx[j])]);
+    for (int j = 0; j < 3; ++j) out_.push_back(c[j].v);
     return Retri::Ok;
   }
 
+  // note: the existing-edge test reads the mesh and is the costly part, so it
+  // runs only on the winner; a refused winner is excluded and the search redone.
   double best = -1;
   std::size_t bi = 0, bj = 0;
-  for (std::size_t i = 0; i + 2 < count; ++i) {
-    const Vec3 a = pts_[std::size_t(idx[i])];
-    for (std::size_t j = i + 2; j < count; ++j) {
-      if (i == 0 && j == count - 1) continue;  // neighbours across the wrap
-      const Vec3 dir = pts_[std::size_t(idx[j])] - a;
-      const double len = length(dir);
-      Vec3 sn = cross(dir, normal);
-      const double sl = length(sn);
-      if (!(len > 0) || !(sl > 0)) continue;
-      sn = sn * (1.0 / sl);
-      // Vertices between i and j (loop order) lie on the positive side of the
-      // split plane, the rest on the negative side.
-      double mind = std::numeric_limits<double>::infinity();
-      bool ok = true;
-      for (std::size_t q = 0; q < count && ok; ++q) {
-        if (q == i || q == j) continue;
-        const double d = dot(sn, pts_[std::size_t(idx[q])] - a);
-        const double signed_d = (q > i && q < j) ? d : -d;
-        if (!(signed_d > 0)) ok = false;
-        mind = std::min(mind, signed_d);
+  excluded_.clear();
+  for (;;) {
+    const Corner* c = pool_.data() + offset;
+    best = -1;
+    for (std::size_t i = 0; i + 2 < count; ++i) {
+      const Vec3 a = c[i].p;
+      for (std::size_t j = i + 2; j < count; ++j) {
+        if (i == 0 && j == count - 1) continue;  // neighbours across the wrap
+        const Vec3 dir = c[j].p - a;
+        const double len2 = dot(dir, dir);
+        const Vec3 sn = cross(dir, normal);
+        const double sl2 = dot(sn, sn);
+        if (!(len2 > 0) || !(sl2 > 0)) continue;
+        // Vertices strictly between i and j (loop order) lie on the positive
+        // side of the split plane, the rest on the negative side. Distances
+        // stay scaled by |sn| until the ratio is formed.
+        // note: one vertex closer than the best ratio so far (or the aspect
+        // limit) already rules the split out, so most candidates stop after a
+        // vertex or two; the margin keeps the pruning strictly conservative,
+        // and the ratio of a survivor is computed exactly as without it.
+        const double scale = std::sqrt(sl2 * len2);
+        const double prune = std::max(best, min_ratio_) * scale * (1.0 - 1e-9);
+        double mind = std::numeric_limits<double>::infinity();
+        std::size_t q = i + 1;
+        for (; q < j; ++q) {
+          const double d = dot(sn, c[q].p - a);
+          if (!(d > 0) || d < prune) break;
+          mind = std::min(mind, d);
+        }
+        if (q < j) continue;
+        // The other side, walking on from j so the likeliest nearest come first.
+        bool ok = true;
+        for (std::size_t r = 1; r + (j - i) < count; ++r) {
+          const std::size_t at = j + r < count ? j + r : j + r - count;
+          const double d = -dot(sn, c[at].p - a);
+          if (!(d > 0) || d < prune) {
+            ok = false;
+            break;
+          }
+          mind = std::min(mind, d);
+        }
+        if (!ok) continue;
+        const double ratio = mind / scale;
+        if (ratio < min_ratio_ || ratio <= best) continue;
+        if (is_excluded(i, j)) continue;
+        best = ratio;
+        bi = i;
+        bj = j;
       }
-      if (!ok) continue;
-      const double ratio = mind / len;
-      if (ratio < min_ratio_ || ratio <= best) continue;
-      if (m.edge_exists(verts_[std::size_t(idx[i])], verts_[std::size_t(idx[j])])) {
-        topology_hit_ = true;
-        continue;
-      }
-      best = ratio;
-      bi = i;
-      bj = j;
     }
+    if (best < 0) return Retri::NoSplit;
+    if (!m.edge_exists(c[bi].v, c[bj].v)) break;
+    topology_hit_ = true;
+    excluded_.push_back({bi, bj});
   }
-  if (best < 0) return Retri::NoSplit;
 
   // Stack both halves after the current polygon, then fill each.
   const std::size_t left = pool_.size();

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "classify.h"
@@ -24,16 +25,26 @@ class Retriangulator {
   const std::vector<VertexIndex>& triangles() const { return out_; }
 
  private:
-  Retri fill(const MeshState& m, const std::vector<VertexIndex>& poly, Vec3 normal);
+  struct Corner {
+    Vec3 p;
+    VertexIndex v;
+  };
+  Retri fill(const MeshState& m, const VertexIndex* verts, const Vec3* pts, std::size_t k, Vec3 normal);
   Retri split(const MeshState& m, std::size_t offset, std::size_t count, Vec3 normal);
 
   double min_ratio_ = 0;
   std::vector<VertexIndex> out_;
-  std::vector<VertexIndex> verts_;  // the polygon being filled
-  std::vector<Vec3> pts_;           // its positions
-  std::vector<int> pool_;           // sub-polygons as positions into verts_, stacked
-  std::vector<VertexIndex> half_;
+  Scratch<Corner> pool_;  // sub-polygons, stacked
+  Scratch<VertexIndex> half_;
+  Scratch<Vec3> half_pts_;
   bool topology_hit_ = false;
+  // Splits of the current polygon refused because their line is already an edge.
+  std::vector<std::pair<std::size_t, std::size_t>> excluded_;
+  bool is_excluded(std::size_t i, std::size_t j) const {
+    for (const auto& e : excluded_)
+      if (e.first == i && e.second == j) return true;
+    return false;
+  }
 };
 
 }  // namespace pare::engine

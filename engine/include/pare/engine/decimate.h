@@ -86,6 +86,16 @@ struct Stats {
   std::uint64_t rejected_distance = 0;      // kept by distance to plane/edge
   std::uint64_t rejected_triangulation = 0; // no split met the aspect ratio, or it would fold
   std::uint64_t rejected_topology = 0;      // would create an existing edge or triangle
+  // Why the surviving vertices survived, by their last verdict: what to relax
+  // when a target is not met.
+  struct Kept {
+    std::uint64_t locked = 0;         // the caller's lock (or a ring too large to edit)
+    std::uint64_t classification = 0; // COMPLEX or CORNER
+    std::uint64_t normal = 0;
+    std::uint64_t distance = 0;
+    std::uint64_t triangulation = 0;
+    std::uint64_t topology = 0;
+  } kept;
   std::vector<SweepStats> sweeps;
   double seconds_build = 0, seconds_classify = 0, seconds_decimate = 0, seconds_compact = 0;
   bool target_met = true;                   // false when max_error stopped target mode first

@@ -1,4 +1,5 @@
 #include "commands.h"
+#include "compare_command.h"
 
 #include <CLI/CLI.hpp>
 #include <cmath>
@@ -18,20 +19,26 @@ namespace {
 constexpr int kExitFailure = 1;
 constexpr int kExitUsage = 2;
 
-const char* kQualityTable =
-    "Quality levels (--quality; distances are fractions of the bounding-box diagonal):\n"
-    "  level  distance  feature angle  aspect ratio  normal variation  iterations\n"
-    "  1      0.0040    80 deg         40            75 deg            20\n"
-    "  2      0.0020    70 deg         30            60 deg            15\n"
-    "  3      0.0010    60 deg         25            50 deg            10   (default)\n"
-    "  4      0.0005    50 deg         20            40 deg             8\n"
-    "  5      0.0002    40 deg         15            30 deg             6\n"
-    "Explicit options override the level. With --ratio or --target-triangles the\n"
-    "distance thresholds rise from --initial-error by --error-increment up to\n"
-    "--max-error until the target is met; the report says whether it was.\n"
-    "Vertex decimation never creates or moves a vertex, so per-vertex attributes\n"
-    "(PLY colours and properties, OBJ texture coordinates and normals) pass through\n"
-    "to the output exactly.\n";
+// The table is printed from the presets themselves, so help cannot drift from the code.
+std::string quality_table() {
+  std::string t =
+      "Quality levels (--quality; distances are fractions of the bounding-box diagonal):\n"
+      "  level  distance  feature angle  aspect ratio  normal variation  iterations\n";
+  for (int level = 1; level <= 5; ++level) {
+    const engine::Parameters p = engine::quality_preset(level, 1.0);
+    t += fmt::format("  {}      {:.4f}    {:<3g}deg         {:<14g}{:<3g}deg            {:<2}{}\n", level,
+                     p.distance_to_plane, p.feature_angle, p.aspect_ratio, p.normal_variation, p.iterations,
+                     level == 3 ? "   (default)" : "");
+  }
+  t +=
+      "Explicit options override the level. With --ratio or --target-triangles the\n"
+      "distance thresholds rise from --initial-error by --error-increment up to\n"
+      "--max-error until the target is met; the report says whether it was.\n"
+      "Vertex decimation never creates or moves a vertex, so per-vertex attributes\n"
+      "(PLY colours and properties, OBJ texture coordinates and normals) pass through\n"
+      "to the output exactly.\n";
+  return t;
+}
 
 bool parse_size(const std::string& s, std::uint64_t& out) {
   if (s.empty()) return false;
@@ -108,7 +115,7 @@ void add_decimate_options(CLI::App* app, DecimateArgs& a) {
   app->add_flag("--ascii", a.ascii, "Write ASCII PLY/STL instead of binary");
   app->add_flag("--big-endian", a.big_endian, "Write binary big-endian PLY");
   app->add_flag("-q,--quiet", a.quiet, "No progress, only errors");
-  app->footer(kQualityTable);
+  app->footer(quality_table());
 }
 
 int run_decimate(DecimateArgs& a) {
@@ -218,6 +225,7 @@ int run(int argc, char** argv) {
   CLI::App* info = app.add_subcommand("info", "Counts, bounds and topology of a mesh file");
   info->add_option("file", info_path, "Mesh file")->required();
   info->add_flag("--json", info_json, "Print JSON");
+  const CompareCommand compare(app);
 
   try {
     app.parse(argc, argv);
@@ -227,6 +235,7 @@ int run(int argc, char** argv) {
   }
   if (decimate->parsed()) return run_decimate(dec);
   if (info->parsed()) return run_info(info_path, info_json);
+  if (compare.parsed()) return compare.run();
   return kExitUsage;
 }
 

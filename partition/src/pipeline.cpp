@@ -111,6 +111,10 @@ std::string report_to_json(const JobReport& r) {
                    {"distance", r.stats.rejected_distance},
                    {"triangulation", r.stats.rejected_triangulation},
                    {"topology", r.stats.rejected_topology}};
+  const auto& k = r.stats.kept;
+  j["kept_by"] = {{"locked", k.locked},         {"classification", k.classification},
+                  {"normal", k.normal},         {"distance", k.distance},
+                  {"triangulation", k.triangulation}, {"topology", k.topology}};
   ordered_json sweeps = ordered_json::array();
   for (const auto& s : r.stats.sweeps)
     sweeps.push_back({{"threshold_mm", s.threshold}, {"removed", s.removed}, {"triangles_after", s.triangles_after}});

@@ -54,6 +54,9 @@ class Decimator {
   void classify_all(double level);
   Verdict screen(VertexIndex v, double level, double& d, double& carried);
   void record(VertexIndex v, Verdict r);
+  void add_plane(const VertexIndex* corners, double sign);
+  void refresh_normal(VertexIndex v);
+  bool plane_too_far(VertexIndex v, double level);
   void sweep(double threshold, std::uint64_t target, const ProgressFn& progress, const CancelToken* cancel,
              double progress_base, double progress_span);
   Verdict evaluate(VertexIndex v, double threshold);
@@ -75,6 +78,15 @@ class Decimator {
   std::vector<float> cost_;   // lower bound of the threshold at which the vertex can go
   std::vector<float> error_;  // accumulated error bound carried by the vertex
   std::vector<float> normal_; // cached unit vertex normals, 3 per vertex
+  // Per vertex, the sums that define its average plane (3.4) over its current
+  // triangles: sum of cross products (2 x area x normal), sum of corner sums
+  // weighted by |cross|, and sum of |cross|. Kept up to date by apply().
+  struct PlaneSums {
+    Vec3 n, c;
+    double w = 0;
+  };
+  std::vector<PlaneSums> plane_;
+  std::vector<VertexClass> class_;  // the class found by the last evaluation
   std::vector<Verdict> verdict_;  // the last evaluation's verdict
   Stats stats_;
 
@@ -96,6 +108,9 @@ void Decimator::build() {
   verdict_.assign(nv, Verdict::TooFar);
   error_.assign(nv, 0.0f);
   normal_.assign(3 * nv, 0.0f);
+  plane_.assign(nv, PlaneSums{});
+  class_.assign(nv, VertexClass::Complex);
+  for (std::size_t t = 0; t < m_.tris.size(); t += 3) add_plane(m_.tris.data() + t, 1.0);
   std::vector<std::uint32_t> valence;
   if (m_.rings.overfull()) {
     valence.assign(nv, 0);
@@ -116,13 +131,8 @@ void Decimator::build() {
 // candidates: the result is the same, and most vertices are classified once.
 void Decimator::classify_all(double level) {
   const std::size_t nv = flags_.size();
-  for (std::size_t v = 0; v < nv; ++v) {
-    if (flags_[v] & kDead) continue;
-    const Vec3 n = m_.vertex_normal(VertexIndex(v));
-    normal_[3 * v] = float(n.x);
-    normal_[3 * v + 1] = float(n.y);
-    normal_[3 * v + 2] = float(n.z);
-  }
+  for (std::size_t v = 0; v < nv; ++v)
+    if (!(flags_[v] & kDead)) refresh_normal(VertexIndex(v));
   for (std::size_t v = 0; v < nv; ++v) {
     if (flags_[v] & kDead) continue;
     if (flags_[v] & kLocked) {
@@ -136,6 +146,45 @@ void Decimator::classify_all(double level) {
     record(VertexIndex(v), r);
     flags_[v] &= std::uint8_t(~kDirty);
   }
+}
+
+void Decimator::add_plane(const VertexIndex* k, double sign) {
+  const Vec3 a = m_.pos(k[0]), b = m_.pos(k[1]), c = m_.pos(k[2]);
+  const Vec3 cr = cross(b - a, c - a);
+  const double w = length(cr);
+  const Vec3 n = cr * sign, cw = (a + b + c) * (w * sign);
+  for (int j = 0; j < 3; ++j) {
+    PlaneSums& s = plane_[k[j]];
+    s.n += n;
+    s.c += cw;
+    s.w += w * sign;
+  }
+}
+
+void Decimator::refresh_normal(VertexIndex v) {
+  const Vec3 n = normalized(plane_[v].n);
+  normal_[3 * std::size_t(v)] = float(n.x);
+  normal_[3 * std::size_t(v) + 1] = float(n.y);
+  normal_[3 * std::size_t(v) + 2] = float(n.z);
+}
+
+// note: the distance test of a vertex that was SIMPLE, from its running plane
+// sums and without walking its fan. Most re-evaluations after a neighbour's
+// removal end here, at a fraction of a classification's cost. Passing it
+// proves nothing (the full evaluation follows); failing it keeps the vertex
+// with its cost, exactly as the full evaluation would unless the removal made
+// it an INTERIOR_EDGE, COMPLEX or CORNER vertex, and then it is only seen
+// again later, when the threshold reaches that cost.
+bool Decimator::plane_too_far(VertexIndex v, double level) {
+  const PlaneSums& s = plane_[v];
+  const double nl = length(s.n);
+  if (!(nl > 0) || !(s.w > 0)) return false;
+  const Vec3 centroid = s.c * (1.0 / (3.0 * s.w));
+  const double d = std::abs(dot(s.n, m_.pos(v) - centroid)) / nl;
+  const double carried = p_.accumulate_error ? double(error_[v]) : 0.0;
+  if (d + carried <= plane_threshold(level)) return false;
+  cost_[v] = float(d + carried);
+  return true;
 }
 
 void Decimator::record(VertexIndex v, Verdict r) {
@@ -156,6 +205,7 @@ void Decimator::record(VertexIndex v, Verdict r) {
 // criterion's value and `carried` the error the vertex already carries.
 Verdict Decimator::screen(VertexIndex v, double level, double& d, double& carried) {
   const VertexClass c = classify(m_, v, cos_feature_, fan_, scratch_);
+  class_[v] = c;
   if (c == VertexClass::Complex || c == VertexClass::Corner) return Verdict::Never;
 
   // Keeve's normal criterion: keep the vertex if its normal and any
@@ -224,6 +274,7 @@ void Decimator::apply(VertexIndex v, float cost) {
   // Unlink the fan from its loop vertices; the fan's slots take the new triangles.
   for (std::size_t k = 0; k < fan_.tris.size(); ++k) {
     const VertexIndex* c = m_.corners(fan_.tris[k]);
+    add_plane(c, -1.0);
     for (int j = 0; j < 3; ++j)
       if (c[j] != v) m_.rings.remove(c[j], fan_.tris[k]);
   }
@@ -235,6 +286,7 @@ void Decimator::apply(VertexIndex v, float cost) {
         c[j] = nt[3 * k + std::size_t(j)];
         m_.rings.add(c[j], slot);
       }
+      add_plane(c, 1.0);
     } else {
       c[0] = c[1] = c[2] = kDeadTriangle;
     }
@@ -244,10 +296,7 @@ void Decimator::apply(VertexIndex v, float cost) {
   flags_[v] = kDead;
 
   for (VertexIndex u : fan_.loop) {
-    const Vec3 n = m_.vertex_normal(u);
-    normal_[3 * std::size_t(u)] = float(n.x);
-    normal_[3 * std::size_t(u) + 1] = float(n.y);
-    normal_[3 * std::size_t(u) + 2] = float(n.z);
+    refresh_normal(u);
     if (p_.accumulate_error) error_[u] = std::max(error_[u], cost);
   }
   // Loop vertices changed rings: they need a fresh verdict. Their neighbours
@@ -278,6 +327,10 @@ void Decimator::sweep(double level, std::uint64_t target, const ProgressFn& prog
     if (f & (kDead | kLocked)) continue;
     if (!(f & kDirty) && cost_[v] > flevel) continue;
     flags_[v] = std::uint8_t(f & ~kDirty);
+    if (class_[v] == VertexClass::Simple && plane_too_far(VertexIndex(v), level)) {
+      record(VertexIndex(v), Verdict::TooFar);
+      continue;
+    }
     record(VertexIndex(v), evaluate(VertexIndex(v), level));
     if (target && m_.live_triangles <= target) return;
   }
@@ -345,7 +398,7 @@ Output Decimator::run(const ProgressFn& progress, const CancelToken* cancel) {
   t0 = clock::now();
   classify_all(target_mode_ ? initial : 0.0);
   stats_.seconds_classify = seconds_since(t0);
-  peak_bytes_ = m_.tris.capacity() * 4 + m_.rings.bytes() + flags_.size() * (1 + 4 + 4 + 12);
+  peak_bytes_ = m_.tris.capacity() * 4 + m_.rings.bytes() + flags_.size() * (1 + 4 + 4 + 12 + 1 + 1 + sizeof(PlaneSums));
 
   t0 = clock::now();
   const std::uint64_t input_tris = m_.live_triangles;
@@ -382,7 +435,7 @@ Output Decimator::run(const ProgressFn& progress, const CancelToken* cancel) {
     }
   }
   stats_.seconds_decimate = seconds_since(t0);
-  peak_bytes_ = std::max(peak_bytes_, m_.tris.capacity() * 4 + m_.rings.bytes() + flags_.size() * (1 + 4 + 4 + 12));
+  peak_bytes_ = std::max(peak_bytes_, m_.tris.capacity() * 4 + m_.rings.bytes() + flags_.size() * (1 + 4 + 4 + 12 + 1 + 1 + sizeof(PlaneSums)));
 
   count_kept();
   t0 = clock::now();

@@ -101,31 +101,31 @@ Retri Retriangulator::split(const MeshState& m, std::size_t offset, std::size_t 
         // stay scaled by |sn| until the ratio is formed.
         // note: one vertex closer than the best ratio so far (or the aspect
         // limit) already rules the split out, so most candidates stop after a
-        // vertex or two; the margin keeps the pruning strictly conservative,
-        // and the ratio of a survivor is computed exactly as without it.
-        const double scale = std::sqrt(sl2 * len2);
-        const double prune = std::max(best, min_ratio_) * scale * (1.0 - 1e-9);
+        // vertex or two. The test is on squares, to spare a square root per
+        // candidate; its margin keeps it strictly conservative, and the ratio
+        // of a survivor is computed exactly as without it.
+        const double r = std::max(best, min_ratio_);
+        const double prune2 = r * r * (sl2 * len2) * (1.0 - 1e-9);
         double mind = std::numeric_limits<double>::infinity();
         std::size_t q = i + 1;
         for (; q < j; ++q) {
           const double d = dot(sn, c[q].p - a);
-          if (!(d > 0) || d < prune) break;
+          if (!(d > 0) || d * d < prune2) break;
           mind = std::min(mind, d);
         }
         if (q < j) continue;
         // The other side, walking on from j so the likeliest nearest come first.
         bool ok = true;
-        for (std::size_t r = 1; r + (j - i) < count; ++r) {
-          const std::size_t at = j + r < count ? j + r : j + r - count;
-          const double d = -dot(sn, c[at].p - a);
-          if (!(d > 0) || d < prune) {
+        for (std::size_t k = j + 1; k < count + i; ++k) {
+          const double d = -dot(sn, c[k < count ? k : k - count].p - a);
+          if (!(d > 0) || d * d < prune2) {
             ok = false;
             break;
           }
           mind = std::min(mind, d);
         }
         if (!ok) continue;
-        const double ratio = mind / scale;
+        const double ratio = mind / std::sqrt(sl2 * len2);
         if (ratio < min_ratio_ || ratio <= best) continue;
         if (is_excluded(i, j)) continue;
         best = ratio;

@@ -1,4 +1,5 @@
 add_library(pare_partition STATIC
+  src/chunks.cpp
   src/pipeline.cpp)
 target_link_libraries(pare_partition PRIVATE nlohmann_json::nlohmann_json)
 target_include_directories(pare_partition PUBLIC include PRIVATE src)

@@ -106,7 +106,8 @@ void Decimator::build() {
   flags_.assign(nv, kDirty);
   cost_.assign(nv, 0.0f);
   verdict_.assign(nv, Verdict::TooFar);
-  error_.assign(nv, 0.0f);
+  if (in_.carried_error.size() == nv) error_.assign(in_.carried_error.begin(), in_.carried_error.end());
+  else error_.assign(nv, 0.0f);
   normal_.assign(3 * nv, 0.0f);
   plane_.assign(nv, PlaneSums{});
   class_.assign(nv, VertexClass::Complex);
@@ -378,6 +379,7 @@ Output Decimator::compact() {
   for (std::size_t v = 0; v < nv; ++v)
     if (out.vertex_map[v] != kInvalidVertex)
       for (int k = 0; k < 3; ++k) out.positions[3 * std::size_t(out.vertex_map[v]) + k] = in_.positions[3 * v + k];
+  out.error = std::move(error_);
   out.triangles.reserve(3 * m_.live_triangles);
   for (std::size_t t = 0; t < m_.tris.size(); t += 3) {
     if (m_.tris[t] == kDeadTriangle) continue;

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "chunks.h"
 #include "pare/metrics/topology.h"
 
 namespace pare::partition {
@@ -14,6 +15,44 @@ namespace {
 
 double since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Chunk size: an explicit --chunk-triangles wins (0: one chunk). Otherwise a
+// small mesh is one chunk, a large one is cut so each thread has a few chunks
+// to balance, and a memory budget caps the chunk so the chunks in flight
+// (one per thread) fit in it at the engine's ~100 bytes per triangle.
+std::uint64_t chunk_size(const DecimateJob& job, std::uint64_t triangles, int threads) {
+  if (job.chunk_triangles >= 0) return std::uint64_t(job.chunk_triangles);
+  constexpr std::uint64_t kOneChunkBelow = 1'000'000;
+  std::uint64_t size = 0;
+  if (triangles >= kOneChunkBelow)
+    size = std::clamp<std::uint64_t>(triangles / std::uint64_t(4 * threads), 250'000, 2'000'000);
+  if (job.memory_bytes > 0) {
+    const std::uint64_t cap = std::max<std::uint64_t>(50'000, job.memory_bytes / 4 / std::uint64_t(threads) / 100);
+    if (size == 0 || size > cap) size = triangles > cap ? cap : 0;
+  }
+  return size;
+}
+
+PassReport pass_report(const ChunkPassStats& s) {
+  PassReport p;
+  p.chunks = s.chunks;
+  p.locked_vertices = s.locked_vertices;
+  p.triangles_in = s.triangles_in;
+  p.triangles_out = s.triangles_out;
+  p.final_threshold = s.max_final_threshold;
+  return p;
+}
+
+void add_engine_stats(engine::Stats& into, const engine::Stats& s) {
+  into.rejected_normal += s.rejected_normal;
+  into.rejected_distance += s.rejected_distance;
+  into.rejected_triangulation += s.rejected_triangulation;
+  into.rejected_topology += s.rejected_topology;
+  into.kept = s.kept;  // the last pass decides why the survivors survived
+  into.final_threshold = std::max(into.final_threshold, s.final_threshold);
+  into.max_accumulated_error = std::max(into.max_accumulated_error, s.max_accumulated_error);
+  into.peak_engine_bytes = std::max(into.peak_engine_bytes, s.peak_engine_bytes);
 }
 
 }  // namespace
@@ -47,15 +86,58 @@ Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progres
   r.parameters = engine::resolve(job.spec, r.diagonal, r.input_triangles);
 
   t0 = std::chrono::steady_clock::now();
-  engine::Input in{mesh.positions, mesh.triangles, {}, r.diagonal};
-  engine::Output out = engine::decimate(in, r.parameters, progress, cancel);
-  if (cancel && cancel->cancelled()) return Status(ErrorCode::Cancelled, "cancelled");
-  r.stats = out.stats;
-  r.seconds_decimate = since(t0);
-
+  const std::uint64_t chunk_tris = chunk_size(job, r.input_triangles, r.threads);
   Mesh original;
   if (job.measure) original = mesh;  // the comparison needs the input surface
-  engine::apply_output(mesh, std::move(out));
+  std::vector<float> error;
+  // Pass 1: chunks with their shared vertices locked. In target mode each
+  // chunk removes its share of the surplus in proportion to the vertices it
+  // may remove, leaving the seams' share to the second pass.
+  ChunkPlan plan = plan_chunks(mesh, chunk_tris, false);
+  r.chunks = plan.chunk_count;
+  ChunkPass pass;
+  pass.threads = r.threads;
+  std::vector<std::uint8_t> seams;
+  const std::uint64_t target = r.parameters.target_triangles;
+  if (target > 0 && plan.chunk_count > 1 && r.input_triangles > target) {
+    const std::vector<std::uint8_t> shared = shared_vertices(mesh, plan);
+    std::uint64_t locked = 0;
+    for (std::uint8_t l : shared) locked += l;
+    const std::uint64_t excess = r.input_triangles - target;
+    const double free_share = 1.0 - double(locked) / double(std::max<std::size_t>(1, mesh.vertex_count()));
+    pass.target_triangles = r.input_triangles - std::uint64_t(double(excess) * free_share);
+    pass.weight.assign(mesh.vertex_count(), 1);
+  } else {
+    pass.target_triangles = target;
+  }
+  const ProgressFn pass1 = progress ? ProgressFn([&](std::string_view, double f) {
+    progress("decimate", plan.chunk_count > 1 ? 0.8 * f : f);
+  }) : ProgressFn{};
+  ChunkPassStats first = decimate_chunks(mesh, error, plan, r.parameters, r.diagonal, pass, pass1, cancel, &seams);
+  if (cancel && cancel->cancelled()) return Status(ErrorCode::Cancelled, "cancelled");
+  r.stats = first.engine;
+  r.passes.push_back(pass_report(first));
+
+  // Pass 2: chunks cut elsewhere, so the first pass's seams lie inside them
+  // and go down to the density around them (docs/pipeline.md).
+  if (plan.chunk_count > 1) {
+    const ChunkPlan plan2 = plan_chunks(mesh, chunk_tris, true);
+    ChunkPass seam_pass;
+    seam_pass.threads = r.threads;
+    seam_pass.target_triangles = target;
+    seam_pass.weight = seams;
+    const ProgressFn pass2 = progress ? ProgressFn([&](std::string_view, double f) {
+      progress("decimate", 0.8 + 0.2 * f);
+    }) : ProgressFn{};
+    ChunkPassStats second =
+        decimate_chunks(mesh, error, plan2, r.parameters, r.diagonal, seam_pass, pass2, cancel);
+    if (cancel && cancel->cancelled()) return Status(ErrorCode::Cancelled, "cancelled");
+    add_engine_stats(r.stats, second.engine);
+    r.stats.target_met = target == 0 || mesh.triangle_count() <= target;
+    r.passes.push_back(pass_report(second));
+  }
+  r.seconds_decimate = since(t0);
+
   r.output_triangles = mesh.triangle_count();
   r.output_vertices = mesh.vertex_count();
   r.ratio = r.output_triangles ? double(r.input_triangles) / double(r.output_triangles) : 0.0;
@@ -115,6 +197,14 @@ std::string report_to_json(const JobReport& r) {
   j["kept_by"] = {{"locked", k.locked},         {"classification", k.classification},
                   {"normal", k.normal},         {"distance", k.distance},
                   {"triangulation", k.triangulation}, {"topology", k.topology}};
+  ordered_json passes = ordered_json::array();
+  for (const PassReport& p : r.passes)
+    passes.push_back({{"chunks", p.chunks},
+                      {"locked_vertices", p.locked_vertices},
+                      {"triangles_in", p.triangles_in},
+                      {"triangles_out", p.triangles_out},
+                      {"final_threshold_mm", p.final_threshold}});
+  j["passes"] = passes;
   ordered_json sweeps = ordered_json::array();
   for (const auto& s : r.stats.sweeps)
     sweeps.push_back({{"threshold_mm", s.threshold}, {"removed", s.removed}, {"triangles_after", s.triangles_after}});

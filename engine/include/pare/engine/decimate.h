@@ -110,6 +110,9 @@ struct Output {
   // For each input vertex, its index in the output or kInvalidVertex if removed
   // (unreferenced input vertices are dropped too). Used to carry attributes.
   std::vector<VertexIndex> vertex_map;
+  // Per input vertex: the error bound it carries at the end (mm), including
+  // Input::carried_error. A later pass over the output passes it back in.
+  std::vector<float> error;
   Stats stats;
 };
 
@@ -122,6 +125,10 @@ struct Input {
   // Optional: the diagonal the derived target-mode errors scale with. Chunks of
   // one mesh pass the whole mesh's diagonal so one tolerance holds everywhere.
   double reference_diagonal = 0;
+  // Optional, one per vertex (mm): error already carried from an earlier pass
+  // (a chunk seam pass), so the thresholds keep bounding the distance to the
+  // original surface.
+  std::span<const float> carried_error;
 };
 
 // Decimates. Triangles are returned in a deterministic order: new triangles

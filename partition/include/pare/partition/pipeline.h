@@ -32,6 +32,16 @@ struct Measurement {
   std::string json;  // the full comparison, as `pare compare --json` prints it
 };
 
+// One pass over the chunks: the first with its chunks' shared vertices
+// locked, the second (when there was more than one chunk) over chunks cut
+// elsewhere to take the first pass's seams down.
+struct PassReport {
+  std::uint32_t chunks = 0;
+  std::uint64_t locked_vertices = 0;
+  std::uint64_t triangles_in = 0, triangles_out = 0;
+  double final_threshold = 0;  // mm, the highest any chunk reached
+};
+
 struct JobReport {
   std::string input, output;
   std::uint64_t input_triangles = 0, output_triangles = 0;
@@ -40,7 +50,8 @@ struct JobReport {
   double seconds = 0, seconds_read = 0, seconds_decimate = 0, seconds_write = 0;
   std::uint64_t peak_rss_bytes = 0;
   int threads = 1;
-  std::uint64_t chunks = 1;
+  std::uint64_t chunks = 1;  // chunks of the first pass
+  std::vector<PassReport> passes;
   engine::Parameters parameters;
   double diagonal = 0;
   engine::Stats stats;

@@ -1,0 +1,297 @@
+#include "chunks.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <mutex>
+
+namespace pare::partition {
+namespace {
+
+struct Node {
+  std::size_t begin, end;
+  int depth;
+};
+
+}  // namespace
+
+ChunkPlan plan_chunks(const Mesh& mesh, std::uint64_t max_triangles, bool shifted) {
+  const std::size_t nt = mesh.triangle_count();
+  ChunkPlan plan;
+  plan.triangle_chunk.assign(nt, 0);
+  if (max_triangles == 0 || nt <= max_triangles) {
+    plan.chunk_count = nt ? 1 : 0;
+    return plan;
+  }
+  std::vector<std::array<float, 3>> centroid(nt);
+  for (std::size_t t = 0; t < nt; ++t)
+    for (int k = 0; k < 3; ++k) {
+      float s = 0;
+      for (int j = 0; j < 3; ++j) s += mesh.positions[3 * std::size_t(mesh.triangles[3 * t + j]) + k];
+      centroid[t][k] = s / 3.0f;
+    }
+  std::vector<std::uint32_t> order(nt);
+  for (std::size_t t = 0; t < nt; ++t) order[t] = std::uint32_t(t);
+
+  // Depth first, left before right, so chunk ids follow a fixed order.
+  std::vector<Node> stack{{0, nt, 0}};
+  while (!stack.empty()) {
+    const Node n = stack.back();
+    stack.pop_back();
+    const std::size_t count = n.end - n.begin;
+    if (count <= max_triangles) {
+      for (std::size_t i = n.begin; i < n.end; ++i) plan.triangle_chunk[order[i]] = plan.chunk_count;
+      ++plan.chunk_count;
+      continue;
+    }
+    std::array<float, 3> lo = centroid[order[n.begin]], hi = lo;
+    for (std::size_t i = n.begin; i < n.end; ++i)
+      for (int k = 0; k < 3; ++k) {
+        lo[k] = std::min(lo[k], centroid[order[i]][k]);
+        hi[k] = std::max(hi[k], centroid[order[i]][k]);
+      }
+    int axis = 0;
+    for (int k = 1; k < 3; ++k)
+      if (hi[k] - lo[k] > hi[axis] - lo[axis]) axis = k;
+    // note: the shifted plan cuts its root at the quartile, so its cuts, and
+    // the cuts below them, land away from the first plan's median cuts.
+    const std::size_t at = n.begin + (shifted && n.depth == 0 ? count / 4 : count / 2);
+    std::nth_element(order.begin() + std::ptrdiff_t(n.begin), order.begin() + std::ptrdiff_t(at),
+                     order.begin() + std::ptrdiff_t(n.end), [&](std::uint32_t a, std::uint32_t b) {
+                       const float ca = centroid[a][std::size_t(axis)], cb = centroid[b][std::size_t(axis)];
+                       return ca < cb || (ca == cb && a < b);
+                     });
+    stack.push_back({at, n.end, n.depth + 1});
+    stack.push_back({n.begin, at, n.depth + 1});
+  }
+  return plan;
+}
+
+std::vector<std::uint8_t> shared_vertices(const Mesh& mesh, const ChunkPlan& plan) {
+  const std::size_t nv = mesh.vertex_count();
+  constexpr ChunkId kNone = 0xFFFFFFFFu;
+  std::vector<ChunkId> owner(nv, kNone);
+  std::vector<std::uint8_t> shared(nv, 0);
+  for (std::size_t t = 0; t < mesh.triangle_count(); ++t) {
+    const ChunkId c = plan.triangle_chunk[t];
+    for (int j = 0; j < 3; ++j) {
+      const VertexIndex v = mesh.triangles[3 * t + j];
+      if (owner[v] == kNone) owner[v] = c;
+      else if (owner[v] != c) shared[v] = 1;
+    }
+  }
+  return shared;
+}
+
+namespace {
+
+struct ChunkResult {
+  std::vector<VertexIndex> kept;       // global ids of the vertices the chunk keeps
+  std::vector<VertexIndex> triangles;  // global ids
+  std::vector<std::pair<VertexIndex, float>> error;  // global id, error bound
+  engine::Stats stats;
+  std::uint64_t triangles_in = 0;
+};
+
+void add_stats(engine::Stats& into, const engine::Stats& s) {
+  for (std::size_t k = 0; k < into.initial_classes.size(); ++k) into.initial_classes[k] += s.initial_classes[k];
+  into.rejected_normal += s.rejected_normal;
+  into.rejected_distance += s.rejected_distance;
+  into.rejected_triangulation += s.rejected_triangulation;
+  into.rejected_topology += s.rejected_topology;
+  into.kept.locked += s.kept.locked;
+  into.kept.classification += s.kept.classification;
+  into.kept.normal += s.kept.normal;
+  into.kept.distance += s.kept.distance;
+  into.kept.triangulation += s.kept.triangulation;
+  into.kept.topology += s.kept.topology;
+  into.seconds_build += s.seconds_build;
+  into.seconds_classify += s.seconds_classify;
+  into.seconds_decimate += s.seconds_decimate;
+  into.seconds_compact += s.seconds_compact;
+  into.target_met = into.target_met && s.target_met;
+  into.final_threshold = std::max(into.final_threshold, s.final_threshold);
+  into.max_accumulated_error = std::max(into.max_accumulated_error, s.max_accumulated_error);
+  into.peak_engine_bytes = std::max(into.peak_engine_bytes, s.peak_engine_bytes);
+}
+
+}  // namespace
+
+ChunkPassStats decimate_chunks(Mesh& mesh, std::vector<float>& error, const ChunkPlan& plan,
+                               const engine::Parameters& params, double diagonal, const ChunkPass& pass,
+                               const ProgressFn& progress, const CancelToken* cancel,
+                               std::vector<std::uint8_t>* locked_out) {
+  ChunkPassStats st;
+  st.chunks = plan.chunk_count;
+  const std::size_t nv = mesh.vertex_count(), nt = mesh.triangle_count();
+  st.triangles_in = nt;
+  if (error.size() != nv) error.assign(nv, 0.0f);
+  const std::vector<std::uint8_t> locked = shared_vertices(mesh, plan);
+  for (std::uint8_t l : locked) st.locked_vertices += l;
+
+  // Triangles grouped by chunk, in their input order within each chunk.
+  const std::size_t nc = plan.chunk_count;
+  std::vector<std::size_t> first(nc + 1, 0);
+  for (std::size_t t = 0; t < nt; ++t) ++first[plan.triangle_chunk[t] + 1];
+  for (std::size_t c = 0; c < nc; ++c) first[c + 1] += first[c];
+  std::vector<std::uint32_t> by_chunk(nt);
+  {
+    std::vector<std::size_t> at(first.begin(), first.end() - 1);
+    for (std::size_t t = 0; t < nt; ++t) by_chunk[at[plan.triangle_chunk[t]]++] = std::uint32_t(t);
+  }
+
+  // Each chunk's share of the triangles to remove, by integer arithmetic so
+  // the shares add up exactly and do not depend on the thread count.
+  std::vector<std::uint64_t> chunk_target(nc, 0);
+  if (pass.target_triangles > 0 && nt > pass.target_triangles) {
+    const std::uint64_t excess = nt - pass.target_triangles;
+    std::vector<std::uint64_t> weight(nc, 0);
+    if (!pass.weight.empty()) {
+      // A vertex weighs in the chunk that can remove it (its only chunk).
+      std::vector<ChunkId> seen(nv, 0xFFFFFFFFu);
+      for (std::size_t t = 0; t < nt; ++t)
+        for (int j = 0; j < 3; ++j) {
+          const VertexIndex v = mesh.triangles[3 * t + j];
+          const ChunkId c = plan.triangle_chunk[t];
+          if (!locked[v] && pass.weight[v] && seen[v] != c) {
+            seen[v] = c;
+            ++weight[c];
+          }
+        }
+    }
+    std::uint64_t total = 0;
+    for (std::uint64_t w : weight) total += w;
+    if (total == 0)
+      for (std::size_t c = 0; c < nc; ++c) total += (weight[c] = first[c + 1] - first[c]);
+    std::uint64_t cum = 0, given = 0;
+    for (std::size_t c = 0; c < nc; ++c) {
+      cum += weight[c];
+      // note: in double, which is exact enough and the same on every run.
+      const auto upto = std::uint64_t(double(cum) / double(total) * double(excess));
+      const std::uint64_t share = upto - given;
+      given = upto;
+      const std::uint64_t tris = first[c + 1] - first[c];
+      chunk_target[c] = tris > share ? tris - share : 1;
+    }
+  }
+
+  std::vector<ChunkResult> results(nc);
+  std::mutex progress_mutex;
+  std::atomic<std::uint64_t> done{0};
+  auto run_chunk = [&](std::size_t c) {
+    if (cancel && cancel->cancelled()) return;
+    ChunkResult& r = results[c];
+    const std::size_t t0 = first[c], t1 = first[c + 1];
+    r.triangles_in = t1 - t0;
+    // Local vertices: the chunk's corners, sorted by global id.
+    std::vector<VertexIndex> global;
+    global.reserve(3 * (t1 - t0));
+    for (std::size_t i = t0; i < t1; ++i)
+      for (int j = 0; j < 3; ++j) global.push_back(mesh.triangles[3 * std::size_t(by_chunk[i]) + j]);
+    std::sort(global.begin(), global.end());
+    global.erase(std::unique(global.begin(), global.end()), global.end());
+    auto local_of = [&](VertexIndex g) {
+      return VertexIndex(std::lower_bound(global.begin(), global.end(), g) - global.begin());
+    };
+    std::vector<float> pos(3 * global.size());
+    std::vector<std::uint8_t> lock(global.size());
+    std::vector<float> carried(global.size());
+    for (std::size_t l = 0; l < global.size(); ++l) {
+      for (int k = 0; k < 3; ++k) pos[3 * l + k] = mesh.positions[3 * std::size_t(global[l]) + k];
+      lock[l] = locked[global[l]];
+      carried[l] = error[global[l]];
+    }
+    std::vector<VertexIndex> tris;
+    tris.reserve(3 * (t1 - t0));
+    for (std::size_t i = t0; i < t1; ++i)
+      for (int j = 0; j < 3; ++j) tris.push_back(local_of(mesh.triangles[3 * std::size_t(by_chunk[i]) + j]));
+
+    engine::Parameters p = params;
+    p.target_triangles = chunk_target[c];
+    engine::Input in;
+    in.positions = pos;
+    in.triangles = tris;
+    in.locked = lock;
+    in.reference_diagonal = diagonal;
+    in.carried_error = carried;
+    engine::Output out;
+    if (pass.target_triangles > 0 && p.target_triangles == 0) {
+      // The pass has no excess: keep the chunk as it is.
+      out.vertex_map.resize(global.size());
+      for (std::size_t l = 0; l < global.size(); ++l) out.vertex_map[l] = VertexIndex(l);
+      out.triangles = tris;
+      out.error = carried;
+    } else {
+      out = engine::decimate(in, p);
+    }
+    r.stats = out.stats;
+    r.stats.sweeps.clear();
+    std::vector<VertexIndex> back;  // output index -> global
+    for (std::size_t l = 0; l < global.size(); ++l)
+      if (out.vertex_map[l] != kInvalidVertex) {
+        r.kept.push_back(global[l]);
+        r.error.push_back({global[l], out.error[l]});
+      }
+    r.triangles.reserve(out.triangles.size());
+    for (VertexIndex o : out.triangles) r.triangles.push_back(r.kept[o]);
+    const std::uint64_t n = ++done;
+    if (progress) {
+      std::lock_guard<std::mutex> lock_progress(progress_mutex);
+      progress("decimate", double(n) / double(nc));
+    }
+  };
+
+  const int threads = std::max(1, pass.threads);
+  if (threads == 1) {
+    for (std::size_t c = 0; c < nc; ++c) run_chunk(c);
+  } else {
+    tbb::task_arena arena(threads);
+    arena.execute([&] {
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t c = r.begin(); c < r.end(); ++c) run_chunk(c);
+      });
+    });
+  }
+  if (cancel && cancel->cancelled()) return st;
+
+  // Stitch: a vertex survives if the chunk(s) holding it kept it (a locked
+  // vertex is kept by all of its chunks); new ids follow the old order.
+  std::vector<std::uint8_t> keep(nv, 0);
+  std::vector<float> new_error(nv, 0.0f);
+  for (const ChunkResult& r : results) {
+    for (VertexIndex g : r.kept) keep[g] = 1;
+    for (const auto& [g, e] : r.error) new_error[g] = std::max(new_error[g], e);
+    add_stats(st.engine, r.stats);
+    st.target_met = st.target_met && r.stats.target_met;
+    st.max_final_threshold = std::max(st.max_final_threshold, r.stats.final_threshold);
+  }
+  std::vector<VertexIndex> map(nv, kInvalidVertex);
+  VertexIndex next = 0;
+  for (std::size_t v = 0; v < nv; ++v)
+    if (keep[v]) map[v] = next++;
+  std::vector<VertexIndex> tris;
+  std::size_t total = 0;
+  for (const ChunkResult& r : results) total += r.triangles.size();
+  tris.reserve(total);
+  for (const ChunkResult& r : results)
+    for (VertexIndex g : r.triangles) tris.push_back(map[g]);
+  std::vector<float> err(next);
+  for (std::size_t v = 0; v < nv; ++v)
+    if (map[v] != kInvalidVertex) err[map[v]] = new_error[v];
+  if (locked_out) {
+    locked_out->assign(next, 0);
+    for (std::size_t v = 0; v < nv; ++v)
+      if (map[v] != kInvalidVertex) (*locked_out)[map[v]] = locked[v];
+  }
+  compact_vertices(mesh, map, next);
+  mesh.triangles = std::move(tris);
+  error = std::move(err);
+  st.triangles_out = mesh.triangle_count();
+  return st;
+}
+
+}  // namespace pare::partition

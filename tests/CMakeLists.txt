@@ -24,3 +24,7 @@ pare_module_tests(io pare_io pare_metrics pare_testutil)
 pare_module_tests(metrics pare_metrics pare_io pare_testutil)
 pare_module_tests(partition pare_partition pare_metrics pare_io pare_testutil)
 pare_module_tests(cli pare_io pare_metrics pare_testutil)
+# The chunk stages are internal to partition; their tests reach in.
+if(TARGET test_partition)
+  target_include_directories(test_partition PRIVATE ${PROJECT_SOURCE_DIR}/partition/src)
+endif()

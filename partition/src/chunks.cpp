@@ -57,9 +57,10 @@ ChunkPlan plan_chunks(const Mesh& mesh, std::uint64_t max_triangles, bool shifte
     int axis = 0;
     for (int k = 1; k < 3; ++k)
       if (hi[k] - lo[k] > hi[axis] - lo[axis]) axis = k;
-    // note: the shifted plan cuts its root at the quartile, so its cuts, and
-    // the cuts below them, land away from the first plan's median cuts.
-    const std::size_t at = n.begin + (shifted && n.depth == 0 ? count / 4 : count / 2);
+    // note: the shifted plan cuts every node at its tercile, not its median:
+    // below the root, a median cut of a symmetric part tends to fall where
+    // the first plan's did, a tercile cut does not.
+    const std::size_t at = n.begin + (shifted ? count / 3 : count / 2);
     std::nth_element(order.begin() + std::ptrdiff_t(n.begin), order.begin() + std::ptrdiff_t(at),
                      order.begin() + std::ptrdiff_t(n.end), [&](std::uint32_t a, std::uint32_t b) {
                        const float ca = centroid[a][std::size_t(axis)], cb = centroid[b][std::size_t(axis)];

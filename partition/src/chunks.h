@@ -23,9 +23,9 @@ struct ChunkPlan {
 
 // Balanced k-d split of the triangles by centroid until no chunk holds more
 // than `max_triangles`. Cuts go across the longest axis of the node's
-// centroid box at the median (ties by triangle index), except that with
-// `shifted` the root's cut goes at the quartile: the second pass's cuts then
-// fall away from the first pass's. max_triangles == 0 means one chunk.
+// centroid box at the median (ties by triangle index); with `shifted` at the
+// tercile, so the second pass's cuts fall away from the first pass's.
+// max_triangles == 0 means one chunk.
 ChunkPlan plan_chunks(const Mesh& mesh, std::uint64_t max_triangles, bool shifted);
 
 struct ChunkPassStats {

@@ -1,0 +1,186 @@
+// Chunks: a mesh cut into many pieces decimates and stitches back with the
+// input's topology, locked seams meet exactly, and the thread count never
+// changes the result.
+#include <gtest/gtest.h>
+
+#include <set>
+
+#include "chunks.h"
+#include "common/shapes.h"
+#include "pare/metrics/topology.h"
+
+using namespace pare;
+using namespace pare::partition;
+
+namespace {
+
+engine::Parameters target_params(const Mesh& m, double ratio) {
+  engine::ParameterSpec spec;
+  spec.ratio = ratio;
+  return engine::resolve(spec, compute_bounds(m.positions).diagonal(), m.triangle_count());
+}
+
+void expect_same_topology(const Mesh& in, const Mesh& out) {
+  const auto a = metrics::analyze_topology(in);
+  const auto b = metrics::analyze_topology(out);
+  EXPECT_EQ(a.euler, b.euler);
+  EXPECT_EQ(a.boundary_loops, b.boundary_loops);
+  EXPECT_EQ(a.components, b.components);
+  EXPECT_EQ(b.non_manifold_edges, 0u);
+  EXPECT_EQ(b.non_manifold_vertices, 0u);
+  EXPECT_EQ(b.duplicate_triangles, 0u);
+  EXPECT_EQ(b.degenerate_triangles, 0u);
+  EXPECT_EQ(b.unreferenced_vertices, 0u);
+}
+
+Mesh bumpy_sphere() {
+  Mesh m = test::icosphere(5);  // 20480 triangles
+  test::jitter_radial(m, 0.01f, 7);
+  return m;
+}
+
+}  // namespace
+
+TEST(PlanChunks, BalancedAndBounded) {
+  const Mesh m = bumpy_sphere();
+  const ChunkPlan plan = plan_chunks(m, 3000, false);
+  ASSERT_GE(plan.chunk_count, 7u);
+  std::vector<std::size_t> size(plan.chunk_count, 0);
+  for (ChunkId c : plan.triangle_chunk) ++size[c];
+  for (std::size_t s : size) {
+    EXPECT_LE(s, 3000u);
+    EXPECT_GE(s, 3000u / 4);  // medians keep the halves even
+  }
+}
+
+TEST(PlanChunks, ZeroMeansOneChunk) {
+  const Mesh m = bumpy_sphere();
+  const ChunkPlan plan = plan_chunks(m, 0, false);
+  EXPECT_EQ(plan.chunk_count, 1u);
+  for (ChunkId c : plan.triangle_chunk) EXPECT_EQ(c, 0u);
+}
+
+TEST(PlanChunks, ShiftedPlanCutsElsewhere) {
+  const Mesh m = bumpy_sphere();
+  const auto a = shared_vertices(m, plan_chunks(m, 3000, false));
+  const auto b = shared_vertices(m, plan_chunks(m, 3000, true));
+  std::size_t in_a = 0, in_both = 0;
+  for (std::size_t v = 0; v < a.size(); ++v) {
+    in_a += a[v];
+    in_both += a[v] && b[v];
+  }
+  ASSERT_GT(in_a, 0u);
+  // The seams cross along lines, not along whole seams.
+  EXPECT_LT(in_both, in_a / 3);
+}
+
+TEST(DecimateChunks, ManyChunksStitchBackWatertightWithTheSameTopology) {
+  for (const Mesh& m : {bumpy_sphere(), test::torus(120, 48), test::grid_with_hole(80, 20)}) {
+    Mesh out = m;
+    std::vector<float> error;
+    const ChunkPlan plan = plan_chunks(out, 1500, false);
+    ASSERT_GT(plan.chunk_count, 4u);
+    ChunkPass pass;
+    pass.target_triangles = m.triangle_count() / 4;
+    const auto st = decimate_chunks(out, error, plan, target_params(m, 4), compute_bounds(m.positions).diagonal(),
+                                    pass, {}, nullptr);
+    EXPECT_GT(st.locked_vertices, 0u);
+    EXPECT_LT(out.triangle_count(), m.triangle_count() / 2);
+    expect_same_topology(m, out);
+    EXPECT_EQ(error.size(), out.vertex_count());
+  }
+}
+
+TEST(DecimateChunks, LockedSeamVerticesSurviveUnmoved) {
+  const Mesh m = bumpy_sphere();
+  const ChunkPlan plan = plan_chunks(m, 2000, false);
+  const auto shared = shared_vertices(m, plan);
+  std::set<std::array<float, 3>> seam;
+  for (std::size_t v = 0; v < shared.size(); ++v)
+    if (shared[v]) seam.insert({m.positions[3 * v], m.positions[3 * v + 1], m.positions[3 * v + 2]});
+  Mesh out = m;
+  std::vector<float> error;
+  ChunkPass pass;
+  pass.target_triangles = m.triangle_count() / 8;
+  std::vector<std::uint8_t> locked_out;
+  decimate_chunks(out, error, plan, target_params(m, 8), 0, pass, {}, nullptr, &locked_out);
+  std::size_t found = 0;
+  for (std::size_t v = 0; v < out.vertex_count(); ++v) {
+    const std::array<float, 3> p{out.positions[3 * v], out.positions[3 * v + 1], out.positions[3 * v + 2]};
+    if (locked_out[v]) {
+      EXPECT_TRUE(seam.count(p)) << "vertex " << v << " was locked but is not a seam vertex of the input";
+      ++found;
+    }
+  }
+  EXPECT_EQ(found, seam.size());
+}
+
+TEST(DecimateChunks, SameResultForAnyThreadCount) {
+  const Mesh m = bumpy_sphere();
+  const ChunkPlan plan = plan_chunks(m, 2000, false);
+  Mesh one = m, two = m;
+  std::vector<float> e1, e2;
+  ChunkPass pass;
+  pass.target_triangles = m.triangle_count() / 6;
+  pass.threads = 1;
+  decimate_chunks(one, e1, plan, target_params(m, 6), 0, pass, {}, nullptr);
+  pass.threads = 2;
+  decimate_chunks(two, e2, plan, target_params(m, 6), 0, pass, {}, nullptr);
+  EXPECT_EQ(one.positions, two.positions);
+  EXPECT_EQ(one.triangles, two.triangles);
+  EXPECT_EQ(e1, e2);
+}
+
+TEST(DecimateChunks, SecondShiftedPassTakesTheSeamsDown) {
+  const Mesh m = bumpy_sphere();
+  const double diag = compute_bounds(m.positions).diagonal();
+  const auto params = target_params(m, 8);
+  Mesh out = m;
+  std::vector<float> error;
+  std::vector<std::uint8_t> seams;
+  ChunkPass first;
+  first.target_triangles = m.triangle_count() / 8 + m.triangle_count() / 16;  // leave the seams' share
+  decimate_chunks(out, error, plan_chunks(out, 2000, false), params, diag, first, {}, nullptr, &seams);
+  std::size_t seam_before = 0;
+  for (std::uint8_t s : seams) seam_before += s;
+  ASSERT_GT(seam_before, 0u);
+
+  ChunkPass second;
+  second.target_triangles = m.triangle_count() / 8;
+  second.weight = seams;
+  // Which old seam vertices survive the second pass: carry the flag as an attribute.
+  VertexAttribute flag;
+  flag.name = "seam";
+  flag.type = ScalarType::UInt8;
+  flag.components = 1;
+  flag.data.resize(seams.size());
+  for (std::size_t v = 0; v < seams.size(); ++v) flag.data[v] = std::byte(seams[v]);
+  out.attributes.push_back(flag);
+  decimate_chunks(out, error, plan_chunks(out, 2000, true), params, diag, second, {}, nullptr);
+  std::size_t seam_after = 0;
+  for (std::byte b : out.attributes[0].data) seam_after += b != std::byte(0);
+  EXPECT_LT(seam_after, seam_before / 2) << "the old seams stayed dense";
+  expect_same_topology(m, out);
+}
+
+TEST(DecimateChunks, EmptyAndAllBoundaryChunks) {
+  // A thin strip: every chunk's vertices touch a cut or the real boundary, and
+  // a plan over no triangles has no chunks.
+  const Mesh strip = test::grid(60);
+  Mesh out = strip;
+  std::vector<float> error;
+  ChunkPass pass;
+  pass.target_triangles = strip.triangle_count() / 3;
+  const ChunkPlan plan = plan_chunks(out, 60, false);
+  ASSERT_GT(plan.chunk_count, 50u);
+  decimate_chunks(out, error, plan, target_params(strip, 3), 0, pass, {}, nullptr);
+  expect_same_topology(strip, out);
+
+  Mesh empty;
+  std::vector<float> none;
+  const ChunkPlan nothing = plan_chunks(empty, 100, false);
+  EXPECT_EQ(nothing.chunk_count, 0u);
+  const auto st = decimate_chunks(empty, none, nothing, target_params(strip, 3), 1.0, pass, {}, nullptr);
+  EXPECT_EQ(st.triangles_out, 0u);
+  EXPECT_EQ(empty.triangle_count(), 0u);
+}

@@ -8,6 +8,7 @@ namespace pare::engine {
 
 VertexClass classify(const MeshState& m, VertexIndex v, double cos_feature, Fan& fan, ClassifyScratch& s) {
   fan.clear();
+  fan.centre = v;
   const auto ring = m.rings.ring(v);
   const std::size_t n = ring.size();
   if (n < 2) return fan.cls = VertexClass::Complex;  // a lone triangle's corner: nothing to retriangulate

@@ -13,6 +13,7 @@ namespace pare::engine {
 
 struct Fan {
   VertexClass cls = VertexClass::Complex;
+  VertexIndex centre = 0;  // the vertex the fan surrounds
   bool closed = false;
   // Walk order around the vertex v, counter-clockwise seen along the normal:
   // tris[k] = (v, loop[k], loop[k+1]) with loop[n] = loop[0] when closed; a

@@ -14,6 +14,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 
 #include "classify.h"
 #include "retriangulate.h"
@@ -48,6 +49,12 @@ class Decimator {
   }
 
   Output run(const ProgressFn& progress, const CancelToken* cancel);
+  void start(double initial_level);
+  std::uint64_t run_level(double level, std::uint64_t stop_at, const ProgressFn& progress,
+                          const CancelToken* cancel);
+  Output finish();
+  std::uint64_t live_triangles() const { return m_.live_triangles; }
+  double next_candidate_cost() const;
 
  private:
   void build();
@@ -57,19 +64,20 @@ class Decimator {
   void add_plane(const VertexIndex* corners, double sign);
   void refresh_normal(VertexIndex v);
   bool plane_too_far(VertexIndex v, double level);
+  double new_edge_distance2() const;
   void sweep(double threshold, std::uint64_t target, const ProgressFn& progress, const CancelToken* cancel,
              double progress_base, double progress_span);
   Verdict evaluate(VertexIndex v, double threshold);
   void apply(VertexIndex v, float cost);
   Output compact();
-  double next_candidate_cost() const;
+  void note_peak();
   void count_kept();
 
   double plane_threshold(double level) const { return target_mode_ ? level : p_.distance_to_plane; }
   double edge_threshold(double level) const { return target_mode_ ? level : p_.distance_to_edge; }
 
-  const Input& in_;
-  const Parameters& p_;
+  const Input in_;  // spans only: the Stepper may outlive the caller's Input object
+  const Parameters p_;
   bool target_mode_ = false;
   double cos_feature_ = 0, cos_normal_ = 0, min_ratio_ = 0;
 
@@ -95,6 +103,7 @@ class Decimator {
   Retriangulator retri_;
   std::uint64_t removed_in_sweep_ = 0;
   std::size_t peak_bytes_ = 0;
+  std::uint64_t input_tris_ = 0;
 };
 
 void Decimator::build() {
@@ -258,13 +267,45 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   double d2 = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < nt.size(); i += 3)
     d2 = std::min(d2, distance2_to_triangle(p, m_.pos(nt[i]), m_.pos(nt[i + 1]), m_.pos(nt[i + 2])));
-  const double e = std::max(d, std::sqrt(d2)) + carried;
+  // note: the new triangles can also leave the old surface between the
+  // vertices, across a fold the fan covered; the midpoints of the new edges
+  // (the split lines, and a boundary's closing edge) are where they leave it
+  // most, so their distance to the old fan counts too.
+  const double e = std::max({d, std::sqrt(d2), std::sqrt(new_edge_distance2())}) + carried;
   if (e > limit) {
     cost_[v] = float(e);
     return Verdict::TooFar;
   }
   apply(v, float(e));
   return Verdict::Removed;
+}
+
+// The largest squared distance from the midpoint of a new edge to the fan the
+// new triangles replace.
+double Decimator::new_edge_distance2() const {
+  const auto& nt = retri_.triangles();
+  const std::size_t k = fan_.loop.size();
+  const Vec3 p = m_.pos(fan_.centre);
+  auto slot = [&](VertexIndex u) {
+    for (std::size_t i = 0; i < k; ++i)
+      if (fan_.loop[i] == u) return i;
+    return k;
+  };
+  double worst = 0;
+  for (std::size_t t = 0; t < nt.size(); t += 3)
+    for (int j = 0; j < 3; ++j) {
+      const std::size_t ia = slot(nt[t + std::size_t(j)]), ib = slot(nt[t + std::size_t((j + 1) % 3)]);
+      const std::size_t lo = std::min(ia, ib), hi = std::max(ia, ib);
+      const bool old_edge = hi == lo + 1 || (fan_.closed && lo == 0 && hi == k - 1);
+      // Each split line appears once in each direction: take it once.
+      if (old_edge || (ia > ib && !(!fan_.closed && lo == 0 && hi == k - 1))) continue;
+      const Vec3 mid = (fan_.pts[ia] + fan_.pts[ib]) * 0.5;
+      double best = std::numeric_limits<double>::infinity();
+      for (std::size_t i = 0; i < fan_.tris.size(); ++i)
+        best = std::min(best, distance2_to_triangle(mid, p, fan_.pts[i], fan_.pts[i + 1 == k ? 0 : i + 1]));
+      worst = std::max(worst, best);
+    }
+  return worst;
 }
 
 void Decimator::apply(VertexIndex v, float cost) {
@@ -388,23 +429,61 @@ Output Decimator::compact() {
   return out;
 }
 
-Output Decimator::run(const ProgressFn& progress, const CancelToken* cancel) {
+void Decimator::start(double initial_level) {
   using clock = std::chrono::steady_clock;
   auto t0 = clock::now();
   build();
   stats_.seconds_build = seconds_since(t0);
   target_mode_ = p_.target_triangles > 0;
-  double diag = in_.reference_diagonal;
-  if (target_mode_ && !(diag > 0)) diag = compute_bounds(in_.positions).diagonal();
-  const double initial = p_.initial_error > 0 ? p_.initial_error : 0.0005 * diag;
   t0 = clock::now();
-  classify_all(target_mode_ ? initial : 0.0);
+  classify_all(target_mode_ ? initial_level : 0.0);
   stats_.seconds_classify = seconds_since(t0);
-  peak_bytes_ = m_.tris.capacity() * 4 + m_.rings.bytes() + flags_.size() * (1 + 4 + 4 + 12 + 1 + 1 + sizeof(PlaneSums));
+  input_tris_ = m_.live_triangles;
+  note_peak();
+}
 
-  t0 = clock::now();
-  const std::uint64_t input_tris = m_.live_triangles;
+void Decimator::note_peak() {
+  peak_bytes_ = std::max(peak_bytes_, m_.tris.capacity() * 4 + m_.rings.bytes() +
+                                          flags_.size() * (1 + 4 + 4 + 12 + 1 + 1 + sizeof(PlaneSums)));
+}
+
+std::uint64_t Decimator::run_level(double level, std::uint64_t stop_at, const ProgressFn& progress,
+                                   const CancelToken* cancel) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::uint64_t before = m_.live_triangles;
+  const std::uint64_t target = std::max<std::uint64_t>(stop_at, 1);
+  const double done =
+      input_tris_ > target ? double(input_tris_ - m_.live_triangles) / double(input_tris_ - target) : 1.0;
+  for (int s = 0; s < std::max(1, p_.sweeps_per_level); ++s) {
+    if (m_.live_triangles <= stop_at) break;
+    sweep(level, stop_at, progress, cancel, done, 0.0);
+    stats_.sweeps.push_back({level, removed_in_sweep_, m_.live_triangles});
+    if (removed_in_sweep_ == 0 || m_.live_triangles <= stop_at || (cancel && cancel->cancelled())) break;
+  }
+  stats_.final_threshold = std::max(stats_.final_threshold, level);
+  stats_.seconds_decimate += seconds_since(t0);
+  return before - m_.live_triangles;
+}
+
+Output Decimator::finish() {
+  note_peak();
+  count_kept();
+  const auto t0 = std::chrono::steady_clock::now();
+  Output out = compact();
+  stats_.seconds_compact = seconds_since(t0);
+  stats_.peak_engine_bytes = peak_bytes_ + out.positions.capacity() * 4 + out.triangles.capacity() * 4 +
+                             out.vertex_map.capacity() * 4;
+  out.stats = stats_;
+  return out;
+}
+
+Output Decimator::run(const ProgressFn& progress, const CancelToken* cancel) {
+  const Schedule sch = target_schedule(p_, in_.reference_diagonal > 0 || p_.target_triangles == 0
+                                               ? in_.reference_diagonal
+                                               : compute_bounds(in_.positions).diagonal());
+  start(sch.initial);
   if (!target_mode_) {
+    const auto t0 = std::chrono::steady_clock::now();
     const int iterations = std::max(1, p_.iterations);
     for (int it = 0; it < iterations; ++it) {
       sweep(0.0, 0, progress, cancel, double(it) / iterations, 1.0 / iterations);
@@ -412,41 +491,22 @@ Output Decimator::run(const ProgressFn& progress, const CancelToken* cancel) {
       if (removed_in_sweep_ == 0 || (cancel && cancel->cancelled())) break;
     }
     stats_.final_threshold = p_.distance_to_plane;
+    stats_.seconds_decimate = seconds_since(t0);
   } else {
-    const double step = p_.error_increment > 0 ? p_.error_increment : 0.0005 * diag;
-    const double max_error = p_.max_error > 0 ? p_.max_error : 0.05 * diag;
     const std::uint64_t target = p_.target_triangles;
-    double level = initial;
-    stats_.target_met = m_.live_triangles <= target;
-    while (!stats_.target_met) {
-      const double done = input_tris > target ? double(input_tris - m_.live_triangles) / double(input_tris - target) : 1;
-      for (int s = 0; s < std::max(1, p_.sweeps_per_level); ++s) {
-        sweep(level, target, progress, cancel, done, 0.0);
-        stats_.sweeps.push_back({level, removed_in_sweep_, m_.live_triangles});
-        if (removed_in_sweep_ == 0 || m_.live_triangles <= target || (cancel && cancel->cancelled())) break;
-      }
-      stats_.final_threshold = level;
-      if (m_.live_triangles <= target) stats_.target_met = true;
-      if (stats_.target_met || (cancel && cancel->cancelled())) break;
-      if (level >= max_error) break;
+    double level = sch.initial;
+    while (m_.live_triangles > target) {
+      run_level(level, target, progress, cancel);
+      if (m_.live_triangles <= target || (cancel && cancel->cancelled()) || level >= sch.max) break;
       // note: a level below every cached cost removes nothing, so skip straight
       // to the cheapest one; with no candidate left at all, the mesh is stuck.
       const double next = next_candidate_cost();
       if (!(next < std::numeric_limits<double>::infinity())) break;
-      level = std::min(std::max(level + step, next), max_error);
+      level = std::min(std::max(level + sch.step, next), sch.max);
     }
+    stats_.target_met = m_.live_triangles <= target;
   }
-  stats_.seconds_decimate = seconds_since(t0);
-  peak_bytes_ = std::max(peak_bytes_, m_.tris.capacity() * 4 + m_.rings.bytes() + flags_.size() * (1 + 4 + 4 + 12 + 1 + 1 + sizeof(PlaneSums)));
-
-  count_kept();
-  t0 = clock::now();
-  Output out = compact();
-  stats_.seconds_compact = seconds_since(t0);
-  stats_.peak_engine_bytes = peak_bytes_ + out.positions.capacity() * 4 + out.triangles.capacity() * 4 +
-                             out.vertex_map.capacity() * 4;
-  out.stats = stats_;
-  return out;
+  return finish();
 }
 
 }  // namespace
@@ -461,6 +521,33 @@ const char* vertex_class_name(VertexClass c) {
   }
   return "?";
 }
+
+Schedule target_schedule(const Parameters& p, double diagonal) {
+  Schedule s;
+  s.initial = p.initial_error > 0 ? p.initial_error : 0.0005 * diagonal;
+  s.step = p.error_increment > 0 ? p.error_increment : 0.0005 * diagonal;
+  s.max = p.max_error > 0 ? p.max_error : 0.05 * diagonal;
+  return s;
+}
+
+struct Stepper::Impl {
+  Decimator d;
+  Impl(const Input& in, const Parameters& p) : d(in, p) {}
+};
+
+Stepper::Stepper(const Input& input, const Parameters& params, double initial_level)
+    : impl_(std::make_unique<Impl>(input, params)) {
+  impl_->d.start(initial_level);
+}
+Stepper::~Stepper() = default;
+Stepper::Stepper(Stepper&&) noexcept = default;
+Stepper& Stepper::operator=(Stepper&&) noexcept = default;
+std::uint64_t Stepper::live_triangles() const { return impl_->d.live_triangles(); }
+std::uint64_t Stepper::run_level(double level, std::uint64_t stop_at, const CancelToken* cancel) {
+  return impl_->d.run_level(level, stop_at, {}, cancel);
+}
+double Stepper::next_level() const { return impl_->d.next_candidate_cost(); }
+Output Stepper::finish() { return impl_->d.finish(); }
 
 Output decimate(const Input& input, const Parameters& params, const ProgressFn& progress, const CancelToken* cancel) {
   Decimator d(input, params);

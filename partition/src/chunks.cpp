@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <limits>
+#include <memory>
 #include <mutex>
 
 namespace pare::partition {
@@ -145,116 +147,175 @@ ChunkPassStats decimate_chunks(Mesh& mesh, std::vector<float>& error, const Chun
     for (std::size_t t = 0; t < nt; ++t) by_chunk[at[plan.triangle_chunk[t]]++] = std::uint32_t(t);
   }
 
-  // Each chunk's share of the triangles to remove, by integer arithmetic so
-  // the shares add up exactly and do not depend on the thread count.
-  std::vector<std::uint64_t> chunk_target(nc, 0);
-  if (pass.target_triangles > 0 && nt > pass.target_triangles) {
-    const std::uint64_t excess = nt - pass.target_triangles;
-    std::vector<std::uint64_t> weight(nc, 0);
-    if (!pass.weight.empty()) {
-      // A vertex weighs in the chunk that can remove it (its only chunk).
-      std::vector<ChunkId> seen(nv, 0xFFFFFFFFu);
-      for (std::size_t t = 0; t < nt; ++t)
-        for (int j = 0; j < 3; ++j) {
-          const VertexIndex v = mesh.triangles[3 * t + j];
-          const ChunkId c = plan.triangle_chunk[t];
-          if (!locked[v] && pass.weight[v] && seen[v] != c) {
-            seen[v] = c;
-            ++weight[c];
-          }
-        }
-    }
-    std::uint64_t total = 0;
-    for (std::uint64_t w : weight) total += w;
-    if (total == 0)
-      for (std::size_t c = 0; c < nc; ++c) total += (weight[c] = first[c + 1] - first[c]);
-    std::uint64_t cum = 0, given = 0;
-    for (std::size_t c = 0; c < nc; ++c) {
-      cum += weight[c];
-      // note: in double, which is exact enough and the same on every run.
-      const auto upto = std::uint64_t(double(cum) / double(total) * double(excess));
-      const std::uint64_t share = upto - given;
-      given = upto;
-      const std::uint64_t tris = first[c + 1] - first[c];
-      chunk_target[c] = tris > share ? tris - share : 1;
-    }
-  }
-
-  std::vector<ChunkResult> results(nc);
-  std::mutex progress_mutex;
-  std::atomic<std::uint64_t> done{0};
-  auto run_chunk = [&](std::size_t c) {
-    if (cancel && cancel->cancelled()) return;
-    ChunkResult& r = results[c];
-    const std::size_t t0 = first[c], t1 = first[c + 1];
-    r.triangles_in = t1 - t0;
-    // Local vertices: the chunk's corners, sorted by global id.
+  // One chunk's engine input, in chunk-local vertex ids (sorted global ids).
+  struct ChunkInput {
     std::vector<VertexIndex> global;
-    global.reserve(3 * (t1 - t0));
-    for (std::size_t i = t0; i < t1; ++i)
-      for (int j = 0; j < 3; ++j) global.push_back(mesh.triangles[3 * std::size_t(by_chunk[i]) + j]);
-    std::sort(global.begin(), global.end());
-    global.erase(std::unique(global.begin(), global.end()), global.end());
-    auto local_of = [&](VertexIndex g) {
-      return VertexIndex(std::lower_bound(global.begin(), global.end(), g) - global.begin());
-    };
-    std::vector<float> pos(3 * global.size());
-    std::vector<std::uint8_t> lock(global.size());
-    std::vector<float> carried(global.size());
-    for (std::size_t l = 0; l < global.size(); ++l) {
-      for (int k = 0; k < 3; ++k) pos[3 * l + k] = mesh.positions[3 * std::size_t(global[l]) + k];
-      lock[l] = locked[global[l]];
-      carried[l] = error[global[l]];
-    }
+    std::vector<float> pos, carried;
+    std::vector<std::uint8_t> lock;
     std::vector<VertexIndex> tris;
-    tris.reserve(3 * (t1 - t0));
-    for (std::size_t i = t0; i < t1; ++i)
-      for (int j = 0; j < 3; ++j) tris.push_back(local_of(mesh.triangles[3 * std::size_t(by_chunk[i]) + j]));
-
-    engine::Parameters p = params;
-    p.target_triangles = chunk_target[c];
-    engine::Input in;
-    in.positions = pos;
-    in.triangles = tris;
-    in.locked = lock;
-    in.reference_diagonal = diagonal;
-    in.carried_error = carried;
-    engine::Output out;
-    if (pass.target_triangles > 0 && p.target_triangles == 0) {
-      // The pass has no excess: keep the chunk as it is.
-      out.vertex_map.resize(global.size());
-      for (std::size_t l = 0; l < global.size(); ++l) out.vertex_map[l] = VertexIndex(l);
-      out.triangles = tris;
-      out.error = carried;
-    } else {
-      out = engine::decimate(in, p);
+    engine::Input input() const {
+      engine::Input in;
+      in.positions = pos;
+      in.triangles = tris;
+      in.locked = lock;
+      in.carried_error = carried;
+      return in;
     }
-    r.stats = out.stats;
+  };
+  auto extract = [&](std::size_t c, ChunkInput& ci) {
+    const std::size_t t0 = first[c], t1 = first[c + 1];
+    ci.global.reserve(3 * (t1 - t0));
+    for (std::size_t i = t0; i < t1; ++i)
+      for (int j = 0; j < 3; ++j) ci.global.push_back(mesh.triangles[3 * std::size_t(by_chunk[i]) + j]);
+    std::sort(ci.global.begin(), ci.global.end());
+    ci.global.erase(std::unique(ci.global.begin(), ci.global.end()), ci.global.end());
+    const std::size_t n = ci.global.size();
+    ci.pos.resize(3 * n);
+    ci.lock.resize(n);
+    ci.carried.resize(n);
+    for (std::size_t l = 0; l < n; ++l) {
+      for (int k = 0; k < 3; ++k) ci.pos[3 * l + k] = mesh.positions[3 * std::size_t(ci.global[l]) + k];
+      ci.lock[l] = locked[ci.global[l]];
+      ci.carried[l] = error[ci.global[l]];
+    }
+    ci.tris.reserve(3 * (t1 - t0));
+    for (std::size_t i = t0; i < t1; ++i)
+      for (int j = 0; j < 3; ++j) {
+        const VertexIndex g = mesh.triangles[3 * std::size_t(by_chunk[i]) + j];
+        ci.tris.push_back(VertexIndex(std::lower_bound(ci.global.begin(), ci.global.end(), g) - ci.global.begin()));
+      }
+  };
+  std::vector<ChunkResult> results(nc);
+  auto collect = [&](std::size_t c, const ChunkInput& ci, engine::Output&& out) {
+    ChunkResult& r = results[c];
+    r.triangles_in = first[c + 1] - first[c];
+    r.stats = std::move(out.stats);
     r.stats.sweeps.clear();
-    std::vector<VertexIndex> back;  // output index -> global
-    for (std::size_t l = 0; l < global.size(); ++l)
+    for (std::size_t l = 0; l < ci.global.size(); ++l)
       if (out.vertex_map[l] != kInvalidVertex) {
-        r.kept.push_back(global[l]);
-        r.error.push_back({global[l], out.error[l]});
+        r.kept.push_back(ci.global[l]);
+        r.error.push_back({ci.global[l], out.error[l]});
       }
     r.triangles.reserve(out.triangles.size());
     for (VertexIndex o : out.triangles) r.triangles.push_back(r.kept[o]);
-    const std::uint64_t n = ++done;
-    if (progress) {
-      std::lock_guard<std::mutex> lock_progress(progress_mutex);
-      progress("decimate", double(n) / double(nc));
-    }
   };
 
   const int threads = std::max(1, pass.threads);
-  if (threads == 1) {
-    for (std::size_t c = 0; c < nc; ++c) run_chunk(c);
-  } else {
-    tbb::task_arena arena(threads);
+  tbb::task_arena arena(threads);
+  // Runs f(c) for every chunk in `which`, at most `threads` at once.
+  auto for_chunks = [&](const std::vector<std::uint32_t>& which, auto&& f) {
+    if (threads == 1) {
+      for (std::uint32_t c : which) f(std::size_t(c));
+      return;
+    }
     arena.execute([&] {
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t c = r.begin(); c < r.end(); ++c) run_chunk(c);
-      });
+      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, which.size(), 1),
+                        [&](const tbb::blocked_range<std::size_t>& r) {
+                          for (std::size_t i = r.begin(); i < r.end(); ++i) f(std::size_t(which[i]));
+                        });
+    });
+  };
+  std::vector<std::uint32_t> all(nc);
+  for (std::size_t c = 0; c < nc; ++c) all[c] = std::uint32_t(c);
+  std::mutex progress_mutex;
+  auto report = [&](double f) {
+    if (!progress) return;
+    std::lock_guard<std::mutex> lock_progress(progress_mutex);
+    progress("decimate", f);
+  };
+
+  if (pass.target_triangles == 0 || nt <= pass.target_triangles) {
+    // Fixed thresholds (or nothing to remove): every chunk on its own.
+    std::atomic<std::uint64_t> done{0};
+    for_chunks(all, [&](std::size_t c) {
+      if (cancel && cancel->cancelled()) return;
+      ChunkInput ci;
+      extract(c, ci);
+      engine::Output out;
+      if (pass.target_triangles > 0) {
+        out.vertex_map.resize(ci.global.size());
+        for (std::size_t l = 0; l < ci.global.size(); ++l) out.vertex_map[l] = VertexIndex(l);
+        out.triangles = ci.tris;
+        out.error = ci.carried;
+      } else {
+        engine::Input in = ci.input();
+        in.reference_diagonal = diagonal;
+        out = engine::decimate(in, params);
+      }
+      collect(c, ci, std::move(out));
+      report(double(++done) / double(nc));
+    });
+  } else {
+    // Target mode: all chunks climb one threshold schedule together, so no
+    // chunk reaches errors the others never see. At each level the surplus
+    // still to remove is shared out by live triangles; a chunk that fills its
+    // share while it still has candidates gets another share at the same
+    // level, and the level rises only when every chunk has run dry at it.
+    std::vector<ChunkInput> inputs(nc);
+    std::vector<std::unique_ptr<engine::Stepper>> steppers(nc);
+    engine::Parameters p = params;
+    p.target_triangles = pass.target_triangles;
+    const engine::Schedule sch = engine::target_schedule(p, diagonal);
+    for_chunks(all, [&](std::size_t c) {
+      extract(c, inputs[c]);
+      engine::Input in = inputs[c].input();
+      in.reference_diagonal = diagonal;
+      steppers[c] = std::make_unique<engine::Stepper>(in, p, sch.initial);
+    });
+    auto live = [&] {
+      std::uint64_t n = 0;
+      for (const auto& s : steppers) n += s->live_triangles();
+      return n;
+    };
+    std::vector<std::uint64_t> stop(nc, 0);
+    std::vector<std::uint8_t> dry(nc, 0);
+    double level = sch.initial;
+    std::uint64_t now = live();
+    const std::uint64_t target = pass.target_triangles;
+    while (now > target && !(cancel && cancel->cancelled())) {
+      std::fill(dry.begin(), dry.end(), 0);
+      for (;;) {
+        std::vector<std::uint32_t> wet;
+        std::uint64_t wet_live = 0;
+        for (std::size_t c = 0; c < nc; ++c)
+          if (!dry[c]) {
+            wet.push_back(std::uint32_t(c));
+            wet_live += steppers[c]->live_triangles();
+          }
+        if (wet.empty() || now <= target || wet_live == 0) break;
+        const std::uint64_t surplus = now - target;
+        std::uint64_t cum = 0, given = 0;
+        for (std::uint32_t c : wet) {
+          const std::uint64_t lc = steppers[c]->live_triangles();
+          cum += lc;
+          // note: in double, exact enough and the same on every run.
+          const auto upto = std::uint64_t(double(cum) / double(wet_live) * double(surplus));
+          const std::uint64_t share = upto - given;
+          given = upto;
+          stop[c] = lc > share ? lc - share : 0;
+        }
+        for_chunks(wet, [&](std::size_t c) {
+          steppers[c]->run_level(level, stop[c], cancel);
+          if (steppers[c]->live_triangles() > stop[c]) dry[c] = 1;  // ran out of candidates at this level
+        });
+        const std::uint64_t after = live();
+        const bool progress_made = after < now;
+        now = after;
+        if (!progress_made) break;
+      }
+      report(nt > target ? double(nt - now) / double(nt - target) : 1.0);
+      if (now <= target || level >= sch.max) break;
+      double next = std::numeric_limits<double>::infinity();
+      for (const auto& s : steppers) next = std::min(next, s->next_level());
+      if (!(next < std::numeric_limits<double>::infinity())) break;
+      level = std::min(std::max(level + sch.step, next), sch.max);
+    }
+    for_chunks(all, [&](std::size_t c) {
+      engine::Output out = steppers[c]->finish();
+      out.stats.target_met = now <= target;
+      steppers[c].reset();
+      collect(c, inputs[c], std::move(out));
+      inputs[c] = ChunkInput{};
     });
   }
   if (cancel && cancel->cancelled()) return st;

@@ -38,10 +38,10 @@ struct ChunkPassStats {
 };
 
 struct ChunkPass {
-  std::uint64_t target_triangles = 0;  // whole-mesh target; 0 = fixed-threshold mode
-  // Per vertex: how much of the pass's excess a chunk gets to remove is in
-  // proportion to the weight of its vertices; empty means by triangle count.
-  std::vector<std::uint8_t> weight;
+  // Whole-mesh target; 0 = fixed-threshold mode, where each chunk runs the
+  // paper's sweeps on its own. With a target, all chunks climb one threshold
+  // schedule in step (engine::Stepper) until the whole mesh meets it.
+  std::uint64_t target_triangles = 0;
   int threads = 1;
 };
 

@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "chunks.h"
+#include "pare/metrics/compare.h"
 #include "pare/metrics/topology.h"
 
 namespace pare::partition {
@@ -106,7 +107,6 @@ Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progres
     const std::uint64_t excess = r.input_triangles - target;
     const double free_share = 1.0 - double(locked) / double(std::max<std::size_t>(1, mesh.vertex_count()));
     pass.target_triangles = r.input_triangles - std::uint64_t(double(excess) * free_share);
-    pass.weight.assign(mesh.vertex_count(), 1);
   } else {
     pass.target_triangles = target;
   }
@@ -125,7 +125,6 @@ Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progres
     ChunkPass seam_pass;
     seam_pass.threads = r.threads;
     seam_pass.target_triangles = target;
-    seam_pass.weight = seams;
     const ProgressFn pass2 = progress ? ProgressFn([&](std::string_view, double f) {
       progress("decimate", 0.8 + 0.2 * f);
     }) : ProgressFn{};
@@ -146,6 +145,23 @@ Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progres
   t0 = std::chrono::steady_clock::now();
   if (Status s = io::write_mesh(mesh, job.output, job.write); !s) return s;
   r.seconds_write = since(t0);
+
+  if (job.measure) {
+    if (progress) progress("measure", 0);
+    metrics::CompareOptions options;
+    options.threads = r.threads;
+    Result<metrics::CompareResult> c = metrics::compare_meshes(original, mesh, options);
+    if (!c) return c.status();
+    const metrics::CompareResult& m = c.value();
+    r.measured = true;
+    r.measurement.hausdorff = m.hausdorff.symmetric;
+    r.measurement.mean_distance = m.mean_distance.symmetric;
+    r.measurement.rms_distance = m.rms_distance.symmetric;
+    r.measurement.hausdorff_percent_of_diagonal = m.hausdorff_percent.symmetric;
+    r.measurement.normal_deviation_mean_deg = m.normal_deviation_mean_deg.symmetric;
+    r.measurement.normal_deviation_p95_deg = m.normal_deviation_p95_deg.symmetric;
+    r.measurement.json = metrics::compare_to_json(m);
+  }
 
   r.seconds = since(t_start);
   r.peak_rss_bytes = peak_rss_bytes();

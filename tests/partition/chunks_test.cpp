@@ -147,7 +147,6 @@ TEST(DecimateChunks, SecondShiftedPassTakesTheSeamsDown) {
 
   ChunkPass second;
   second.target_triangles = m.triangle_count() / 8;
-  second.weight = seams;
   // Which old seam vertices survive the second pass: carry the flag as an attribute.
   VertexAttribute flag;
   flag.name = "seam";

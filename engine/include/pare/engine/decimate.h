@@ -9,6 +9,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -136,6 +137,40 @@ struct Input {
 // valid indices; indices out of range are the caller's bug (asserted in debug).
 Output decimate(const Input& input, const Parameters& params, const ProgressFn& progress = {},
                 const CancelToken* cancel = nullptr);
+
+// Target mode's threshold schedule (mm): from `initial` by `step` up to `max`;
+// the derived defaults scale with `diagonal` (see Parameters).
+struct Schedule {
+  double initial = 0, step = 0, max = 0;
+};
+Schedule target_schedule(const Parameters& params, double diagonal);
+
+// Target mode one threshold level at a time, for a caller that runs several
+// meshes (the chunks of one mesh) on one shared schedule, so that no chunk
+// climbs to errors its neighbours never reach. decimate() is the same engine
+// driving its own schedule. `params.target_triangles` must be non-zero; the
+// caller decides when to stop. The input's buffers must outlive the Stepper.
+class Stepper {
+ public:
+  // Builds the rings and classifies every vertex against `initial_level`.
+  Stepper(const Input& input, const Parameters& params, double initial_level);
+  ~Stepper();
+  Stepper(Stepper&&) noexcept;
+  Stepper& operator=(Stepper&&) noexcept;
+
+  std::uint64_t live_triangles() const;
+  // Sweeps at `level` (up to Parameters::sweeps_per_level), stopping as soon
+  // as no more than `stop_at` triangles are left. Returns triangles removed.
+  std::uint64_t run_level(double level, std::uint64_t stop_at, const CancelToken* cancel = nullptr);
+  // The smallest level at which some vertex could still go: 0 when a vertex
+  // awaits a fresh verdict, infinity when every vertex stays for good.
+  double next_level() const;
+  Output finish();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 // The class of every vertex of the input under `params` (section 3.3), without
 // decimating. Unreferenced vertices report COMPLEX.

@@ -64,7 +64,7 @@ class Decimator {
   void add_plane(const VertexIndex* corners, double sign);
   void refresh_normal(VertexIndex v);
   bool plane_too_far(VertexIndex v, double level);
-  double new_edge_distance2() const;
+  double new_edge_distance2(double budget) const;
   void sweep(double threshold, std::uint64_t target, const ProgressFn& progress, const CancelToken* cancel,
              double progress_base, double progress_span);
   Verdict evaluate(VertexIndex v, double threshold);
@@ -271,7 +271,8 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   // vertices, across a fold the fan covered; the midpoints of the new edges
   // (the split lines, and a boundary's closing edge) are where they leave it
   // most, so their distance to the old fan counts too.
-  const double e = std::max({d, std::sqrt(d2), std::sqrt(new_edge_distance2())}) + carried;
+  double e = std::max(d, std::sqrt(d2)) + carried;
+  if (e <= limit) e = std::max(e, std::sqrt(new_edge_distance2(limit - carried)) + carried);
   if (e > limit) {
     cost_[v] = float(e);
     return Verdict::TooFar;
@@ -281,29 +282,37 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
 }
 
 // The largest squared distance from the midpoint of a new edge to the fan the
-// new triangles replace.
-double Decimator::new_edge_distance2() const {
+// new triangles replace; once it passes budget^2 the exact value no longer
+// matters and the search stops.
+double Decimator::new_edge_distance2(double budget) const {
   const auto& nt = retri_.triangles();
-  const std::size_t k = fan_.loop.size();
+  const std::size_t k = fan_.loop.size(), n = fan_.tris.size();
   const Vec3 p = m_.pos(fan_.centre);
+  const double budget2 = budget * budget;
   auto slot = [&](VertexIndex u) {
     for (std::size_t i = 0; i < k; ++i)
       if (fan_.loop[i] == u) return i;
     return k;
+  };
+  auto fan_triangle = [&](std::size_t i, Vec3 q) {
+    return distance2_to_triangle(q, p, fan_.pts[i], fan_.pts[i + 1 == k ? 0 : i + 1]);
   };
   double worst = 0;
   for (std::size_t t = 0; t < nt.size(); t += 3)
     for (int j = 0; j < 3; ++j) {
       const std::size_t ia = slot(nt[t + std::size_t(j)]), ib = slot(nt[t + std::size_t((j + 1) % 3)]);
       const std::size_t lo = std::min(ia, ib), hi = std::max(ia, ib);
+      const bool closing = !fan_.closed && lo == 0 && hi == k - 1;
       const bool old_edge = hi == lo + 1 || (fan_.closed && lo == 0 && hi == k - 1);
       // Each split line appears once in each direction: take it once.
-      if (old_edge || (ia > ib && !(!fan_.closed && lo == 0 && hi == k - 1))) continue;
+      if (old_edge || (ia > ib && !closing)) continue;
       const Vec3 mid = (fan_.pts[ia] + fan_.pts[ib]) * 0.5;
-      double best = std::numeric_limits<double>::infinity();
-      for (std::size_t i = 0; i < fan_.tris.size(); ++i)
-        best = std::min(best, distance2_to_triangle(mid, p, fan_.pts[i], fan_.pts[i + 1 == k ? 0 : i + 1]));
+      // The fan triangles at the line's ends are the likeliest nearest; a
+      // midpoint already within `worst` cannot raise it, so its search stops.
+      double best = fan_triangle(ia < n ? ia : n - 1, mid);
+      for (std::size_t i = 0; i < n && best > worst; ++i) best = std::min(best, fan_triangle(i, mid));
       worst = std::max(worst, best);
+      if (worst > budget2) return worst;
     }
   return worst;
 }

@@ -33,8 +33,11 @@ class Scratch {
     cap_ = cap;
   }
   void push_back(const T& v) {
+    // note: v may live in this buffer (pool_.push_back(pool_[i])), so copy it
+    // before growing frees the old storage.
+    const T copy = v;
     if (size_ == cap_) reserve(size_ + 1);
-    data_[size_++] = v;
+    data_[size_++] = copy;
   }
   T& operator[](std::size_t i) { return data_[i]; }
   const T& operator[](std::size_t i) const { return data_[i]; }

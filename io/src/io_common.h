@@ -141,12 +141,24 @@ inline std::string_view strip_plus(std::string_view t) {
 
 template <typename F>
 inline bool parse_float(std::string_view tok, F& out) {
+  static_assert(std::is_same_v<F, float> || std::is_same_v<F, double>);
   tok = strip_plus(tok);
   if (tok.empty()) return false;
-  const auto r = std::from_chars(tok.data(), tok.data() + tok.size(), out, std::chars_format::general);
-  // Out-of-range values come back as result_out_of_range: treat them as bad input
-  // rather than silently clamping.
-  return r.ec == std::errc() && r.ptr == tok.data() + tok.size();
+  const char* const end = tok.data() + tok.size();
+  const auto r = std::from_chars(tok.data(), end, out, std::chars_format::general);
+  if (r.ptr != end) return false;
+  if (r.ec == std::errc()) return true;
+  if (r.ec != std::errc::result_out_of_range) return false;
+  // note: from_chars reports underflow (e.g. "1e-50" as float) as out of range
+  // too, but a value too small to represent is just zero, not bad input. Parse
+  // it in a wider type to tell the two apart; overflow stays an error rather
+  // than being clamped.
+  using Wide = std::conditional_t<std::is_same_v<F, float>, double, long double>;
+  Wide w;
+  const auto rw = std::from_chars(tok.data(), end, w, std::chars_format::general);
+  if (rw.ec != std::errc() || rw.ptr != end || !(w < 1 && w > -1)) return false;
+  out = static_cast<F>(w);  // rounds to a signed zero or a subnormal
+  return true;
 }
 
 inline bool parse_int(std::string_view tok, std::int64_t& out) {
@@ -282,6 +294,34 @@ class OutBuffer {
 
 // Writes one attribute component as text: integers exactly, floats shortest round-trip.
 void put_scalar_text(OutBuffer& out, const std::byte* p, ScalarType type);
+
+// ---- memory --------------------------------------------------------------
+
+inline constexpr std::size_t kHugePageBytes = std::size_t{2} << 20;
+
+// Advises the kernel to back the 2 MiB-aligned part of [p, p + bytes) with
+// transparent huge pages. Only useful before the memory is first touched (a
+// fresh large allocation); advisory, so failure is ignored.
+void advise_huge_pages(void* p, std::size_t bytes);
+
+// Sizes a vector that is about to be filled to n elements, advising huge pages
+// first when it is large.
+template <typename T>
+inline void resize_for_fill(std::vector<T>& v, std::size_t n) {
+  if (n * sizeof(T) >= 2 * kHugePageBytes && v.capacity() < n) {
+    v.reserve(n);
+    advise_huge_pages(v.data(), n * sizeof(T));
+  }
+  v.resize(n);
+}
+
+// Reserves room for n elements, advising huge pages when it is large.
+template <typename T>
+inline void reserve_for_fill(std::vector<T>& v, std::size_t n) {
+  if (v.capacity() >= n) return;
+  v.reserve(n);
+  if (n * sizeof(T) >= 2 * kHugePageBytes) advise_huge_pages(v.data(), n * sizeof(T));
+}
 
 // ---- attributes ----------------------------------------------------------
 

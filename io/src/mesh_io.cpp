@@ -3,6 +3,7 @@
 #include "pare/io/mesh_io.h"
 
 #include <fcntl.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -10,6 +11,7 @@
 #include <cmath>
 #include <cstring>
 #include <memory>
+#include <new>
 
 #include "atomic_file.h"
 #include "io_common.h"
@@ -43,6 +45,13 @@ void put_scalar_text(OutBuffer& out, const std::byte* p, ScalarType type) {
   }
 }
 
+void advise_huge_pages(void* p, std::size_t bytes) {
+  const auto b = reinterpret_cast<std::uintptr_t>(p);
+  const std::uintptr_t lo = (b + kHugePageBytes - 1) & ~(std::uintptr_t{kHugePageBytes} - 1);
+  const std::uintptr_t hi = (b + bytes) & ~(std::uintptr_t{kHugePageBytes} - 1);
+  if (hi > lo) (void)::madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
+}
+
 const VertexAttribute* find_attribute(const Mesh& mesh, AttributeSemantic semantic) {
   for (const VertexAttribute& a : mesh.attributes)
     if (a.semantic == semantic) return &a;
@@ -69,11 +78,33 @@ Status io_error(const std::string& path, std::string_view what, int err) {
   return Status(ErrorCode::IoError, std::move(m));
 }
 
-struct FileBytes {
-  // Not a std::vector: value-initialising hundreds of megabytes before
-  // overwriting them would cost as much as the read itself.
-  std::unique_ptr<std::byte[]> data;
-  std::size_t size = 0;
+// A file's bytes. Not a std::vector: value-initialising hundreds of megabytes
+// before overwriting them would cost as much as the read itself.
+class FileBytes {
+ public:
+  // Room for `cap` bytes, keeping the first size() bytes.
+  bool reserve(std::size_t cap) {
+    std::unique_ptr<std::byte[]> p(new (std::nothrow) std::byte[cap]);
+    if (!p) return false;
+    // note: a large new[] is usually a fresh mapping (glibc mmaps big blocks),
+    // not yet touched; advised for huge pages it takes one fault per 2 MiB
+    // instead of one per 4 KiB, which on a VM whose memory the host backs lazily
+    // is most of the cost of reading a big file.
+    if (cap >= 2 * detail::kHugePageBytes) detail::advise_huge_pages(p.get(), cap);
+    if (size_ > 0) std::memcpy(p.get(), data_.get(), size_);
+    data_ = std::move(p);
+    cap_ = cap;
+    return true;
+  }
+  std::byte* data() const { return data_.get(); }
+  std::size_t size() const { return size_; }
+  std::size_t capacity() const { return cap_; }
+  void grow(std::size_t n) { size_ += n; }
+
+ private:
+  std::unique_ptr<std::byte[]> data_;
+  std::size_t size_ = 0;
+  std::size_t cap_ = 0;
 };
 
 Result<FileBytes> read_whole_file(const std::string& path) {
@@ -89,24 +120,21 @@ Result<FileBytes> read_whole_file(const std::string& path) {
   if (S_ISDIR(st.st_mode)) return io_error(path, "cannot read", EISDIR);
 
   FileBytes out;
-  std::size_t cap = S_ISREG(st.st_mode) ? static_cast<std::size_t>(st.st_size) : std::size_t{1} << 20;
-  out.data = std::make_unique_for_overwrite<std::byte[]>(cap + 1);
+  // One byte more than the size, so a file that grew shows up as a full buffer.
+  const std::size_t first = S_ISREG(st.st_mode) ? static_cast<std::size_t>(st.st_size) + 1 : std::size_t{1} << 20;
+  if (!out.reserve(first)) return io_error(path, "cannot allocate a read buffer", ENOMEM);
   for (;;) {
-    if (out.size == cap + 1) {
+    if (out.size() == out.capacity()) {
       // The file grew, or is a pipe: double the buffer.
-      const std::size_t ncap = 2 * (cap + 1);
-      auto bigger = std::make_unique_for_overwrite<std::byte[]>(ncap + 1);
-      std::memcpy(bigger.get(), out.data.get(), out.size);
-      out.data = std::move(bigger);
-      cap = ncap;
+      if (!out.reserve(2 * out.capacity())) return io_error(path, "cannot allocate a read buffer", ENOMEM);
     }
-    const ssize_t n = ::read(fd, out.data.get() + out.size, cap + 1 - out.size);
+    const ssize_t n = ::read(fd, out.data() + out.size(), out.capacity() - out.size());
     if (n < 0) {
       if (errno == EINTR) continue;
       return io_error(path, "read failed", errno);
     }
     if (n == 0) break;
-    out.size += static_cast<std::size_t>(n);
+    out.grow(static_cast<std::size_t>(n));
   }
   return out;
 }
@@ -188,7 +216,7 @@ Result<Mesh> read_mesh_from_memory(std::span<const std::byte> bytes, Format form
   ReadInfo& ri = info ? *info : local;
   ri = ReadInfo{};
   ri.file_bytes = bytes.size();
-  if (bytes.empty()) return detail::error_in_file(name, "file is empty");
+  if (bytes.empty()) return detail::error_at_byte(name, 0, "file is empty");
   if (format == Format::Unknown) format = sniff(bytes);
   ri.format = format;
   switch (format) {
@@ -203,7 +231,7 @@ Result<Mesh> read_mesh_from_memory(std::span<const std::byte> bytes, Format form
 Result<Mesh> read_mesh(const std::string& path, ReadInfo* info) {
   Result<FileBytes> file = read_whole_file(path);
   if (!file) return file.status();
-  return read_mesh_from_memory(std::span<const std::byte>(file->data.get(), file->size), format_from_path(path),
+  return read_mesh_from_memory(std::span<const std::byte>(file->data(), file->size()), format_from_path(path),
                                path, info);
 }
 

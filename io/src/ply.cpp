@@ -142,7 +142,8 @@ Result<Header> parse_header(Bytes bytes, std::string_view name, ReadInfo& info) 
   Header h;
   bool have_format = false;
   for (;;) {
-    if (!lines.next(line)) return error_in_file(name, "truncated header: no 'end_header' line");
+    if (!lines.next(line))
+      return error_at_line(name, lines.line_no(), "file ends inside the header (no 'end_header' line)");
     const std::size_t ln = lines.line_no();
     Tokenizer tk(line);
     std::string_view kw;
@@ -219,7 +220,7 @@ Result<Header> parse_header(Bytes bytes, std::string_view name, ReadInfo& info) 
     }
     add_note(info.warnings, "line " + std::to_string(ln) + ": unknown header line " + quoted(line) + " ignored");
   }
-  if (!have_format) return error_in_file(name, "PLY header has no 'format' line");
+  if (!have_format) return error_at_line(name, lines.line_no(), "PLY header has no 'format' line");
   h.body_offset = lines.offset();
   h.body_line = lines.line_no() + 1;
   return h;
@@ -373,6 +374,8 @@ Status make_vertex_plan(const Element& e, std::string_view name, std::size_t hea
   return Status::ok();
 }
 
+constexpr const char* kBadCoordinate = " has a coordinate that is not finite or does not fit in a float";
+
 // Converts one coordinate to float; false when it is not finite or does not fit.
 inline bool coord_to_float(const std::byte* p, ScalarType t, float& out) {
   if (t == ScalarType::Float32) {
@@ -525,7 +528,7 @@ class BinaryBody {
     VertexStore store(plan, mesh);
     std::vector<std::byte> packed(plan.packed + 8);
     auto bad_coord = [&](std::uint64_t v, std::size_t at) {
-      return error_at_byte(name_, at, "vertex " + std::to_string(v) + " has a non-finite coordinate");
+      return error_at_byte(name_, at, "vertex " + std::to_string(v) + kBadCoordinate);
     };
     if (!e.has_list) {
       const std::size_t rs = e.scalar_bytes;
@@ -750,7 +753,7 @@ class AsciiBody {
         if (!parse_ascii_scalar(tok, p.type, packed.data() + plan.slot[i])) return bad(e, v, p, tok);
       }
       if (tk.next(tok)) return extra(e, v, tok);
-      if (!store.store(packed.data(), v)) return err("vertex " + std::to_string(v) + " has a non-finite coordinate");
+      if (!store.store(packed.data(), v)) return err("vertex " + std::to_string(v) + kBadCoordinate);
     }
     return Status::ok();
   }
@@ -816,11 +819,13 @@ Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info) {
   // a binary record takes at least min_binary bytes, an ASCII record at least
   // one character and a separator per property.
   const std::uint64_t body = bytes.size() - h.body_offset;
+  // note: the last ASCII record may lack its final newline, hence one byte of slack.
+  const std::uint64_t room = binary ? body : body + 1;
   std::uint64_t need = 0;
   for (const Element& e : h.elements) {
     const std::uint64_t min = binary ? e.min_binary : 2 * e.props.size();
     if (min == 0) continue;
-    if (e.count > (body - need) / min) {
+    if (e.count > (room - need) / min) {
       const std::string what = "header declares " + std::to_string(e.count) + " " + quoted(e.name) +
                                " elements of at least " + std::to_string(min) + " bytes, but only " +
                                std::to_string(body) + " bytes follow the header";
@@ -856,9 +861,10 @@ Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info) {
     }
   }
   const std::uint64_t vertex_count = vertex_el ? vertex_el->count : 0;
-  mesh.positions.resize(3 * vertex_count);
-  for (VertexAttribute& a : mesh.attributes) a.data.resize(vertex_count * a.stride());
+  resize_for_fill(mesh.positions, 3 * vertex_count);
+  for (VertexAttribute& a : mesh.attributes) resize_for_fill(a.data, vertex_count * a.stride());
   for (const VertexPlan::Copy& c : plan.copies) {
+    if (vertex_count == 0) break;  // no data to point into
     VertexAttribute& a = mesh.attributes[c.attr];
     plan.dst_base.push_back(a.data.data() + c.dst);
     plan.dst_stride.push_back(a.stride());
@@ -868,7 +874,7 @@ Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info) {
     // a file of empty faces must not reserve 12 bytes per claimed face.
     const std::uint64_t tri_bytes =
         binary ? face_el->min_binary + 3 * scalar_size(face_el->props[list_prop].type) : 8;
-    mesh.triangles.reserve(3 * std::min<std::uint64_t>(face_el->count, body / tri_bytes));
+    reserve_for_fill(mesh.triangles, 3 * std::min<std::uint64_t>(face_el->count, body / tri_bytes));
   }
   FaceBuilder faces(mesh.triangles, info);
 

@@ -129,7 +129,7 @@ Result<Mesh> read_binary(Bytes b, std::string_view name, ReadInfo& info) {
     return error_at_byte(name, b.size() < expect ? b.size() : expect, what);
   }
   Mesh mesh;
-  mesh.triangles.reserve(3 * n);
+  reserve_for_fill(mesh.triangles, 3 * n);
   TriangleSink sink(mesh, 3 * n, info);
   const std::byte* p = b.data() + 84;
   for (std::uint64_t t = 0; t < n; ++t, p += 50) {

@@ -24,7 +24,10 @@
 // - PLY write: every attribute. OBJ write: Color (as float; UInt8/UInt16 scaled
 //   to [0,1]; alpha dropped), TexCoord (first two components), Normal; others
 //   dropped. STL write: none.
-// - Non-finite coordinates are an error on read and an InvalidArgument on write.
+// - Non-finite coordinates are an error on read and an InvalidArgument on write;
+//   so are coordinates that do not fit in a float (PLY double, text beyond
+//   3.4e38). Text values too small for their type (1e-50 as float) read as
+//   zero or a subnormal, not as an error.
 #pragma once
 
 #include <cstddef>

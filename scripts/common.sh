@@ -4,19 +4,19 @@ set -euo pipefail
 PARE_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 PARE_BUILD="${PARE_BUILD:-$PARE_ROOT/build}"
 
-# Build tools and libraries, the real test data (MRI volumes, assimp models)
-# and what the benchmarks compare against.
+# Build tools and libraries, and the real meshes the tests run on.
 PARE_PACKAGES=(
   cmake ninja-build g++ pkg-config
   libtbb-dev libspdlog-dev libfmt-dev libcli11-dev nlohmann-json3-dev libgtest-dev
-  libdraco-dev zlib1g-dev
-  python3 python3-numpy python3-vtk9
-  mricron-data assimp-testmodels
+  assimp-testmodels
 )
+# The demo also makes its input: an MRI head (mricron-data) through VTK's marching cubes.
+PARE_DEMO_PACKAGES=(python3 python3-numpy python3-vtk9 mricron-data)
 
+# pare_install_deps [extra packages...]
 pare_install_deps() {
   local missing=()
-  for p in "${PARE_PACKAGES[@]}"; do
+  for p in "${PARE_PACKAGES[@]}" "$@"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
   done
   if [ ${#missing[@]} -eq 0 ]; then

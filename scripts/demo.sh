@@ -4,7 +4,7 @@
 # surface, then decimated 8.5:1 with topology kept. Output in ./out/.
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 
-pare_install_deps
+pare_install_deps "${PARE_DEMO_PACKAGES[@]}"
 pare_build "$PARE_BUILD" -DCMAKE_BUILD_TYPE=Release -DPARE_BUILD_TESTS=OFF -DPARE_BUILD_BENCH=OFF
 
 out="${PARE_OUT:-$PWD/out}"

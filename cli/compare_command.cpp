@@ -55,7 +55,7 @@ CompareCommand::CompareCommand(CLI::App& app) : args_(std::make_unique<Args>()) 
   s->footer(
       "Distances are in mesh units and as a percentage of the bounding-box diagonal of both meshes.\n"
       "A -> B: from samples on A (by area, plus every vertex) to the closest point of B's triangles.\n"
-      "symmetric: the larger direction for Hausdorff and the normal p95, the average for the others.");
+      "symmetric: the larger direction for Hausdorff and the normal p95, the average for the others.\n");
 }
 
 CompareCommand::~CompareCommand() = default;

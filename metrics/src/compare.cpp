@@ -1,3 +1,17 @@
+// compare_meshes: the phases are plan (where the samples go), build (a BVH
+// per mesh, topology), measure (each direction), combine. See compare.h for
+// the definitions; this file adds how they are computed in parallel without
+// the thread count reaching the numbers:
+// - samples are numbered globally on their surface and drawn from a
+//   counter-based generator (splitmix64 of seed and number), so a block of
+//   triangles draws the same points whichever thread runs it;
+// - each block keeps compensated partial sums; blocks are combined in block
+//   order; the max is order-free; the p95 comes from the angles stored by
+//   sample number.
+// Sampling by area is stratified: sample i of n sits on the triangle whose
+// share of the cumulative area contains i * total / n, uniform inside it (the
+// sampled-surface approach of Metro: Cignoni, Rocchini, Scopigno, "Metro:
+// measuring error on simplified surfaces", 1998).
 #include "pare/metrics/compare.h"
 
 #include <tbb/blocked_range.h>
@@ -12,6 +26,7 @@
 #include <numbers>
 #include <optional>
 
+#include "large_vector.h"
 #include "pare/metrics/bvh.h"
 
 namespace pare::metrics {
@@ -25,8 +40,8 @@ constexpr double kDegrees = 180.0 / std::numbers::pi;
 // first[f] .. first[f + 1] - 1 lie on triangle f, then one sample per
 // referenced vertex.
 struct SamplePlan {
-  std::vector<std::uint64_t> first;  // triangle_count + 1
-  std::vector<std::uint32_t> vertices;
+  LargeVector<std::uint64_t> first;  // triangle_count + 1
+  LargeVector<std::uint32_t> vertices;
   std::uint64_t area_samples = 0;
 };
 
@@ -85,7 +100,7 @@ void area_sample(const Mesh& m, std::size_t f, std::uint64_t index, std::uint64_
 SamplePlan make_plan(const Mesh& m, const CompareOptions& opt) {
   SamplePlan plan;
   const std::size_t nf = m.triangle_count();
-  std::vector<double> cumulative(nf + 1);
+  LargeVector<double> cumulative(nf + 1);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nf, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t f = r.begin(); f != r.end(); ++f) cumulative[f + 1] = triangle_area2(m, f);
   });
@@ -113,7 +128,7 @@ SamplePlan make_plan(const Mesh& m, const CompareOptions& opt) {
   plan.first[nf] = n;
   for (std::size_t f = nf; f-- > 0;) plan.first[f] = std::min(plan.first[f], plan.first[f + 1]);
   if (opt.include_vertices) {
-    std::vector<std::uint8_t> used(m.vertex_count(), 0);
+    LargeVector<std::uint8_t> used(m.vertex_count(), 0);
     for (VertexIndex v : m.triangles) used[v] = 1;
     for (std::size_t v = 0; v < used.size(); ++v)
       if (used[v]) plan.vertices.push_back(static_cast<std::uint32_t>(v));
@@ -121,11 +136,26 @@ SamplePlan make_plan(const Mesh& m, const CompareOptions& opt) {
   return plan;
 }
 
+// A compensated sum (Neumaier): millions of nearly equal distances add up
+// without the ~n * 1e-16 relative drift of a plain running sum.
+struct Sum {
+  double s = 0, c = 0;
+  void add(double x) {
+    const double t = s + x;
+    c += std::fabs(s) >= std::fabs(x) ? (s - t) + x : (x - t) + s;
+    s = t;
+  }
+  void add(const Sum& o) {
+    add(o.s);
+    add(o.c);
+  }
+  double value() const { return s + c; }
+};
+
 struct Partial {
-  double sum = 0, sum2 = 0, max = 0;
-  std::uint64_t n = 0;
-  double angle_sum = 0;
-  std::uint64_t angle_n = 0;
+  Sum sum, sum2, angle_sum;
+  double max = 0;
+  std::uint64_t n = 0, angle_n = 0;
 };
 
 struct Directed {
@@ -139,16 +169,19 @@ Directed measure(const Mesh& x, const SamplePlan& plan, const Mesh& y, const Tri
   const std::size_t area_blocks = (nf + kTrianglesPerBlock - 1) / kTrianglesPerBlock;
   const std::size_t vertex_blocks = (plan.vertices.size() + kVerticesPerBlock - 1) / kVerticesPerBlock;
   std::vector<Partial> partial(area_blocks + vertex_blocks);
-  std::vector<float> angle(plan.area_samples, -1.0f);  // -1: no normal for this sample
+  LargeVector<float> angle(plan.area_samples, -1.0f);  // -1: no normal for this sample
 
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, partial.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
     for (std::size_t b = r.begin(); b != r.end(); ++b) {
       Partial acc;
       std::uint32_t hint = TriangleBvh::kNoHint;
+      std::uint32_t normal_of = 0xFFFFFFFFu;  // the triangle of y whose normal `ny` holds
+      double ny[3] = {0, 0, 0};
+      bool has_ny = false;
       const auto add = [&acc](double d2) {
         const double d = std::sqrt(d2);
-        acc.sum += d;
-        acc.sum2 += d2;
+        acc.sum.add(d);
+        acc.sum2.add(d2);
         acc.max = std::max(acc.max, d);
         ++acc.n;
       };
@@ -164,15 +197,18 @@ Directed measure(const Mesh& x, const SamplePlan& plan, const Mesh& y, const Tri
             const ClosestHit hit = bvh.closest(p, hint);
             hint = hit.slot;
             add(hit.distance_squared);
-            double ny[3];
-            if (has_normal && face_normal(y, hit.triangle, ny)) {
+            if (hit.triangle != normal_of) {
+              normal_of = hit.triangle;
+              has_ny = face_normal(y, hit.triangle, ny);
+            }
+            if (has_normal && has_ny) {
               const double c[3] = {nx[1] * ny[2] - nx[2] * ny[1], nx[2] * ny[0] - nx[0] * ny[2],
                                    nx[0] * ny[1] - nx[1] * ny[0]};
               const double sin_t = std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
               const double cos_t = nx[0] * ny[0] + nx[1] * ny[1] + nx[2] * ny[2];
               const double deg = std::atan2(sin_t, cos_t) * kDegrees;
               angle[s] = static_cast<float>(deg);
-              acc.angle_sum += deg;
+              acc.angle_sum.add(deg);
               ++acc.angle_n;
             }
           }
@@ -194,11 +230,11 @@ Directed measure(const Mesh& x, const SamplePlan& plan, const Mesh& y, const Tri
 
   Partial total;  // combined in block order: the same sums for any thread count
   for (const Partial& p : partial) {
-    total.sum += p.sum;
-    total.sum2 += p.sum2;
+    total.sum.add(p.sum);
+    total.sum2.add(p.sum2);
     total.max = std::max(total.max, p.max);
     total.n += p.n;
-    total.angle_sum += p.angle_sum;
+    total.angle_sum.add(p.angle_sum);
     total.angle_n += p.angle_n;
   }
   Directed d;
@@ -206,11 +242,11 @@ Directed measure(const Mesh& x, const SamplePlan& plan, const Mesh& y, const Tri
   d.normal_n = total.angle_n;
   if (total.n > 0) {
     d.max = total.max;
-    d.mean = total.sum / static_cast<double>(total.n);
-    d.rms = std::sqrt(total.sum2 / static_cast<double>(total.n));
+    d.mean = total.sum.value() / static_cast<double>(total.n);
+    d.rms = std::sqrt(total.sum2.value() / static_cast<double>(total.n));
   }
   if (total.angle_n > 0) {
-    d.normal_mean = total.angle_sum / static_cast<double>(total.angle_n);
+    d.normal_mean = total.angle_sum.value() / static_cast<double>(total.angle_n);
     angle.erase(std::remove(angle.begin(), angle.end(), -1.0f), angle.end());
     // Nearest rank: the smallest value with at least 95% of the samples at or below it.
     const auto rank = static_cast<std::size_t>(std::ceil(0.95 * static_cast<double>(angle.size())));
@@ -221,24 +257,20 @@ Directed measure(const Mesh& x, const SamplePlan& plan, const Mesh& y, const Tri
   return d;
 }
 
-Status validate(const Mesh& m, const char* name) {
+Status validate(const Mesh& m, const std::string& name) {
   if (m.positions.size() % 3 != 0)
-    return {ErrorCode::InvalidInput, std::string("mesh ") + name + ": position array is not a multiple of 3"};
-  if (m.triangles.size() % 3 != 0)
-    return {ErrorCode::InvalidInput, std::string("mesh ") + name + ": index array is not a multiple of 3"};
-  if (m.triangle_count() == 0) return {ErrorCode::InvalidArgument, std::string("mesh ") + name + " has no triangles"};
-  if (m.triangle_count() > 0xFFFFFFF0u)
-    return {ErrorCode::Unsupported, std::string("mesh ") + name + ": too many triangles"};
+    return {ErrorCode::InvalidInput, name + ": position array is not a multiple of 3"};
+  if (m.triangles.size() % 3 != 0) return {ErrorCode::InvalidInput, name + ": index array is not a multiple of 3"};
+  if (m.triangle_count() == 0) return {ErrorCode::InvalidArgument, name + ": has no triangles"};
+  if (m.triangle_count() > 0xFFFFFFF0u) return {ErrorCode::Unsupported, name + ": too many triangles"};
   const std::size_t nv = m.vertex_count();
   for (std::size_t i = 0; i < m.triangles.size(); ++i)
     if (m.triangles[i] >= nv)
-      return {ErrorCode::InvalidInput, std::string("mesh ") + name + ": triangle " + std::to_string(i / 3) +
-                                           " refers to vertex " + std::to_string(m.triangles[i]) + " of " +
-                                           std::to_string(nv)};
+      return {ErrorCode::InvalidInput, name + ": triangle " + std::to_string(i / 3) + " refers to vertex " +
+                                           std::to_string(m.triangles[i]) + " of " + std::to_string(nv)};
   for (std::size_t i = 0; i < m.positions.size(); ++i)
     if (!std::isfinite(m.positions[i]))
-      return {ErrorCode::InvalidInput,
-              std::string("mesh ") + name + ": vertex " + std::to_string(i / 3) + " has a non-finite coordinate"};
+      return {ErrorCode::InvalidInput, name + ": vertex " + std::to_string(i / 3) + " has a non-finite coordinate"};
   return Status::ok();
 }
 
@@ -278,9 +310,6 @@ CompareResult run(const Mesh& a, const Mesh& b, const CompareOptions& opt) {
   group.run([&] { plan_b = make_plan(b, opt); });
   group.wait();
 
-  const Directed ab = measure(a, plan_a, b, *bvh_b, opt.seed);
-  const Directed ba = measure(b, plan_b, a, *bvh_a, opt.seed);
-
   double lo[3], hi[3];
   for (int k = 0; k < 3; ++k) {
     lo[k] = std::numeric_limits<double>::infinity();
@@ -291,6 +320,11 @@ CompareResult run(const Mesh& a, const Mesh& b, const CompareOptions& opt) {
   double diag2 = 0;
   for (int k = 0; k < 3; ++k) diag2 += (hi[k] - lo[k]) * (hi[k] - lo[k]);
   res.diagonal = std::sqrt(diag2);
+
+  const Directed ab = measure(a, plan_a, b, *bvh_b, opt.seed);
+  bvh_b.reset();  // note: lowers the peak; each direction needs only the other mesh's tree
+  plan_a = {};
+  const Directed ba = measure(b, plan_b, a, *bvh_a, opt.seed);
 
   res.hausdorff = sym_max(ab.max, ba.max);
   res.mean_distance = sym_mean(ab.mean, ba.mean);
@@ -318,8 +352,8 @@ Status validate_options(const CompareOptions& opt) {
 
 Result<CompareResult> compare_meshes(const Mesh& a, const Mesh& b, const CompareOptions& options) {
   if (Status s = validate_options(options); !s) return s;
-  if (Status s = validate(a, "A"); !s) return s;
-  if (Status s = validate(b, "B"); !s) return s;
+  if (Status s = validate(a, options.name_a); !s) return s;
+  if (Status s = validate(b, options.name_b); !s) return s;
   try {
     if (options.threads > 0) {
       tbb::task_arena arena(options.threads);
@@ -334,7 +368,7 @@ Result<CompareResult> compare_meshes(const Mesh& a, const Mesh& b, const Compare
 std::vector<double> sample_surface(const Mesh& mesh, const CompareOptions& options,
                                    std::vector<std::uint32_t>* triangle_of) {
   std::vector<double> out;
-  if (!validate_options(options) || !validate(mesh, "")) return out;
+  if (!validate_options(options) || !validate(mesh, options.name_a)) return out;
   const SamplePlan plan = make_plan(mesh, options);
   out.reserve(3 * (plan.area_samples + plan.vertices.size()));
   if (triangle_of) triangle_of->clear();

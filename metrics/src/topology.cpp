@@ -36,6 +36,8 @@
 #include <utility>
 #include <vector>
 
+#include "large_vector.h"
+
 namespace pare::metrics {
 namespace {
 
@@ -62,7 +64,7 @@ class UnionFind {
   }
 
  private:
-  std::vector<std::uint32_t> parent_;
+  LargeVector<std::uint32_t> parent_;
 };
 
 // Sorts a small bucket in place: insertion sort for the usual handful of
@@ -118,8 +120,8 @@ TopologyStats analyze_topology(const Mesh& mesh) {
 
   // 1. Classify triangles: out of range, collapsed, or proper (with edges).
   enum : std::uint8_t { kOutOfRange = 0, kCollapsed = 1, kProper = 2 };
-  std::vector<std::uint8_t> kind(nf, kOutOfRange);
-  std::vector<std::uint8_t> referenced(nv, 0);
+  LargeVector<std::uint8_t> kind(nf, kOutOfRange);
+  LargeVector<std::uint8_t> referenced(nv, 0);
   std::uint64_t proper_count = 0;
   for (std::size_t f = 0; f < nf; ++f) {
     const VertexIndex a = tri[3 * f], b = tri[3 * f + 1], c = tri[3 * f + 2];
@@ -156,15 +158,15 @@ TopologyStats analyze_topology(const Mesh& mesh) {
   // 3. Undirected edges: bucket the half-edges of proper triangles by their
   // smaller end point (a counting sort on the high half of the 64-bit key
   // min << 32 | max), then sort each small bucket by the larger end point.
-  std::vector<std::uint64_t> offset(nv + 1, 0);
+  LargeVector<std::uint64_t> offset(nv + 1, 0);
   for (std::size_t f = 0; f < nf; ++f) {
     if (kind[f] != kProper) continue;
     for (int k = 0; k < 3; ++k) ++offset[std::min(tri[3 * f + k], tri[3 * f + (k + 1) % 3]) + 1];
   }
   for (std::size_t v = 0; v < nv; ++v) offset[v + 1] += offset[v];
-  std::vector<HalfEdgeRef> half(offset[nv]);
+  LargeVector<HalfEdgeRef> half(offset[nv]);
   {
-    std::vector<std::uint64_t> cursor(offset.begin(), offset.end() - 1);
+    LargeVector<std::uint64_t> cursor(offset.begin(), offset.end() - 1);
     for (std::size_t f = 0; f < nf; ++f) {
       if (kind[f] != kProper) continue;
       for (int k = 0; k < 3; ++k) {
@@ -176,11 +178,11 @@ TopologyStats analyze_topology(const Mesh& mesh) {
 
   // Corners (3 * triangle + slot) are joined into fans across shared edges.
   UnionFind corners(3 * nf);
-  std::vector<std::uint8_t> on_nm_edge(nv, 0);
+  LargeVector<std::uint8_t> on_nm_edge(nv, 0);
   const auto corner_at = [tri](std::uint32_t he, VertexIndex x) {
     return tri[he] == x ? he : 3 * (he / 3) + (he % 3 + 1) % 3;
   };
-  std::vector<std::pair<std::uint32_t, std::uint32_t>> boundary;  // the corners at both ends
+  LargeVector<std::pair<std::uint32_t, std::uint32_t>> boundary;  // the corners at both ends
   for (std::size_t u = 0; u < nv; ++u) {
     HalfEdgeRef* const first = half.data() + offset[u];
     HalfEdgeRef* const last = half.data() + offset[u + 1];
@@ -216,7 +218,7 @@ TopologyStats analyze_topology(const Mesh& mesh) {
 
   // 4. Non-manifold vertices: more than one fan (root corner) at the vertex.
   {
-    std::vector<std::uint8_t> fans(nv, 0);
+    LargeVector<std::uint8_t> fans(nv, 0);
     for (std::size_t f = 0; f < nf; ++f) {
       if (kind[f] != kProper) continue;
       for (int k = 0; k < 3; ++k) {
@@ -233,7 +235,7 @@ TopologyStats analyze_topology(const Mesh& mesh) {
 
   // 5. Boundary loops: boundary edges meeting in the same fan are one loop.
   {
-    std::vector<std::pair<std::uint32_t, std::uint32_t>> at_fan;  // (fan root, boundary edge)
+    LargeVector<std::pair<std::uint32_t, std::uint32_t>> at_fan;  // (fan root, boundary edge)
     at_fan.reserve(2 * boundary.size());
     for (std::size_t e = 0; e < boundary.size(); ++e) {
       at_fan.emplace_back(corners.find(boundary[e].first), static_cast<std::uint32_t>(e));
@@ -261,9 +263,9 @@ TopologyStats analyze_topology(const Mesh& mesh) {
     for (std::size_t f = 0; f < nf; ++f)
       if (kind[f] != kOutOfRange) ++offset[sorted3(f)[0] + 1];
     for (std::size_t v = 0; v < nv; ++v) offset[v + 1] += offset[v];
-    std::vector<std::uint64_t> keys(offset[nv]);
+    LargeVector<std::uint64_t> keys(offset[nv]);
     {
-      std::vector<std::uint64_t> cursor(offset.begin(), offset.end() - 1);
+      LargeVector<std::uint64_t> cursor(offset.begin(), offset.end() - 1);
       for (std::size_t f = 0; f < nf; ++f) {
         if (kind[f] == kOutOfRange) continue;
         const auto t = sorted3(f);

@@ -146,10 +146,13 @@ Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progres
   if (Status s = io::write_mesh(mesh, job.output, job.write); !s) return s;
   r.seconds_write = since(t0);
 
-  if (job.measure) {
+  // note: an empty output has no surface to measure; the report says measured: false.
+  if (job.measure && mesh.triangle_count() > 0) {
     if (progress) progress("measure", 0);
     metrics::CompareOptions options;
     options.threads = r.threads;
+    options.name_a = job.input;
+    options.name_b = job.output;
     Result<metrics::CompareResult> c = metrics::compare_meshes(original, mesh, options);
     if (!c) return c.status();
     const metrics::CompareResult& m = c.value();

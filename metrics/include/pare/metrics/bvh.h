@@ -4,13 +4,13 @@
 //
 // The BVH query returns exactly what a brute-force scan over every triangle
 // returns: the smallest computed squared distance, ties broken by the smaller
-// triangle index. Box pruning keeps a small safety margin so rounding in the
-// point-to-triangle computation can never hide the true minimum.
+// triangle index. Boxes are tested in float with a margin that covers every
+// rounding, so pruning never hides the true minimum (or a tie).
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
-#include <vector>
+#include <memory>
 
 #include "pare/core/mesh.h"
 
@@ -33,33 +33,28 @@ class TriangleBvh {
   static constexpr std::uint32_t kNoHint = 0xFFFFFFFFu;
 
   // Builds over every triangle of `mesh` (object-median split on the longest
-  // centroid axis, four triangles a leaf; the two halves are built in parallel
-  // with oneTBB). The layout is the same for any thread count. Every index must
-  // be < mesh.vertex_count() and every coordinate finite (checked by callers).
+  // centroid axis, at most four triangles a leaf, then collapsed to four
+  // children a node; subtrees are built in parallel with oneTBB). The layout
+  // is the same for any thread count. Every index must be < vertex_count() and
+  // every coordinate finite (checked by callers). Memory: about 50 bytes a
+  // triangle (80 while building). `mesh` is not referenced afterwards.
   explicit TriangleBvh(const Mesh& mesh);
+  ~TriangleBvh();
+  TriangleBvh(TriangleBvh&&) noexcept;
+  TriangleBvh& operator=(TriangleBvh&&) noexcept;
 
   // The closest triangle to p. `hint` is a slot from an earlier hit (nearby
   // queries get a tight first bound); it changes speed, never the answer.
-  // Requires at least one triangle.
+  // With no triangles: distance_squared is infinity and triangle is 0xFFFFFFFF.
   ClosestHit closest(const double p[3], std::uint32_t hint = kNoHint) const;
 
-  std::size_t triangle_count() const { return tri_index_.size(); }
-  std::size_t node_count() const { return nodes_.size(); }
-  int depth() const { return depth_; }
+  std::size_t triangle_count() const;
+  std::size_t node_count() const;  // inner nodes (leaves live in their parents)
+  int depth() const;               // levels, leaves included
 
  private:
-  struct Node {
-    float lo[3], hi[3];
-    std::uint32_t index;  // leaf: first slot; inner: the right child (left is this + 1)
-    std::uint32_t count;  // leaf: number of triangles (> 0); inner: 0
-  };
-  double triangle_distance2(std::uint32_t slot, const double p[3]) const;
-
-  std::vector<Node> nodes_;
-  std::vector<float> coords_;  // 9 floats a slot: the triangle's three corners
-  std::vector<std::uint32_t> tri_index_;  // slot -> triangle
-  double slack_ = 0;  // absolute pruning margin, from the coordinate magnitude
-  int depth_ = 0;
+  struct Data;
+  std::unique_ptr<Data> d_;
 };
 
 // The same answer as TriangleBvh::closest by scanning every triangle.

@@ -27,6 +27,19 @@
 //   the average of the two directions for the mean, the larger for the p95.
 // - Results are identical for any thread count: per-block partial sums are
 //   combined in block order and the percentile comes from a sorted array.
+//
+// Cost: about 0.4 to 0.8 microseconds of one core per sample when the
+// surfaces are close (a decimation against its input), more when they are far
+// apart relative to their triangle size; a 10M-triangle mesh against a
+// 1.2M-triangle one is ~30M samples and ~20 CPU seconds. Memory at the peak:
+// about 110 bytes a triangle of the two meshes together, besides the meshes.
+//
+// Use from a pipeline (e.g. `pare decimate --measure`):
+//   metrics::CompareOptions o;              // defaults as `pare compare`
+//   o.name_a = "input"; o.name_b = "output";  // for error messages
+//   auto r = metrics::compare_meshes(input, output, o);
+//   if (!r) return r.status();
+//   std::string json = metrics::compare_to_json(r.value());  // what `pare compare --json` prints
 #pragma once
 
 #include <cstdint>
@@ -48,7 +61,10 @@ struct CompareOptions {
   bool include_vertices = true;  // also sample every referenced vertex
   std::uint64_t seed = 0x5EED;
   bool topology = true;          // fill CompareResult::a and ::b
-  int threads = 0;               // 0: oneTBB's default; results do not depend on it
+  int threads = 0;               // 0: the current oneTBB arena; results do not depend on it
+  // What error messages call the two meshes (e.g. their file names).
+  std::string name_a = "mesh A";
+  std::string name_b = "mesh B";
 };
 
 struct Symmetric {
@@ -81,7 +97,8 @@ struct CompareResult {
 };
 
 // Fails with InvalidArgument when a mesh has no triangles or an option is out of
-// range, InvalidInput when an index is out of range or a coordinate is not finite.
+// range, InvalidInput when an index is out of range or a coordinate is not finite
+// (messages start with name_a or name_b). Reentrant; the meshes are only read.
 Result<CompareResult> compare_meshes(const Mesh& a, const Mesh& b, const CompareOptions& options = {});
 
 // The sample points compare_meshes uses on `mesh` for the same options, in its

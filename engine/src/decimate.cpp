@@ -17,6 +17,7 @@
 #include <memory>
 
 #include "classify.h"
+#include "pare/core/large_vector.h"
 #include "retriangulate.h"
 #include "state.h"
 
@@ -82,10 +83,10 @@ class Decimator {
   double cos_feature_ = 0, cos_normal_ = 0, min_ratio_ = 0;
 
   MeshState m_;
-  std::vector<std::uint8_t> flags_;
-  std::vector<float> cost_;   // lower bound of the threshold at which the vertex can go
-  std::vector<float> error_;  // accumulated error bound carried by the vertex
-  std::vector<float> normal_; // cached unit vertex normals, 3 per vertex
+  LargeVector<std::uint8_t> flags_;
+  LargeVector<float> cost_;   // lower bound of the threshold at which the vertex can go
+  LargeVector<float> error_;  // accumulated error bound carried by the vertex
+  LargeVector<float> normal_; // cached unit vertex normals, 3 per vertex
   // Per vertex, the sums that define its average plane (3.4) over its current
   // triangles: sum of cross products (2 x area x normal), sum of corner sums
   // weighted by |cross|, and sum of |cross|. Kept up to date by apply().
@@ -93,9 +94,9 @@ class Decimator {
     Vec3 n, c;
     double w = 0;
   };
-  std::vector<PlaneSums> plane_;
-  std::vector<VertexClass> class_;  // the class found by the last evaluation
-  std::vector<Verdict> verdict_;  // the last evaluation's verdict
+  LargeVector<PlaneSums> plane_;
+  LargeVector<VertexClass> class_;  // the class found by the last evaluation
+  LargeVector<Verdict> verdict_;  // the last evaluation's verdict
   Stats stats_;
 
   Fan fan_;
@@ -429,7 +430,7 @@ Output Decimator::compact() {
   for (std::size_t v = 0; v < nv; ++v)
     if (out.vertex_map[v] != kInvalidVertex)
       for (int k = 0; k < 3; ++k) out.positions[3 * std::size_t(out.vertex_map[v]) + k] = in_.positions[3 * v + k];
-  out.error = std::move(error_);
+  out.error.assign(error_.begin(), error_.end());
   out.triangles.reserve(3 * m_.live_triangles);
   for (std::size_t t = 0; t < m_.tris.size(); t += 3) {
     if (m_.tris[t] == kDeadTriangle) continue;

@@ -14,6 +14,7 @@
 #include <span>
 #include <vector>
 
+#include "pare/core/large_vector.h"
 #include "pare/core/mesh.h"
 
 namespace pare::engine {
@@ -28,7 +29,7 @@ class TriangleRings {
   void build(std::span<const VertexIndex> triangles, std::size_t vertex_count) {
     const std::size_t nt = triangles.size() / 3;
     count_.assign(vertex_count, 0);
-    std::vector<std::uint32_t> valence(vertex_count, 0);
+    LargeVector<std::uint32_t> valence(vertex_count, 0);
     for (std::size_t i = 0; i < nt * 3; ++i) ++valence[triangles[i]];
     offset_.resize(vertex_count);
     cap_.resize(vertex_count);
@@ -105,10 +106,10 @@ class TriangleRings {
     cap_[v] = std::uint16_t(new_cap);
   }
 
-  std::vector<TriIndex> pool_;
-  std::vector<std::uint32_t> offset_;
-  std::vector<std::uint16_t> count_;
-  std::vector<std::uint16_t> cap_;
+  LargeVector<TriIndex> pool_;
+  LargeVector<std::uint32_t> offset_;
+  LargeVector<std::uint16_t> count_;
+  LargeVector<std::uint16_t> cap_;
   bool overfull_ = false;
 };
 

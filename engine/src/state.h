@@ -8,13 +8,14 @@
 #include <vector>
 
 #include "geometry.h"
+#include "pare/core/large_vector.h"
 #include "ring.h"
 
 namespace pare::engine {
 
 struct MeshState {
   const float* positions = nullptr;
-  std::vector<VertexIndex> tris;  // 3 per slot; tris[3s] == kDeadTriangle marks a free slot
+  LargeVector<VertexIndex> tris;  // 3 per slot; tris[3s] == kDeadTriangle marks a free slot
   TriangleRings rings;
   std::uint64_t live_triangles = 0;
 

@@ -19,17 +19,19 @@ double since(std::chrono::steady_clock::time_point t0) {
 }
 
 // Chunk size: an explicit --chunk-triangles wins (0: one chunk). Otherwise a
-// small mesh is one chunk, a large one is cut so each thread has a few chunks
-// to balance, and a memory budget caps the chunk so the chunks in flight
-// (one per thread) fit in it at the engine's ~100 bytes per triangle.
-std::uint64_t chunk_size(const DecimateJob& job, std::uint64_t triangles, int threads) {
+// mesh under a million triangles is one chunk and a larger one gets about
+// eight, 250k to 2M triangles each; a memory budget caps the chunk so that a
+// few chunks in flight (~100 engine bytes per triangle) take a quarter of it.
+// note: never from the thread count: the plan decides the output bytes, and
+// they must not change with --threads.
+std::uint64_t chunk_size(const DecimateJob& job, std::uint64_t triangles) {
   if (job.chunk_triangles >= 0) return std::uint64_t(job.chunk_triangles);
   constexpr std::uint64_t kOneChunkBelow = 1'000'000;
+  constexpr std::uint64_t kInFlight = 4;
   std::uint64_t size = 0;
-  if (triangles >= kOneChunkBelow)
-    size = std::clamp<std::uint64_t>(triangles / std::uint64_t(4 * threads), 250'000, 2'000'000);
+  if (triangles >= kOneChunkBelow) size = std::clamp<std::uint64_t>(triangles / 8, 250'000, 2'000'000);
   if (job.memory_bytes > 0) {
-    const std::uint64_t cap = std::max<std::uint64_t>(50'000, job.memory_bytes / 4 / std::uint64_t(threads) / 100);
+    const std::uint64_t cap = std::max<std::uint64_t>(50'000, job.memory_bytes / 4 / kInFlight / 100);
     if (size == 0 || size > cap) size = triangles > cap ? cap : 0;
   }
   return size;
@@ -87,7 +89,7 @@ Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progres
   r.parameters = engine::resolve(job.spec, r.diagonal, r.input_triangles);
 
   t0 = std::chrono::steady_clock::now();
-  const std::uint64_t chunk_tris = chunk_size(job, r.input_triangles, r.threads);
+  const std::uint64_t chunk_tris = chunk_size(job, r.input_triangles);
   Mesh original;
   if (job.measure) original = mesh;  // the comparison needs the input surface
   std::vector<float> error;

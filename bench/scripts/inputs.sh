@@ -10,6 +10,7 @@
 # (/usr/share/mricron/templates/ch2.nii.gz), made by make_surface.py:
 #   skin_1m  iso 25, spacing 0.9 mm,  sigma 0.7 mm   1,067,076 triangles
 #   skin_2m  iso 25, spacing 0.63 mm, sigma 0.7 mm   2,190,844 triangles
+#   skin_10m iso 25, spacing 0.29 mm, sigma 0.7 mm  10,435,902 triangles (~7 GB and minutes to make)
 # An existing DATA/NAME.ply is used as is; otherwise DATA/bench_NAME.ply is
 # used, and made first when missing.
 
@@ -40,7 +41,8 @@ input_mesh() {
   case "$name" in
     skin_1m) spacing=0.9 ;;
     skin_2m) spacing=0.63 ;;
-    *) echo "unknown input $name (skin_1m, skin_2m)" >&2; return 1 ;;
+    skin_10m) spacing=0.29 ;;
+    *) echo "unknown input $name (skin_1m, skin_2m, skin_10m)" >&2; return 1 ;;
   esac
   if [[ -f "$DATA/$name.ply" ]]; then echo "$DATA/$name.ply"; return; fi
   local out="$DATA/bench_$name.ply"

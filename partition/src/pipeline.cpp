@@ -98,6 +98,7 @@ Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progres
   // may remove, leaving the seams' share to the second pass.
   ChunkPlan plan = plan_chunks(mesh, chunk_tris, false);
   r.chunks = plan.chunk_count;
+  r.chunk_triangles = chunk_tris;
   ChunkPass pass;
   pass.threads = r.threads;
   std::vector<std::uint8_t> seams;
@@ -191,6 +192,7 @@ std::string report_to_json(const JobReport& r) {
   j["peak_rss_bytes"] = r.peak_rss_bytes;
   j["threads"] = r.threads;
   j["chunks"] = r.chunks;
+  j["chunk_triangles"] = r.chunk_triangles;
   const engine::Parameters& p = r.parameters;
   ordered_json params;
   params["distance_to_plane_mm"] = p.distance_to_plane;

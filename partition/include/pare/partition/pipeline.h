@@ -51,6 +51,7 @@ struct JobReport {
   std::uint64_t peak_rss_bytes = 0;
   int threads = 1;
   std::uint64_t chunks = 1;  // chunks of the first pass
+  std::uint64_t chunk_triangles = 0;  // the chunk size used (0: one chunk)
   std::vector<PassReport> passes;
   engine::Parameters parameters;
   double diagonal = 0;

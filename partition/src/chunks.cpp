@@ -100,6 +100,8 @@ struct ChunkResult {
   std::uint64_t triangles_in = 0;
 };
 
+}  // namespace
+
 void add_stats(engine::Stats& into, const engine::Stats& s) {
   for (std::size_t k = 0; k < into.initial_classes.size(); ++k) into.initial_classes[k] += s.initial_classes[k];
   into.rejected_normal += s.rejected_normal;
@@ -121,8 +123,6 @@ void add_stats(engine::Stats& into, const engine::Stats& s) {
   into.max_accumulated_error = std::max(into.max_accumulated_error, s.max_accumulated_error);
   into.peak_engine_bytes = std::max(into.peak_engine_bytes, s.peak_engine_bytes);
 }
-
-}  // namespace
 
 ChunkPassStats decimate_chunks(Mesh& mesh, std::vector<float>& error, const ChunkPlan& plan,
                                const engine::Parameters& params, double diagonal, const ChunkPass& pass,

@@ -56,6 +56,10 @@ ChunkPassStats decimate_chunks(Mesh& mesh, std::vector<float>& error, const Chun
                                const ProgressFn& progress, const CancelToken* cancel,
                                std::vector<std::uint8_t>* locked_out = nullptr);
 
+// Adds one run's engine statistics to another's (counts summed, thresholds
+// and peaks the larger, target met only if both met it).
+void add_stats(engine::Stats& into, const engine::Stats& s);
+
 // Per vertex, 1 where triangles of two or more chunks meet.
 std::vector<std::uint8_t> shared_vertices(const Mesh& mesh, const ChunkPlan& plan);
 

@@ -47,16 +47,6 @@ PassReport pass_report(const ChunkPassStats& s) {
   return p;
 }
 
-void add_engine_stats(engine::Stats& into, const engine::Stats& s) {
-  into.rejected_normal += s.rejected_normal;
-  into.rejected_distance += s.rejected_distance;
-  into.rejected_triangulation += s.rejected_triangulation;
-  into.rejected_topology += s.rejected_topology;
-  into.kept = s.kept;  // the last pass decides why the survivors survived
-  into.final_threshold = std::max(into.final_threshold, s.final_threshold);
-  into.max_accumulated_error = std::max(into.max_accumulated_error, s.max_accumulated_error);
-  into.peak_engine_bytes = std::max(into.peak_engine_bytes, s.peak_engine_bytes);
-}
 
 }  // namespace
 
@@ -134,7 +124,12 @@ Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progres
     ChunkPassStats second =
         decimate_chunks(mesh, error, plan2, r.parameters, r.diagonal, seam_pass, pass2, cancel);
     if (cancel && cancel->cancelled()) return Status(ErrorCode::Cancelled, "cancelled");
-    add_engine_stats(r.stats, second.engine);
+    // Classes are counted before the first sweep, so only the first pass's
+    // count; why the survivors stayed is the last pass's to say.
+    engine::Stats later = second.engine;
+    later.initial_classes = {};
+    add_stats(r.stats, later);
+    r.stats.kept = second.engine.kept;
     r.stats.target_met = target == 0 || mesh.triangle_count() <= target;
     r.passes.push_back(pass_report(second));
   }

@@ -141,9 +141,18 @@ int run_decimate(DecimateArgs& a) {
       return kExitFailure;
     }
   }
-  spdlog::info("{}: {} -> {} triangles (ratio {:.2f}{}), {:.2f} s, peak {}", r.output, r.input_triangles,
-               r.output_triangles, r.ratio, r.stats.target_met ? "" : ", target not met: max error reached",
-               r.seconds, human_bytes(r.peak_rss_bytes));
+  if (r.read_info.welded_vertices)
+    spdlog::info("{}: welded {} STL corners into shared vertices", r.input, r.read_info.welded_vertices);
+  spdlog::info("{}: {} -> {} triangles (ratio {:.2f}), {} chunk{}, {} thread{}, {:.2f} s, peak {}", r.output,
+               r.input_triangles, r.output_triangles, r.ratio, r.chunks, r.chunks == 1 ? "" : "s", r.threads,
+               r.threads == 1 ? "" : "s", r.seconds, human_bytes(r.peak_rss_bytes));
+  if (!r.stats.target_met) {
+    // Say what held the rest back, so the user knows which criterion to relax.
+    const auto& k = r.stats.kept;
+    spdlog::warn("target not met: stopped at a {:.4g} mm threshold; vertices kept by the normal test {}, "
+                 "triangulation (aspect ratio, folds) {}, class (complex, corner) {}, distance {}, topology {}",
+                 r.stats.final_threshold, k.normal, k.triangulation, k.classification, k.distance, k.topology);
+  }
   if (r.measured)
     spdlog::info("error: Hausdorff {:.4g} mm ({:.3g}% of diagonal), mean {:.4g} mm, normals {:.2f} deg mean",
                  r.measurement.hausdorff, r.measurement.hausdorff_percent_of_diagonal, r.measurement.mean_distance,

@@ -6,9 +6,12 @@
 //   -> retriangulate (3.5, 3.6) -> update the rings
 // and repeats sweeps (NUMBER OF ITERATIONS, or rising thresholds in target mode).
 //
-// A vertex's last verdict is cached (its cost: the threshold it would need),
-// and only vertices whose neighbourhood changed are evaluated again, so a
-// sweep over vertices that cannot go yet costs a comparison each.
+// A vertex's last verdict is cached (its cost: the threshold it would need);
+// a vertex is evaluated again only when a removal changed its fan (or, for
+// one the normal test held, its neighbours' normals) or the threshold reached
+// its cost, so a sweep over vertices that cannot go yet costs a comparison
+// each. Target-mode levels run through Decimator::run_level, which
+// engine::Stepper exposes so chunks can share one schedule.
 #include "pare/engine/decimate.h"
 
 #include <chrono>

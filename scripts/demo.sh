@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The main job on a default input that needs nothing from the user: a real MRI
 # head (Colin27, Debian's mricron-data) is turned into a ~1M-triangle scalp
-# surface, then decimated 8.5:1 with topology kept. Output in ./out/.
+# surface, then decimated 8.5:1 with topology kept, and the result measured
+# against the input (Hausdorff, mean distance, normals). Output in ./out/.
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 
 pare_install_deps "${PARE_DEMO_PACKAGES[@]}"
@@ -18,6 +19,6 @@ fi
 pare="$PARE_BUILD/cli/pare"
 "$pare" info "$input"
 echo "== Decimating 8.5:1"
-"$pare" decimate "$input" -o "$out/skin_8.5.ply" --ratio 8.5 --report "$out/skin_8.5.json"
+"$pare" decimate "$input" -o "$out/skin_8.5.ply" --ratio 8.5 --measure --report "$out/skin_8.5.json"
 "$pare" info "$out/skin_8.5.ply"
 echo "Result: $out/skin_8.5.ply (report: $out/skin_8.5.json)"

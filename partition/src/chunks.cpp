@@ -97,7 +97,6 @@ struct ChunkResult {
   std::vector<VertexIndex> triangles;  // global ids
   std::vector<std::pair<VertexIndex, float>> error;  // global id, error bound
   engine::Stats stats;
-  std::uint64_t triangles_in = 0;
 };
 
 }  // namespace
@@ -188,7 +187,6 @@ ChunkPassStats decimate_chunks(Mesh& mesh, std::vector<float>& error, const Chun
   std::vector<ChunkResult> results(nc);
   auto collect = [&](std::size_t c, const ChunkInput& ci, engine::Output&& out) {
     ChunkResult& r = results[c];
-    r.triangles_in = first[c + 1] - first[c];
     r.stats = std::move(out.stats);
     r.stats.sweeps.clear();
     for (std::size_t l = 0; l < ci.global.size(); ++l)

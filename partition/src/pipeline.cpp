@@ -83,15 +83,14 @@ Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progres
   Mesh original;
   if (job.measure) original = mesh;  // the comparison needs the input surface
   std::vector<float> error;
-  // Pass 1: chunks with their shared vertices locked. In target mode each
-  // chunk removes its share of the surplus in proportion to the vertices it
-  // may remove, leaving the seams' share to the second pass.
+  // Pass 1: chunks with their shared vertices locked. In target mode it aims
+  // above the target by the seams' share of the surplus (the locked fraction
+  // of the vertices), which only the second pass can remove.
   ChunkPlan plan = plan_chunks(mesh, chunk_tris, false);
   r.chunks = plan.chunk_count;
   r.chunk_triangles = chunk_tris;
   ChunkPass pass;
   pass.threads = r.threads;
-  std::vector<std::uint8_t> seams;
   const std::uint64_t target = r.parameters.target_triangles;
   if (target > 0 && plan.chunk_count > 1 && r.input_triangles > target) {
     const std::vector<std::uint8_t> shared = shared_vertices(mesh, plan);
@@ -106,7 +105,7 @@ Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progres
   const ProgressFn pass1 = progress ? ProgressFn([&](std::string_view, double f) {
     progress("decimate", plan.chunk_count > 1 ? 0.8 * f : f);
   }) : ProgressFn{};
-  ChunkPassStats first = decimate_chunks(mesh, error, plan, r.parameters, r.diagonal, pass, pass1, cancel, &seams);
+  ChunkPassStats first = decimate_chunks(mesh, error, plan, r.parameters, r.diagonal, pass, pass1, cancel);
   if (cancel && cancel->cancelled()) return Status(ErrorCode::Cancelled, "cancelled");
   r.stats = first.engine;
   r.passes.push_back(pass_report(first));

@@ -107,9 +107,10 @@ void add_decimate_options(CLI::App* app, DecimateArgs& a) {
   app->add_option("--max-error", s.max_error,
                   "Target mode: largest threshold in mm (default --distance-to-plane if given, else 0.05 x diagonal)");
   app->add_option("--threads", a.job.threads, "Worker threads (0 = all cores)")->capture_default_str();
-  app->add_option("--memory", a.memory, "Memory budget, e.g. 1G or 512M (default: no limit)");
+  app->add_option("--memory", a.memory, "Memory budget, e.g. 1G or 512M: caps the chunk size (default: no limit)");
   app->add_option("--chunk-triangles", a.job.chunk_triangles,
-                  "Triangles per spatial chunk (0 = one chunk; default: from --memory and --threads)");
+                  "Triangles per spatial chunk (0 = one chunk; default: one chunk under 1M triangles, "
+                  "else about eight chunks of 250k-2M, capped by --memory; never from --threads)");
   app->add_option("--report", a.report_path, "Write a JSON report to this file");
   app->add_flag("--measure", a.job.measure, "Measure the result against the input (Hausdorff, normals) in the report");
   app->add_flag("--ascii", a.ascii, "Write ASCII PLY/STL instead of binary");

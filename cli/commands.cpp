@@ -111,6 +111,8 @@ void add_decimate_options(CLI::App* app, DecimateArgs& a) {
   app->add_option("--chunk-triangles", a.job.chunk_triangles,
                   "Triangles per spatial chunk (0 = one chunk; default: one chunk under 1M triangles, "
                   "else about eight chunks of 250k-2M, capped by --memory; never from --threads)");
+  app->add_option("--temp-dir", a.job.temp_dir,
+                  "Where chunks are spilled under --memory (default: $TMPDIR, else /tmp); removed when done");
   app->add_option("--report", a.report_path, "Write a JSON report to this file");
   app->add_flag("--measure", a.job.measure, "Measure the result against the input (Hausdorff, normals) in the report");
   app->add_flag("--ascii", a.ascii, "Write ASCII PLY/STL instead of binary");
@@ -129,7 +131,9 @@ int run_decimate(DecimateArgs& a) {
   }
   if (a.quiet) spdlog::set_level(spdlog::level::warn);
   ProgressLine line(a.quiet);
-  auto result = partition::run_decimate(a.job, [&](std::string_view st, double f) { line(st, f); });
+  auto result = partition::run_decimate(
+      a.job, [&](std::string_view st, double f) { line(st, f); }, nullptr,
+      [&](const ProgressCounts& c) { line.counts(c); });
   line.finish();
   if (!result) {
     spdlog::error("{}", result.status().message());

@@ -1,6 +1,7 @@
 // `pare`: a thin command line over the pipeline. Exit codes: 0 success,
 // 1 bad input or failure, 2 bad usage.
 #include <CLI/CLI.hpp>
+#include <csignal>
 #include <cstdio>
 #include <fstream>
 #include <mutex>
@@ -12,6 +13,9 @@
 #include "commands.h"
 
 int main(int argc, char** argv) {
+  // note: a write past the file-size limit then fails with EFBIG and is
+  // reported like a full disk, instead of killing the process mid-write.
+  std::signal(SIGXFSZ, SIG_IGN);
   auto logger = spdlog::stderr_color_mt("pare");
   spdlog::set_default_logger(logger);
   spdlog::set_pattern("%^[%l]%$ %v");

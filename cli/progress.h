@@ -11,6 +11,8 @@
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
+#include "pare/core/progress.h"
+
 namespace pare::cli {
 
 class ProgressLine {
@@ -27,14 +29,20 @@ class ProgressLine {
       if (stage == stage_ && now - last_ < std::chrono::milliseconds(100)) return;
       last_ = now;
       stage_ = std::string(stage);
-      std::fprintf(stderr, "\r\033[K%-10s %3d%%", stage_.c_str(), pct);
+      std::fprintf(stderr, "\r\033[K%-10s %3d%%%s", stage_.c_str(), pct, detail().c_str());
       std::fflush(stderr);
       drawn_ = true;
     } else if (stage != stage_ || pct / 10 != last_decile_) {
       stage_ = std::string(stage);
       last_decile_ = pct / 10;
-      spdlog::info("{} {}%", stage_, pct);
+      spdlog::info("{} {}%{}", stage_, pct, detail());
     }
+  }
+
+  // The latest chunk and triangle counts, shown with the decimate stage.
+  void counts(const ProgressCounts& c) {
+    std::lock_guard lock(mu_);
+    counts_ = c;
   }
 
   void finish() {
@@ -44,7 +52,23 @@ class ProgressLine {
   }
 
  private:
+  static std::string millions(std::uint64_t n) {
+    char b[32];
+    if (n >= 1'000'000) std::snprintf(b, sizeof b, "%.2fM", double(n) / 1e6);
+    else std::snprintf(b, sizeof b, "%.0fk", double(n) / 1e3);
+    return b;
+  }
+  std::string detail() const {
+    if (stage_ != "decimate" || counts_.chunks == 0) return {};
+    char b[128];
+    std::snprintf(b, sizeof b, "  pass %u: chunks %llu/%llu, triangles %s -> %s", counts_.pass,
+                  (unsigned long long)counts_.chunks_done, (unsigned long long)counts_.chunks,
+                  millions(counts_.triangles_in).c_str(), millions(counts_.triangles_now).c_str());
+    return b;
+  }
+
   bool quiet_, tty_;
+  ProgressCounts counts_;
   bool drawn_ = false;
   std::mutex mu_;
   std::string stage_;

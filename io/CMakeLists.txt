@@ -1,6 +1,7 @@
 add_library(pare_io STATIC
   src/atomic_file.cpp
   src/mesh_io.cpp
+  src/mesh_stream.cpp
   src/obj.cpp
   src/ply.cpp
   src/stl.cpp)

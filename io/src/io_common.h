@@ -9,6 +9,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <functional>
 #include <limits>
 #include <span>
 #include <string>
@@ -333,7 +334,20 @@ inline double attribute_value(const VertexAttribute& a, std::size_t v, std::uint
 
 // ---- per-format entry points ---------------------------------------------
 
-Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info);
+// Streaming hooks for read_ply. `vertices` gets the vertices (positions and
+// attributes) once they are read, before any triangle, and may move them out;
+// `triangles` gets blocks of triangles in file order; `release(offset)` is told
+// that the bytes before `offset` will not be read again (so a mapped file's
+// pages can be dropped). When the face element precedes the vertex element
+// the faces are held until the vertices have been read.
+struct PlyStream {
+  std::function<Status(Mesh&)> vertices;
+  std::function<Status(std::span<const VertexIndex>)> triangles;
+  std::function<void(std::size_t)> release;
+  std::size_t block_triangles = std::size_t{1} << 20;
+};
+
+Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info, PlyStream* stream = nullptr);
 Result<Mesh> read_stl(Bytes bytes, std::string_view name, ReadInfo& info);
 Result<Mesh> read_obj(Bytes bytes, std::string_view name, ReadInfo& info);
 

@@ -420,7 +420,32 @@ class VertexStore {
 
 class FaceBuilder {
  public:
-  FaceBuilder(std::vector<VertexIndex>& tris, ReadInfo& info) : tris_(tris), info_(info) {}
+  FaceBuilder(std::vector<VertexIndex>& tris, ReadInfo& info, PlyStream* stream)
+      : tris_(tris), info_(info), stream_(stream) {}
+
+  // Polled every few thousand faces: hands a full block to the stream, once
+  // the vertices it refers to have been handed over.
+  Status poll(std::size_t offset) {
+    if (!stream_ || !ready_ || tris_.size() < 3 * stream_->block_triangles) return Status::ok();
+    return flush(offset);
+  }
+  Status flush(std::size_t offset) {
+    if (!stream_ || !ready_) return Status::ok();
+    if (!tris_.empty()) {
+      if (Status s = stream_->triangles(tris_); !s) return s;
+      tris_.clear();
+    }
+    if (stream_->release) stream_->release(offset);
+    return Status::ok();
+  }
+  void vertices_ready() { ready_ = true; }
+  // True every min(block, kPollEvery) faces: when poll() is due.
+  bool due() {
+    if (--countdown_ != 0) return false;
+    countdown_ = stream_ ? std::min<std::uint64_t>(kPollEvery, std::max<std::size_t>(1, stream_->block_triangles))
+                         : kPollEvery;
+    return true;
+  }
 
   void triangle(VertexIndex a, VertexIndex b, VertexIndex c) {
     if (a == b || b == c || a == c) {
@@ -440,9 +465,14 @@ class FaceBuilder {
     for (std::size_t k = 1; k + 1 < n; ++k) triangle(idx[0], idx[k], idx[k + 1]);
   }
 
+  static constexpr std::uint64_t kPollEvery = 4096;
+
  private:
   std::vector<VertexIndex>& tris_;
   ReadInfo& info_;
+  PlyStream* stream_;
+  bool ready_ = false;
+  std::uint64_t countdown_ = 1;
 };
 
 std::string index_error(std::uint64_t face, std::int64_t index, std::uint64_t vertex_count) {
@@ -567,6 +597,9 @@ class BinaryBody {
     // Sign bit set means negative for int, >= 2^31 for uint; neither is a valid
     // index when vertex_count <= 2^31, and for uint the range check covers it.
     for (std::uint64_t f = 0; f < e.count; ++f) {
+      if (out.due()) [[unlikely]] {
+        if (Status s = out.poll(static_cast<std::size_t>(p - base_)); !s) return s;
+      }
       if (p == end) {
         pos_ = static_cast<std::size_t>(p - base_);
         return truncated(e, f);
@@ -627,6 +660,9 @@ class BinaryBody {
     std::vector<VertexIndex> poly;
     const std::size_t is = scalar_size(lp.type);
     for (std::uint64_t f = 0; f < e.count; ++f) {
+      if (out.due()) [[unlikely]] {
+        if (Status s = out.poll(pos_); !s) return s;
+      }
       for (std::size_t i = 0; i < e.props.size(); ++i) {
         const Prop& p = e.props[i];
         if (!p.list) {
@@ -762,6 +798,9 @@ class AsciiBody {
     std::vector<VertexIndex> poly;
     std::string_view line, tok;
     for (std::uint64_t f = 0; f < e.count; ++f) {
+      if (out.due()) [[unlikely]] {
+        if (Status s = out.poll(pos_); !s) return s;
+      }
       if (!next_line(line)) return eof(e, f);
       Tokenizer tk(line);
       for (std::size_t i = 0; i < e.props.size(); ++i) {
@@ -806,7 +845,7 @@ bool looks_like_ply(Bytes bytes) {
   return t.size() >= 4 && t.substr(0, 3) == "ply" && (t[3] == '\n' || t[3] == '\r');
 }
 
-Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info) {
+Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info, PlyStream* stream) {
   Result<Header> hr = parse_header(bytes, name, info);
   if (!hr) return hr.status();
   const Header& h = *hr;
@@ -874,9 +913,24 @@ Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info) {
     // a file of empty faces must not reserve 12 bytes per claimed face.
     const std::uint64_t tri_bytes =
         binary ? face_el->min_binary + 3 * scalar_size(face_el->props[list_prop].type) : 8;
-    reserve_for_fill(mesh.triangles, 3 * std::min<std::uint64_t>(face_el->count, body / tri_bytes));
+    std::uint64_t room_for = std::min<std::uint64_t>(face_el->count, body / tri_bytes);
+    // A stream holds one block at a time (plus a polygon's fan beyond it).
+    if (stream) room_for = std::min<std::uint64_t>(room_for, stream->block_triangles + 256);
+    reserve_for_fill(mesh.triangles, 3 * room_for);
   }
-  FaceBuilder faces(mesh.triangles, info);
+  FaceBuilder faces(mesh.triangles, info, stream);
+  // Hands the vertices over once they are read (a file without a vertex
+  // element has none), so triangles can follow.
+  auto after_element = [&](const Element* e, std::size_t offset) -> Status {
+    if (!stream || (e != vertex_el && !(vertex_el == nullptr && e == &h.elements.front()))) return Status::ok();
+    if (Status s = stream->vertices(mesh); !s) return s;
+    faces.vertices_ready();
+    return faces.flush(offset);
+  };
+  if (stream && h.elements.empty()) {
+    if (Status s = stream->vertices(mesh); !s) return s;
+    faces.vertices_ready();
+  }
 
   if (binary) {
     BinaryBody b(bytes, h.body_offset, swap, name);
@@ -885,7 +939,9 @@ Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info) {
                  : &e == face_el ? b.faces(e, list_prop, vertex_count, faces)
                                  : b.skip_element(e);
       if (!s) return s;
+      if (s = after_element(&e, b.pos()); !s) return s;
     }
+    if (Status s = faces.flush(b.pos()); !s) return s;
     if (b.left() > 0) add_note(info.warnings, std::to_string(b.left()) + " bytes after the last element ignored");
   } else {
     AsciiBody a(as_text(bytes), h.body_offset, h.body_line, name);
@@ -894,7 +950,9 @@ Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info) {
                  : &e == face_el ? a.faces(e, list_prop, vertex_count, faces)
                                  : a.skip_element(e);
       if (!s) return s;
+      if (s = after_element(&e, 0); !s) return s;
     }
+    if (Status s = faces.flush(0); !s) return s;
     if (!a.at_end()) add_note(info.warnings, "text after the last element ignored");
   }
   return mesh;

@@ -2,12 +2,17 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <memory>
+#include <optional>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <thread>
 
 #include "chunks.h"
+#include "pare/io/mesh_stream.h"
+#include "store.h"
 #include "pare/metrics/compare.h"
 #include "pare/metrics/topology.h"
 
@@ -37,6 +42,29 @@ std::uint64_t chunk_size(const DecimateJob& job, std::uint64_t triangles) {
   return size;
 }
 
+// Where spill files go: --temp-dir, else $TMPDIR, else /tmp.
+std::string temp_dir(const DecimateJob& job) {
+  if (!job.temp_dir.empty()) return job.temp_dir;
+  const char* t = std::getenv("TMPDIR");
+  return t && *t ? std::string(t) : std::string("/tmp");
+}
+
+// Target mode under a memory budget: how many input triangles' chunks may
+// climb the schedule together. What stays in memory throughout (positions,
+// attributes, per-vertex error and locks, and the chunks' results, ~4 bytes
+// per input triangle) comes off the budget first; the engine takes about
+// 100 bytes per triangle. No budget: all chunks in one wave.
+std::uint64_t wave_size(const DecimateJob& job, const Mesh& vertices, std::uint64_t triangles,
+                        std::uint64_t chunk_tris) {
+  if (job.memory_bytes == 0 || chunk_tris == 0) return 0;
+  std::uint64_t per_vertex = 12 + 4 + 1;
+  for (const VertexAttribute& a : vertices.attributes) per_vertex += a.stride();
+  const std::uint64_t fixed = per_vertex * vertices.vertex_count() + 4 * triangles;
+  constexpr std::uint64_t kEngineBytesPerTriangle = 100;
+  const std::uint64_t room = job.memory_bytes > fixed ? (job.memory_bytes - fixed) / kEngineBytesPerTriangle : 0;
+  return std::max(room, chunk_tris);
+}
+
 PassReport pass_report(const ChunkPassStats& s) {
   PassReport p;
   p.chunks = s.chunks;
@@ -58,20 +86,53 @@ std::uint64_t peak_rss_bytes() {
   return 0;
 }
 
-Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progress, const CancelToken* cancel) {
+Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progress, const CancelToken* cancel,
+                               const ProgressCountsFn& counts) {
   const auto t_start = std::chrono::steady_clock::now();
   JobReport r;
   r.input = job.input;
   r.output = job.output;
   r.threads = job.threads > 0 ? job.threads : int(std::max(1u, std::thread::hardware_concurrency()));
 
+  // Read, plan and partition in one go: the vertices arrive first and decide
+  // the chunks; the triangles then stream into them (spilled to disk under a
+  // memory budget), so the whole input is never in memory at once.
   if (progress) progress("read", 0);
   auto t0 = std::chrono::steady_clock::now();
-  Result<Mesh> read = io::read_mesh(job.input, &r.read_info);
-  if (!read) return read.status();
-  Mesh mesh = std::move(read.value());
+  Mesh mesh;
+  ChunkTree tree;
+  std::uint64_t chunk_tris = 0;
+  std::unique_ptr<TriangleStore> store;
+  std::optional<Partitioner> partitioner;
+  io::MeshStreamSink sink;
+  sink.vertices = [&](Mesh& v) -> Status {
+    mesh = std::move(v);
+    // note: the plan is made before the triangles are read, so it counts
+    // them as a closed surface has them: two per vertex.
+    const std::uint64_t estimate = 2 * std::uint64_t(mesh.vertex_count());
+    chunk_tris = chunk_size(job, estimate);
+    tree = plan_tree(mesh.positions, chunk_tris == 0 || estimate <= chunk_tris ? 0 : chunk_tris / 2, false);
+    if (job.memory_bytes > 0 && tree.chunk_count > 1) {
+      Result<std::unique_ptr<TriangleStore>> d = disk_store(tree.chunk_count, temp_dir(job));
+      if (!d) return d.status();
+      store = std::move(d.value());
+    } else {
+      store = memory_store(tree.chunk_count);
+    }
+    partitioner.emplace(tree, mesh.positions, *store);
+    return Status::ok();
+  };
+  sink.triangles = [&](std::span<const VertexIndex> t) -> Status {
+    if (cancel && cancel->cancelled()) return Status(ErrorCode::Cancelled, "cancelled");
+    return partitioner->add(t);
+  };
+  if (progress) sink.progress = [&](double f) { progress("read", f); };
+  if (Status s = io::stream_mesh(job.input, sink, &r.read_info); !s) return s;
+  if (Status s = store->seal(); !s) return s;
+  std::vector<std::uint8_t> locked = partitioner->take_shared();
+  r.input_triangles = partitioner->triangles();
+  partitioner.reset();
   r.seconds_read = since(t0);
-  r.input_triangles = mesh.triangle_count();
   r.input_vertices = mesh.vertex_count();
   if (cancel && cancel->cancelled()) return Status(ErrorCode::Cancelled, "cancelled");
 
@@ -79,44 +140,56 @@ Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progres
   r.parameters = engine::resolve(job.spec, r.diagonal, r.input_triangles);
 
   t0 = std::chrono::steady_clock::now();
-  const std::uint64_t chunk_tris = chunk_size(job, r.input_triangles);
-  Mesh original;
-  if (job.measure) original = mesh;  // the comparison needs the input surface
   std::vector<float> error;
   // Pass 1: chunks with their shared vertices locked. In target mode it aims
   // above the target by the seams' share of the surplus (the locked fraction
   // of the vertices), which only the second pass can remove.
-  ChunkPlan plan = plan_chunks(mesh, chunk_tris, false);
-  r.chunks = plan.chunk_count;
-  r.chunk_triangles = chunk_tris;
+  r.chunks = tree.chunk_count;
+  r.chunk_triangles = tree.chunk_count > 1 ? chunk_tris : 0;
   ChunkPass pass;
   pass.threads = r.threads;
+  pass.wave_triangles = wave_size(job, mesh, r.input_triangles, chunk_tris);
   const std::uint64_t target = r.parameters.target_triangles;
-  if (target > 0 && plan.chunk_count > 1 && r.input_triangles > target) {
-    const std::vector<std::uint8_t> shared = shared_vertices(mesh, plan);
-    std::uint64_t locked = 0;
-    for (std::uint8_t l : shared) locked += l;
+  if (target > 0 && tree.chunk_count > 1 && r.input_triangles > target) {
+    std::uint64_t n_locked = 0;
+    for (std::uint8_t l : locked) n_locked += l;
     const std::uint64_t excess = r.input_triangles - target;
-    const double free_share = 1.0 - double(locked) / double(std::max<std::size_t>(1, mesh.vertex_count()));
+    const double free_share = 1.0 - double(n_locked) / double(std::max<std::size_t>(1, mesh.vertex_count()));
     pass.target_triangles = r.input_triangles - std::uint64_t(double(excess) * free_share);
   } else {
     pass.target_triangles = target;
   }
+  const std::uint32_t chunks1 = tree.chunk_count;
+  if (counts)
+    pass.on_counts = [&](std::uint64_t done, std::uint64_t now) {
+      counts({1, done, chunks1, r.input_triangles, now});
+    };
   const ProgressFn pass1 = progress ? ProgressFn([&](std::string_view, double f) {
-    progress("decimate", plan.chunk_count > 1 ? 0.8 * f : f);
+    progress("decimate", chunks1 > 1 ? 0.8 * f : f);
   }) : ProgressFn{};
-  ChunkPassStats first = decimate_chunks(mesh, error, plan, r.parameters, r.diagonal, pass, pass1, cancel);
+  Result<ChunkPassStats> first_r =
+      decimate_stored(mesh, error, *store, locked, r.parameters, r.diagonal, pass, pass1, cancel);
+  store.reset();  // removes the spill files
+  locked = {};
+  if (!first_r) return first_r.status();
   if (cancel && cancel->cancelled()) return Status(ErrorCode::Cancelled, "cancelled");
+  const ChunkPassStats& first = first_r.value();
   r.stats = first.engine;
   r.passes.push_back(pass_report(first));
 
   // Pass 2: chunks cut elsewhere, so the first pass's seams lie inside them
-  // and go down to the density around them (docs/pipeline.md).
-  if (plan.chunk_count > 1) {
+  // and go down to the density around them (docs/pipeline.md). Its input is
+  // the first pass's output, so it is held in memory.
+  if (chunks1 > 1) {
     const ChunkPlan plan2 = plan_chunks(mesh, chunk_tris, true);
     ChunkPass seam_pass;
     seam_pass.threads = r.threads;
     seam_pass.target_triangles = target;
+    seam_pass.wave_triangles = wave_size(job, mesh, mesh.triangle_count(), chunk_tris);
+    if (counts)
+      seam_pass.on_counts = [&](std::uint64_t done, std::uint64_t now) {
+        counts({2, done, plan2.chunk_count, r.input_triangles, now});
+      };
     const ProgressFn pass2 = progress ? ProgressFn([&](std::string_view, double f) {
       progress("decimate", 0.8 + 0.2 * f);
     }) : ProgressFn{};
@@ -146,6 +219,11 @@ Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progres
   // note: an empty output has no surface to measure; the report says measured: false.
   if (job.measure && mesh.triangle_count() > 0) {
     if (progress) progress("measure", 0);
+    // The comparison needs the whole input surface: read it again rather than
+    // hold a copy through the decimation.
+    Result<Mesh> again = io::read_mesh(job.input);
+    if (!again) return again.status();
+    const Mesh& original = again.value();
     metrics::CompareOptions options;
     options.threads = r.threads;
     options.name_a = job.input;

@@ -1,6 +1,10 @@
 // The whole job, file to file, through the public pipeline.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+
+#include <cstdlib>
+
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -72,4 +76,126 @@ TEST(Pipeline, BadInputFailsWithTheFileNamedAndNoOutput) {
   ASSERT_FALSE(r);
   EXPECT_NE(r.status().message().find("broken.ply"), std::string::npos) << r.status().message();
   EXPECT_FALSE(std::filesystem::exists(job.output));
+}
+
+namespace {
+
+// A jittered sphere of 81,920 triangles written as binary PLY.
+std::string sphere_file(const TempDir& dir, int subdivisions = 6) {
+  Mesh m = test::icosphere(subdivisions);
+  test::jitter_radial(m, 0.004f, 11);
+  const auto in = dir.path / ("sphere" + std::to_string(subdivisions) + ".ply");
+  EXPECT_TRUE(io::write_mesh(m, in.string()));
+  return in.string();
+}
+
+bool empty_dir(const std::filesystem::path& p) {
+  return std::filesystem::is_directory(p) && std::filesystem::is_empty(p);
+}
+
+}  // namespace
+
+// Under a memory budget the chunks go through spill files; with room for every
+// chunk in one wave, the output is byte for byte the in-memory one.
+TEST(Pipeline, SpilledChunksGiveTheSameBytesAsChunksInMemory) {
+  TempDir dir;
+  const std::string in = sphere_file(dir);
+  const auto spill = dir.path / "spill";
+  std::filesystem::create_directories(spill);
+  std::string bytes[2];
+  for (int spilled = 0; spilled < 2; ++spilled) {
+    partition::DecimateJob job;
+    job.input = in;
+    job.output = (dir.path / ("out" + std::to_string(spilled) + ".ply")).string();
+    job.spec.ratio = 6;
+    job.chunk_triangles = 8000;
+    if (spilled) {
+      job.memory_bytes = 1ull << 30;
+      job.temp_dir = spill.string();
+    }
+    auto r = partition::run_decimate(job);
+    ASSERT_TRUE(r) << r.status().message();
+    EXPECT_GT(r.value().chunks, 4u);
+    bytes[spilled] = slurp(job.output);
+  }
+  ASSERT_FALSE(bytes[0].empty());
+  EXPECT_TRUE(bytes[0] == bytes[1]) << "spilling changed the output";
+  EXPECT_TRUE(empty_dir(spill)) << "spill files left behind";
+}
+
+// A tight budget makes the chunks climb the schedule in waves; the result
+// keeps the topology, meets the target and does not depend on the threads.
+TEST(Pipeline, ATightBudgetDecimatesInWavesWithTheSameTopology) {
+  TempDir dir;
+  const std::string in = sphere_file(dir, 7);  // 327,680 triangles
+  std::string bytes[2];
+  for (int t = 1; t <= 2; ++t) {
+    partition::DecimateJob job;
+    job.input = in;
+    job.output = (dir.path / ("w" + std::to_string(t) + ".ply")).string();
+    job.spec.ratio = 8;
+    job.memory_bytes = 8u << 20;
+    job.temp_dir = dir.path.string();
+    job.threads = t;
+    auto r = partition::run_decimate(job);
+    ASSERT_TRUE(r) << r.status().message();
+    EXPECT_GE(r.value().chunks, 6u);
+    EXPECT_TRUE(r.value().stats.target_met);
+    EXPECT_LE(r.value().output_triangles, 327680u / 8);
+    bytes[t - 1] = slurp(job.output);
+  }
+  EXPECT_TRUE(bytes[0] == bytes[1]) << "output bytes differ between 1 and 2 threads";
+  auto in_mesh = io::read_mesh(in), out = io::read_mesh((dir.path / "w1.ply").string());
+  ASSERT_TRUE(in_mesh && out);
+  const auto a = metrics::analyze_topology(in_mesh.value()), b = metrics::analyze_topology(out.value());
+  EXPECT_EQ(a.euler, b.euler);
+  EXPECT_EQ(b.boundary_edges, 0u);
+  EXPECT_EQ(b.non_manifold_edges, 0u);
+  EXPECT_EQ(b.non_manifold_vertices, 0u);
+}
+
+TEST(Pipeline, CancelStopsBetweenChunksAndLeavesNothing) {
+  TempDir dir;
+  const std::string in = sphere_file(dir);
+  const auto spill = dir.path / "spill";
+  std::filesystem::create_directories(spill);
+  partition::DecimateJob job;
+  job.input = in;
+  job.output = (dir.path / "never.ply").string();
+  job.spec.ratio = 4;
+  job.chunk_triangles = 5000;
+  job.memory_bytes = 1ull << 30;
+  job.temp_dir = spill.string();
+  CancelToken cancel;
+  auto r = partition::run_decimate(
+      job, [&](std::string_view stage, double) { if (stage == "decimate") cancel.cancel(); }, &cancel);
+  ASSERT_FALSE(r);
+  EXPECT_EQ(r.status().code(), ErrorCode::Cancelled);
+  EXPECT_FALSE(std::filesystem::exists(job.output));
+  EXPECT_TRUE(empty_dir(spill));
+}
+
+// A disk that fills while chunks are spilled (the file-size limit stands in
+// for it): exit code 1, the spill file named, no spill files left, and the
+// output that was there before untouched.
+TEST(Pipeline, AFullDiskDuringSpillFailsCleanly) {
+  TempDir dir;
+  const std::string in = sphere_file(dir, 7);
+  const auto spill = dir.path / "spill";
+  std::filesystem::create_directories(spill);
+  const auto out = dir.path / "out.ply";
+  std::ofstream(out) << "the previous result";
+  const auto log = dir.path / "log.txt";
+  // ulimit -f counts 1 KiB blocks: 1 MiB, a quarter of the spill.
+  const std::string cmd = "bash -c \"trap '' XFSZ; ulimit -f 1024; exec '" + std::string(PARE_BINARY) +
+                          "' decimate '" + in + "' -o '" + out.string() + "' --ratio 8 --memory 64M --chunk-triangles 20000 --temp-dir '" +
+                          spill.string() + "'\" > '" + log.string() + "' 2>&1";
+  const int rc = std::system(cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(rc));
+  EXPECT_EQ(WEXITSTATUS(rc), 1) << slurp(log);
+  const std::string msg = slurp(log);
+  EXPECT_NE(msg.find("spill file"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("File too large"), std::string::npos) << msg;
+  EXPECT_EQ(slurp(out), "the previous result");
+  EXPECT_TRUE(empty_dir(spill)) << "spill files left behind";
 }

@@ -23,4 +23,14 @@ class CancelToken {
 // and thread-safe when stages run in parallel.
 using ProgressFn = std::function<void(std::string_view stage, double fraction)>;
 
+// What a chunked job has done so far, for a progress line or a job's status:
+// chunks finished of all the current pass's chunks, and the triangles the
+// input had and the job holds now.
+struct ProgressCounts {
+  std::uint32_t pass = 0;  // 1, or 2 for the seam pass
+  std::uint64_t chunks_done = 0, chunks = 0;
+  std::uint64_t triangles_in = 0, triangles_now = 0;
+};
+using ProgressCountsFn = std::function<void(const ProgressCounts&)>;
+
 }  // namespace pare

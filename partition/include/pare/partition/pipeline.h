@@ -23,6 +23,9 @@ struct DecimateJob {
   std::uint64_t memory_bytes = 0;   // 0 = no limit given
   std::int64_t chunk_triangles = -1;  // -1 = from memory and threads; 0 = one chunk
   bool measure = false;             // compare output against input (Hausdorff, normals)
+  // Under a memory budget, chunks are spilled to a directory made here
+  // (removed at the end, whatever happens); empty: $TMPDIR, else /tmp.
+  std::string temp_dir;
 };
 
 struct Measurement {
@@ -61,9 +64,13 @@ struct JobReport {
   Measurement measurement;
 };
 
-// Runs the job. Progress reports stages "read", "decimate", "write", "measure".
+// Runs the job. Progress reports stages "read", "decimate", "write", "measure";
+// `counts` (optional) the chunks and triangles of each decimation pass as
+// they go. Cancellation is checked between blocks of input, chunks and
+// threshold levels; a cancelled job returns ErrorCode::Cancelled, writes
+// nothing and removes its spill files.
 Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progress = {},
-                               const CancelToken* cancel = nullptr);
+                               const CancelToken* cancel = nullptr, const ProgressCountsFn& counts = {});
 
 std::string report_to_json(const JobReport& r);
 

@@ -1,0 +1,42 @@
+// Each chunk's triangles (global vertex ids), held in memory or spilled to
+// files in a temporary directory, so an input larger than memory is only ever
+// in memory one wave of chunks at a time (docs/pipeline.md).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "pare/core/mesh.h"
+#include "pare/core/status.h"
+
+namespace pare::partition {
+
+using ChunkId = std::uint32_t;
+
+class TriangleStore {
+ public:
+  virtual ~TriangleStore() = default;
+  // Appends whole triangles (3 ids each) to chunk c. Not thread-safe.
+  virtual Status append(ChunkId c, std::span<const VertexIndex> triangles) = 0;
+  // After the last append: flushes what is buffered.
+  virtual Status seal() = 0;
+  // Chunk c's triangles in the order appended. Thread-safe after seal().
+  virtual Status load(ChunkId c, std::vector<VertexIndex>& out) const = 0;
+  virtual std::uint64_t triangles(ChunkId c) const = 0;
+  virtual std::uint32_t chunk_count() const = 0;
+  // Drops chunk c's triangles once they are no longer needed.
+  virtual void drop(ChunkId c) = 0;
+};
+
+std::unique_ptr<TriangleStore> memory_store(std::uint32_t chunks);
+
+// Spills to one file per chunk in a fresh directory made under `parent`
+// (e.g. $TMPDIR). The directory and its files are removed when the store is
+// destroyed, whatever happened; a failed write (a full disk) is an IoError
+// naming the directory.
+Result<std::unique_ptr<TriangleStore>> disk_store(std::uint32_t chunks, const std::string& parent);
+
+}  // namespace pare::partition

@@ -113,6 +113,7 @@ class Decimator {
 void Decimator::build() {
   const std::size_t nv = in_.positions.size() / 3;
   m_.positions = in_.positions.data();
+  m_.locked = in_.locks_are_seams && !in_.locked.empty() ? in_.locked.data() : nullptr;
   m_.tris.assign(in_.triangles.begin(), in_.triangles.end());
   m_.rings.build(m_.tris, nv);
   m_.live_triangles = m_.tris.size() / 3;

@@ -5,7 +5,9 @@
 // quality is (smallest distance of a vertex to the plane) / (split length),
 // and the best quality wins, if it reaches 1 / TRIANGLE ASPECT RATIO.
 // 3.6: a split line that is already an edge of the mesh, or a final triangle
-// that already exists, would change the topology and is refused.
+// that already exists, would change the topology and is refused; so is a new
+// edge between two locked (chunk seam) vertices, which the neighbouring chunk
+// may make as well.
 #include "retriangulate.h"
 
 #include <cmath>
@@ -20,14 +22,17 @@ Retri Retriangulator::run(const MeshState& m, const Fan& fan, double min_ratio) 
   const std::size_t n = fan.tris.size();
 
   if (fan.cls == VertexClass::Simple) {
-    if (n == 3 && m.triangle_exists(fan.loop[0], fan.loop[1], fan.loop[2])) return Retri::Topology;  // a tetrahedron
+    if (n == 3 && (m.triangle_exists(fan.loop[0], fan.loop[1], fan.loop[2]) ||
+                   (m.seam_edge(fan.loop[0], fan.loop[1]) && m.seam_edge(fan.loop[1], fan.loop[2]))))
+      return Retri::Topology;  // a tetrahedron, here or possibly across a chunk seam
     return fill(m, fan.loop.data(), fan.pts.data(), n, fan.normal);
   }
 
   if (fan.cls == VertexClass::Boundary) {
     // note: the new boundary edge closes the polygon; if it exists already the
     // removal would collapse a hole (3.6).
-    if (m.edge_exists(fan.loop.back(), fan.loop.front())) return Retri::Topology;
+    if (m.edge_exists(fan.loop.back(), fan.loop.front()) || m.seam_edge(fan.loop.back(), fan.loop.front()))
+      return Retri::Topology;
     return fill(m, fan.loop.data(), fan.pts.data(), fan.loop.size(), fan.normal);
   }
 
@@ -37,7 +42,7 @@ Retri Retriangulator::run(const MeshState& m, const Fan& fan, double min_ratio) 
     const int f0 = fan.feature[0], f1 = fan.feature[1];
     if (f1 - f0 < 2 || int(n) - (f1 - f0) < 2) return Retri::NoSplit;  // one side is a single triangle
     const VertexIndex a = fan.loop[std::size_t(f0)], b = fan.loop[std::size_t(f1)];
-    if (m.edge_exists(a, b)) return Retri::Topology;
+    if (m.edge_exists(a, b) || m.seam_edge(a, b)) return Retri::Topology;
     for (int side = 0; side < 2; ++side) {
       half_.clear();
       half_pts_.clear();
@@ -134,7 +139,7 @@ Retri Retriangulator::split(const MeshState& m, std::size_t offset, std::size_t 
       }
     }
     if (best < 0) return Retri::NoSplit;
-    if (!m.edge_exists(c[bi].v, c[bj].v)) break;
+    if (!m.edge_exists(c[bi].v, c[bj].v) && !m.seam_edge(c[bi].v, c[bj].v)) break;
     topology_hit_ = true;
     excluded_.push_back({bi, bj});
   }

@@ -15,6 +15,8 @@ namespace pare::engine {
 
 struct MeshState {
   const float* positions = nullptr;
+  // The caller's locks when they are chunk seams (Input::locks_are_seams), or null.
+  const std::uint8_t* locked = nullptr;
   LargeVector<VertexIndex> tris;  // 3 per slot; tris[3s] == kDeadTriangle marks a free slot
   TriangleRings rings;
   std::uint64_t live_triangles = 0;
@@ -30,6 +32,13 @@ struct MeshState {
       if (has(corners(t), q)) return true;
     return false;
   }
+
+  // note: two locked vertices lie on a chunk seam, and the chunk beyond it may
+  // join them too; an edge or triangle made only of seam vertices could then
+  // exist twice in the stitched mesh, which this chunk cannot see. So a new
+  // edge between two locked vertices counts as existing (3.6's rule, applied
+  // to the neighbour's half of the mesh).
+  bool seam_edge(VertexIndex p, VertexIndex q) const { return locked && locked[p] && locked[q]; }
 
   bool triangle_exists(VertexIndex a, VertexIndex b, VertexIndex c) const {
     for (TriIndex t : rings.ring(a)) {

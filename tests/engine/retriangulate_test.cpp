@@ -164,3 +164,43 @@ TEST(Retriangulate, InteriorEdgeSplitsAlongTheCrease) {
   }
   EXPECT_EQ(crease_uses, 2);  // one triangle each side of the crease
 }
+
+// Regression: two chunks each joined the same pair of seam vertices, and the
+// stitched 1.07M-triangle MRI scalp came out with 3 duplicate triangles and 3
+// non-manifold edges. With seam locks no new edge joins two locked vertices.
+TEST(Retriangulate, NoNewEdgeBetweenTwoSeamVertices) {
+  const std::vector<std::array<float, 3>> loop = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
+  const Mesh m = test::make_fan(loop, {0.5f, 0.5f, 0}, true);
+  std::vector<std::uint8_t> all(m.vertex_count(), 1);
+  all[0] = 0;
+  engine::Input in = test::input_of(m, &all);
+  in.locks_are_seams = true;
+  const engine::Output kept = engine::decimate(in, test::permissive());
+  EXPECT_NE(kept.vertex_map[0], kInvalidVertex) << "every split joins two seam vertices: the centre must stay";
+
+  // Opposite corners 1 and 3 on the seam: the centre goes, split along 2-4.
+  std::vector<std::uint8_t> two(m.vertex_count(), 0);
+  two[1] = two[3] = 1;
+  in = test::input_of(m, &two);
+  in.locks_are_seams = true;
+  engine::Parameters p = test::permissive();
+  const engine::Output o = engine::decimate(in, p);
+  ASSERT_EQ(o.vertex_map[0], kInvalidVertex);
+  const VertexIndex a = o.vertex_map[1], b = o.vertex_map[3];
+  for (std::size_t t = 0; t < o.triangles.size() / 3; ++t) {
+    int hits = 0;
+    for (int k = 0; k < 3; ++k) hits += o.triangles[3 * t + k] == a || o.triangles[3 * t + k] == b;
+    EXPECT_LT(hits, 2) << "triangle " << t << " joins the two seam vertices";
+  }
+  // Without seam semantics the first best diagonal, 1-3, is taken.
+  const engine::Output plain = engine::decimate(test::input_of(m, &two), p);
+  ASSERT_EQ(plain.vertex_map[0], kInvalidVertex);
+  bool joined = false;
+  for (std::size_t t = 0; t < plain.triangles.size() / 3; ++t) {
+    int hits = 0;
+    for (int k = 0; k < 3; ++k)
+      hits += plain.triangles[3 * t + k] == plain.vertex_map[1] || plain.triangles[3 * t + k] == plain.vertex_map[3];
+    joined = joined || hits == 2;
+  }
+  EXPECT_TRUE(joined) << "the test's square no longer prefers the 1-3 diagonal; it tests nothing";
+}

@@ -123,6 +123,10 @@ struct Input {
   // Optional, one byte per vertex: non-zero means the vertex is locked, i.e.
   // never removed and never moved (chunk boundaries rely on this).
   std::span<const std::uint8_t> locked;
+  // The locked vertices are a chunk seam: the chunk on the other side holds
+  // them too and may join them as well, so no new edge between two locked
+  // vertices is made here (it could end up in the stitched mesh twice).
+  bool locks_are_seams = false;
   // Optional: the diagonal the derived target-mode errors scale with. Chunks of
   // one mesh pass the whole mesh's diagonal so one tolerance holds everywhere.
   double reference_diagonal = 0;

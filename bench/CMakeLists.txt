@@ -4,6 +4,10 @@
 add_executable(pare_engine_bench engine_bench.cpp)
 target_link_libraries(pare_engine_bench PRIVATE pare_engine pare_io pare_metrics)
 
+# Draco forms against binary PLY: bytes, bits per triangle, encode/decode seconds.
+add_executable(pare_draco_bench draco_bench.cpp)
+target_link_libraries(pare_draco_bench PRIVATE pare_io pare_metrics)
+
 # Seam bands of a chunked run; re-plans the chunks, so it reaches into partition.
 add_executable(pare_seam_density seam_density.cpp)
 target_link_libraries(pare_seam_density PRIVATE pare_partition pare_io)

@@ -14,6 +14,7 @@
 #include <new>
 
 #include "atomic_file.h"
+#include "draco_internal.h"
 #include "io_common.h"
 
 namespace pare::io {
@@ -141,6 +142,9 @@ Result<FileBytes> read_whole_file(const std::string& path) {
 
 Format sniff(Bytes bytes) {
   if (detail::looks_like_ply(bytes)) return Format::Ply;
+  if (detail::looks_like_drc(bytes)) return Format::Drc;
+  if (detail::looks_like_draco_stream(bytes)) return Format::DracoStream;
+  if (detail::looks_like_glb(bytes)) return Format::Glb;
   if (detail::looks_like_stl(bytes)) return Format::Stl;
   return Format::Unknown;
 }
@@ -180,6 +184,14 @@ Status encode_into(const Mesh& mesh, Format format, const WriteOptions& options,
     case Format::Ply: return detail::encode_ply(mesh, options.encoding, out);
     case Format::Stl: return detail::encode_stl(mesh, options.encoding, out);
     case Format::Obj: return detail::encode_obj(mesh, out);
+    case Format::Drc: return detail::encode_drc(mesh, options, "encode", out);
+    case Format::Glb: return detail::encode_glb(mesh, options, "encode", out);
+    case Format::DracoStream: {
+      std::string bytes;
+      if (Status s = detail::write_draco_stream_for(mesh, "encode", options, &bytes); !s) return s;
+      out.put(bytes);
+      return Status::ok();
+    }
     case Format::Unknown: break;
   }
   return Status(ErrorCode::InvalidArgument, "encode: unknown format");
@@ -188,6 +200,7 @@ Status encode_into(const Mesh& mesh, Format format, const WriteOptions& options,
 }  // namespace
 
 Format format_from_path(std::string_view path) {
+  if (path == "-") return Format::DracoStream;
   const std::size_t slash = path.find_last_of('/');
   const std::string_view base = slash == std::string_view::npos ? path : path.substr(slash + 1);
   const std::size_t dot = base.rfind('.');
@@ -197,6 +210,9 @@ Format format_from_path(std::string_view path) {
   if (ext == "ply") return Format::Ply;
   if (ext == "stl") return Format::Stl;
   if (ext == "obj") return Format::Obj;
+  if (ext == "drc") return Format::Drc;
+  if (ext == "pdrc") return Format::DracoStream;
+  if (ext == "glb") return Format::Glb;
   return Format::Unknown;
 }
 
@@ -205,6 +221,9 @@ std::string_view format_name(Format f) {
     case Format::Ply: return "PLY";
     case Format::Stl: return "STL";
     case Format::Obj: return "OBJ";
+    case Format::Drc: return "Draco";
+    case Format::DracoStream: return "chunked Draco stream";
+    case Format::Glb: return "glTF binary";
     case Format::Unknown: break;
   }
   return "unknown";
@@ -223,9 +242,13 @@ Result<Mesh> read_mesh_from_memory(std::span<const std::byte> bytes, Format form
     case Format::Ply: return detail::read_ply(bytes, name, ri);
     case Format::Stl: return detail::read_stl(bytes, name, ri);
     case Format::Obj: return detail::read_obj(bytes, name, ri);
+    case Format::Drc: return detail::read_drc(bytes, name, ri);
+    case Format::DracoStream: return detail::read_draco_stream(bytes, name, ri);
+    case Format::Glb: return detail::read_glb(bytes, name, ri);
     case Format::Unknown: break;
   }
-  return detail::error_in_file(name, "unknown mesh format (expected .ply, .stl or .obj)", ErrorCode::Unsupported);
+  return detail::error_in_file(name, "unknown mesh format (expected .ply, .stl, .obj, .drc, .pdrc or .glb)",
+                               ErrorCode::Unsupported);
 }
 
 Result<Mesh> read_mesh(const std::string& path, ReadInfo* info) {
@@ -245,8 +268,11 @@ Result<std::string> encode_mesh(const Mesh& mesh, Format format, const WriteOpti
 Status write_mesh(const Mesh& mesh, const std::string& path, const WriteOptions& options) {
   const Format format = format_from_path(path);
   if (format == Format::Unknown)
-    return Status(ErrorCode::InvalidArgument, path + ": cannot tell the format from the extension (.ply, .stl, .obj)");
+    return Status(ErrorCode::InvalidArgument,
+                  path + ": cannot tell the format from the extension (.ply, .stl, .obj, .drc, .pdrc, .glb)");
   if (Status s = validate_for_write(mesh); !s) return s;
+  // The chunked stream writes record by record itself (to a file or stdout).
+  if (format == Format::DracoStream) return detail::write_draco_stream_for(mesh, path, options, nullptr);
   if (format == Format::Stl && options.encoding == Encoding::BinaryBigEndian)
     return Status(ErrorCode::InvalidArgument, path + ": STL has no big-endian encoding");
   detail::AtomicFile file;

@@ -1,5 +1,6 @@
 // Mesh files in and out: PLY (ASCII, binary little and big endian), STL (ASCII
-// and binary), OBJ. Knows no algorithm.
+// and binary), OBJ, and the Draco forms .drc, .pdrc and .glb (draco_io.h,
+// docs/draco.md). Knows no algorithm.
 //
 // Contract:
 // - Readers never trust the file: every count, index and coordinate is checked,
@@ -40,9 +41,12 @@
 
 namespace pare::io {
 
-enum class Format { Unknown, Ply, Stl, Obj };
+// Drc: one Draco mesh; DracoStream: pare's chunked Draco stream; Glb: glTF 2.0
+// binary with KHR_draco_mesh_compression (see draco_io.h and docs/draco.md).
+enum class Format { Unknown, Ply, Stl, Obj, Drc, DracoStream, Glb };
 
-// By extension, case-insensitive: .ply .stl .obj.
+// By extension, case-insensitive: .ply .stl .obj .drc .pdrc .glb; the path "-"
+// (standard output) is a DracoStream.
 Format format_from_path(std::string_view path);
 std::string_view format_name(Format f);
 
@@ -84,11 +88,19 @@ enum class Encoding { Binary, BinaryBigEndian, Ascii };
 
 struct WriteOptions {
   Encoding encoding = Encoding::Binary;  // OBJ is always ASCII
+  // Draco forms only. Position bits, 8..30; 0 picks the fewest bits whose
+  // error stays below 1/20 of the default decimation distance (draco_io.h).
+  int quantization_bits = 0;
+  // Draco forms only, 0..10: Draco speed = 10 - level (0 keeps vertex order
+  // and barely compresses; 10 is smallest and slowest).
+  int compression_level = 7;
 };
 
 // Checks the mesh first (index range, attribute sizes, finite positions: InvalidArgument)
 // and streams the encoding into the temporary file, so a big mesh is never held twice.
 // STL has no big-endian form: Encoding::BinaryBigEndian is an InvalidArgument for STL.
+// The path "-" writes the chunked Draco stream to standard output as it is encoded.
+// .drc and .glb need at least one triangle (InvalidArgument otherwise).
 Status write_mesh(const Mesh& mesh, const std::string& path, const WriteOptions& options = {});
 
 // Serialises to bytes (no file); for tests and for streaming to stdout.

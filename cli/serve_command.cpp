@@ -1,0 +1,71 @@
+#include "serve_command.h"
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+#include <string>
+
+#include "pare/server/daemon.h"
+
+namespace pare::cli {
+
+struct ServeCommand::Args {
+  CLI::App* sub = nullptr;
+  server::ServeOptions options;
+  std::string spool, keep = "7d", max_upload = "4G";
+};
+
+ServeCommand::ServeCommand(CLI::App& app) : args_(std::make_unique<Args>()) {
+  Args& a = *args_;
+  a.sub = app.add_subcommand("serve", "Run the local job daemon on 127.0.0.1 (HTTP/JSON API, see docs/api.md)");
+  CLI::App* s = a.sub;
+  s->add_option("--spool", a.spool,
+                "Spool directory: jobs, results, daemon.json, daemon.log (default: $PARE_SPOOL, else "
+                "$XDG_STATE_HOME/pare or ~/.local/state/pare)");
+  s->add_option("--port", a.options.port, "TCP port on 127.0.0.1 (0 = any free port; see daemon.json)")
+      ->check(CLI::Range(0, 65535))
+      ->capture_default_str();
+  s->add_option("--jobs", a.options.jobs, "Jobs run at once")->check(CLI::Range(1, 256))->capture_default_str();
+  s->add_option("--queue", a.options.queue, "Jobs waiting beyond the running ones; more get HTTP 503")
+      ->check(CLI::Range(0, 1000000))
+      ->capture_default_str();
+  s->add_option("--keep-results", a.keep, "Delete finished jobs and their results this long after they end "
+                                          "(e.g. 90s, 15m, 12h, 7d; 0 or forever = keep)")
+      ->capture_default_str();
+  s->add_option("--max-upload", a.max_upload, "Largest mesh accepted as a request body (e.g. 512M, 4G)")
+      ->capture_default_str();
+  s->footer(
+      "SIGTERM or SIGINT: stop accepting, cancel running jobs at their next chunk and put them back\n"
+      "in the queue, save every state and exit 0; the next `pare serve` on the spool runs them.\n");
+}
+
+ServeCommand::~ServeCommand() = default;
+
+bool ServeCommand::parsed() const { return args_->sub->parsed(); }
+
+int ServeCommand::run() const {
+  Args& a = *args_;
+  server::ServeOptions o = a.options;
+  o.spool = server::resolve_spool_dir(a.spool);
+  Result<double> keep = server::parse_duration(a.keep);
+  if (!keep) {
+    spdlog::error("--keep-results: {}", keep.status().message());
+    return 2;
+  }
+  o.keep_results_seconds = keep.value();
+  double n = 0;
+  char unit = 0;
+  const int got = std::sscanf(a.max_upload.c_str(), "%lf%c", &n, &unit);
+  const double mult = got == 1 ? 1 : unit == 'K' || unit == 'k' ? 1024.0 : unit == 'M' ? 1048576.0 : unit == 'G' ? 1073741824.0 : 0;
+  if (got < 1 || !(n > 0) || mult == 0) {
+    spdlog::error("--max-upload: '{}' is not a size (e.g. 512M, 4G)", a.max_upload);
+    return 2;
+  }
+  o.max_upload_bytes = std::uint64_t(n * mult);
+  if (Status s = server::serve(o); !s) {
+    spdlog::error("pare serve: {}", s.message());
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace pare::cli

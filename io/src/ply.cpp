@@ -923,7 +923,12 @@ Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info, PlyStr
   // element has none), so triangles can follow.
   auto after_element = [&](const Element* e, std::size_t offset) -> Status {
     if (!stream || (e != vertex_el && !(vertex_el == nullptr && e == &h.elements.front()))) return Status::ok();
+    // Faces read before the vertices wait in the builder's buffer, which is
+    // mesh.triangles: keep them out of the hand-over and stream them after.
+    std::vector<VertexIndex> held = std::move(mesh.triangles);
+    mesh.triangles = {};
     if (Status s = stream->vertices(mesh); !s) return s;
+    mesh.triangles = std::move(held);
     faces.vertices_ready();
     return faces.flush(offset);
   };

@@ -146,17 +146,6 @@ std::vector<std::uint8_t> shared_vertices(const Mesh& mesh, const ChunkPlan& pla
   return shared;
 }
 
-namespace {
-
-struct ChunkResult {
-  std::vector<VertexIndex> kept;       // global ids of the vertices the chunk keeps
-  std::vector<VertexIndex> triangles;  // global ids
-  std::vector<std::pair<VertexIndex, float>> error;  // global id, error bound
-  engine::Stats stats;
-};
-
-}  // namespace
-
 void add_stats(engine::Stats& into, const engine::Stats& s) {
   for (std::size_t k = 0; k < into.initial_classes.size(); ++k) into.initial_classes[k] += s.initial_classes[k];
   into.rejected_normal += s.rejected_normal;
@@ -192,247 +181,197 @@ ChunkPassStats decimate_chunks(Mesh& mesh, std::vector<float>& error, const Chun
   return decimate_stored(mesh, error, *store, locked, params, diagonal, pass, progress, cancel, locked_out).value();
 }
 
-Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, TriangleStore& store,
-                                       const std::vector<std::uint8_t>& locked, const engine::Parameters& params,
-                                       double diagonal, const ChunkPass& pass, const ProgressFn& progress,
-                                       const CancelToken* cancel, std::vector<std::uint8_t>* locked_out) {
-  ChunkPassStats st;
+engine::Input ChunkInput::input() const {
+  engine::Input in;
+  in.positions = pos;
+  in.triangles = tris;
+  in.locked = lock;
+  in.carried_error = carried;
+  in.locks_are_seams = true;
+  return in;
+}
+
+Status make_chunk_input(const TriangleStore& store, ChunkId c, const Mesh& vertices,
+                        const std::vector<std::uint8_t>& locked, const std::vector<float>& error, ChunkInput& ci) {
+  std::vector<VertexIndex> tris;
+  if (Status s = store.load(c, tris); !s) return s;
+  ci.global = tris;
+  std::sort(ci.global.begin(), ci.global.end());
+  ci.global.erase(std::unique(ci.global.begin(), ci.global.end()), ci.global.end());
+  const std::size_t n = ci.global.size();
+  ci.pos.resize(3 * n);
+  ci.lock.resize(n);
+  ci.carried.resize(n);
+  for (std::size_t l = 0; l < n; ++l) {
+    for (int k = 0; k < 3; ++k) ci.pos[3 * l + k] = vertices.positions[3 * std::size_t(ci.global[l]) + k];
+    ci.lock[l] = locked[ci.global[l]];
+    ci.carried[l] = error.empty() ? 0.0f : error[ci.global[l]];
+  }
+  for (VertexIndex& g : tris)
+    g = VertexIndex(std::lower_bound(ci.global.begin(), ci.global.end(), g) - ci.global.begin());
+  ci.tris = std::move(tris);
+  return Status::ok();
+}
+
+std::vector<Wave> plan_waves(const TriangleStore& store, std::uint64_t target, std::uint64_t wave_triangles) {
   const std::size_t nc = store.chunk_count();
-  st.chunks = std::uint32_t(nc);
-  const std::size_t nv = mesh.vertex_count();
   std::uint64_t nt = 0;
   for (std::size_t c = 0; c < nc; ++c) nt += store.triangles(ChunkId(c));
-  st.triangles_in = nt;
-  if (error.size() != nv) error.assign(nv, 0.0f);
-  for (std::uint8_t l : locked) st.locked_vertices += l;
+  std::vector<Wave> waves;
+  if (target == 0 || nt <= target) {
+    // Chunks are independent: one wave each.
+    for (std::size_t c = 0; c < nc; ++c) waves.push_back({{ChunkId(c)}, store.triangles(ChunkId(c)), 0});
+    return waves;
+  }
+  std::uint64_t before = 0;
+  for (std::size_t w0 = 0; w0 < nc;) {
+    Wave w;
+    std::size_t w1 = w0;
+    while (w1 < nc && (w1 == w0 || wave_triangles == 0 || w.triangles + store.triangles(ChunkId(w1)) <= wave_triangles)) {
+      w.triangles += store.triangles(ChunkId(w1));
+      w.chunks.push_back(ChunkId(w1++));
+    }
+    // The target up to the end of this wave, in proportion to the input so far.
+    const auto upto = std::uint64_t(double(target) * double(before + w.triangles) / double(nt));
+    const auto below = std::uint64_t(double(target) * double(before) / double(nt));
+    w.target = upto - below;
+    before += w.triangles;
+    waves.push_back(std::move(w));
+    w0 = w1;
+  }
+  return waves;
+}
 
-  // One chunk's engine input, in chunk-local vertex ids (sorted global ids).
-  struct ChunkInput {
-    std::vector<VertexIndex> global;
-    std::vector<float> pos, carried;
-    std::vector<std::uint8_t> lock;
-    std::vector<VertexIndex> tris;
-    engine::Input input() const {
-      engine::Input in;
-      in.positions = pos;
-      in.triangles = tris;
-      in.locked = lock;
-      in.carried_error = carried;
-      return in;
-    }
-  };
-  auto extract = [&](std::size_t c, ChunkInput& ci) -> Status {
-    std::vector<VertexIndex> tris;
-    if (Status s = store.load(ChunkId(c), tris); !s) return s;
-    ci.global = tris;
-    std::sort(ci.global.begin(), ci.global.end());
-    ci.global.erase(std::unique(ci.global.begin(), ci.global.end()), ci.global.end());
-    const std::size_t n = ci.global.size();
-    ci.pos.resize(3 * n);
-    ci.lock.resize(n);
-    ci.carried.resize(n);
-    for (std::size_t l = 0; l < n; ++l) {
-      for (int k = 0; k < 3; ++k) ci.pos[3 * l + k] = mesh.positions[3 * std::size_t(ci.global[l]) + k];
-      ci.lock[l] = locked[ci.global[l]];
-      ci.carried[l] = error[ci.global[l]];
-    }
-    for (VertexIndex& g : tris)
-      g = VertexIndex(std::lower_bound(ci.global.begin(), ci.global.end(), g) - ci.global.begin());
-    ci.tris = std::move(tris);
-    return Status::ok();
-  };
-  std::vector<ChunkResult> results(nc);
-  auto collect = [&](std::size_t c, const ChunkInput& ci, engine::Output&& out) {
-    ChunkResult& r = results[c];
+std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wave& wave,
+                                       const engine::Parameters& params, double diagonal, int threads,
+                                       const std::function<void(std::uint64_t)>& on_level,
+                                       const CancelToken* cancel) {
+  const std::size_t wn = inputs.size();
+  std::vector<ChunkResult> results(wn);
+  auto collect = [&](std::size_t i, engine::Output&& out) {
+    const ChunkInput& ci = inputs[i];
+    ChunkResult& r = results[i];
+    r.chunk = wave.chunks[i];
     r.stats = std::move(out.stats);
     r.stats.sweeps.clear();
     for (std::size_t l = 0; l < ci.global.size(); ++l)
       if (out.vertex_map[l] != kInvalidVertex) {
         r.kept.push_back(ci.global[l]);
-        r.error.push_back({ci.global[l], out.error[l]});
+        r.error.push_back(out.error[l]);
       }
     r.triangles.reserve(out.triangles.size());
     for (VertexIndex o : out.triangles) r.triangles.push_back(r.kept[o]);
   };
-
-  const int threads = std::max(1, pass.threads);
+  threads = std::max(1, threads);
   tbb::task_arena arena(threads);
-  // Runs f(c) for every chunk in `which`, at most `threads` at once.
-  auto for_chunks = [&](const std::vector<std::uint32_t>& which, auto&& f) {
+  // Runs f(i) for every i in `which`, at most `threads` at once.
+  auto for_each = [&](const std::vector<std::uint32_t>& which, auto&& f) {
     if (threads == 1) {
-      for (std::uint32_t c : which) f(std::size_t(c));
+      for (std::uint32_t i : which) f(std::size_t(i));
       return;
     }
     arena.execute([&] {
       tbb::parallel_for(tbb::blocked_range<std::size_t>(0, which.size(), 1),
                         [&](const tbb::blocked_range<std::size_t>& r) {
-                          for (std::size_t i = r.begin(); i < r.end(); ++i) f(std::size_t(which[i]));
+                          for (std::size_t k = r.begin(); k < r.end(); ++k) f(std::size_t(which[k]));
                         });
     });
   };
-  std::mutex mutex;  // guards `failure` and the progress callback
-  Status failure = Status::ok();
-  auto fail = [&](Status s) {
-    std::lock_guard<std::mutex> lock(mutex);
-    if (failure) failure = std::move(s);
-  };
-  auto failed = [&] {
-    std::lock_guard<std::mutex> lock(mutex);
-    return !failure;
-  };
-  auto report = [&](double f) {
-    if (!progress) return;
-    std::lock_guard<std::mutex> lock(mutex);
-    progress("decimate", f);
-  };
-  std::atomic<std::uint64_t> chunks_done{0};
-  std::atomic<std::uint64_t> triangles_now{nt};
-  auto counts = [&] {
-    if (!pass.on_counts) return;
-    std::lock_guard<std::mutex> lock(mutex);
-    pass.on_counts(chunks_done.load(), triangles_now.load());
-  };
+  std::vector<std::uint32_t> all(wn);
+  for (std::size_t i = 0; i < wn; ++i) all[i] = std::uint32_t(i);
 
-  if (pass.target_triangles == 0 || nt <= pass.target_triangles) {
-    // Fixed thresholds (or nothing to remove): every chunk on its own.
-    std::vector<std::uint32_t> all(nc);
-    for (std::size_t c = 0; c < nc; ++c) all[c] = std::uint32_t(c);
-    for_chunks(all, [&](std::size_t c) {
-      if ((cancel && cancel->cancelled()) || failed()) return;
-      ChunkInput ci;
-      if (Status s = extract(c, ci); !s) return fail(std::move(s));
-      store.drop(ChunkId(c));
-      engine::Output out;
-      if (pass.target_triangles > 0) {
-        out.vertex_map.resize(ci.global.size());
-        for (std::size_t l = 0; l < ci.global.size(); ++l) out.vertex_map[l] = VertexIndex(l);
-        out.triangles = ci.tris;
-        out.error = ci.carried;
-      } else {
-        engine::Input in = ci.input();
-        in.reference_diagonal = diagonal;
-        out = engine::decimate(in, params);
-      }
-      triangles_now -= ci.tris.size() / 3 - out.triangles.size() / 3;
-      collect(c, ci, std::move(out));
-      report(double(++chunks_done) / double(nc));
-      counts();
+  if (wave.target == 0) {
+    for_each(all, [&](std::size_t i) {
+      if (cancel && cancel->cancelled()) return;
+      engine::Input in = inputs[i].input();
+      in.reference_diagonal = diagonal;
+      collect(i, engine::decimate(in, params));
     });
-  } else {
-    // Target mode: the chunks of a wave climb one threshold schedule
-    // together, so no chunk reaches errors the others never see. At each
-    // level the surplus still to remove is shared out by live triangles; a
-    // chunk that fills its share while it still has candidates gets another
-    // share at the same level, and the level rises only when every chunk has
-    // run dry at it. A wave aims at its proportional share of the target.
-    engine::Parameters p = params;
-    p.target_triangles = pass.target_triangles;
-    const engine::Schedule sch = engine::target_schedule(p, diagonal);
-    std::uint64_t wave_in_before = 0, removed_before = 0;
-    const std::uint64_t total_surplus = nt - pass.target_triangles;
-    for (std::size_t w0 = 0; w0 < nc && !(cancel && cancel->cancelled()) && !failed();) {
-      std::size_t w1 = w0;
-      std::uint64_t wave_in = 0;
-      while (w1 < nc && (w1 == w0 || pass.wave_triangles == 0 ||
-                         wave_in + store.triangles(ChunkId(w1)) <= pass.wave_triangles))
-        wave_in += store.triangles(ChunkId(w1++));
-      // The target up to the end of this wave, in proportion to the input so far.
-      const auto target_upto = std::uint64_t(double(pass.target_triangles) * double(wave_in_before + wave_in) /
-                                             double(nt));
-      const std::uint64_t target_before =
-          std::uint64_t(double(pass.target_triangles) * double(wave_in_before) / double(nt));
-      const std::uint64_t target = target_upto - target_before;
-      std::vector<std::uint32_t> wave;
-      for (std::size_t c = w0; c < w1; ++c) wave.push_back(std::uint32_t(c));
-      const std::size_t wn = wave.size();
-      std::vector<ChunkInput> inputs(wn);
-      std::vector<std::unique_ptr<engine::Stepper>> steppers(wn);
-      for_chunks(wave, [&](std::size_t c) {
-        const std::size_t i = c - w0;
-        if (Status s = extract(c, inputs[i]); !s) return fail(std::move(s));
-        store.drop(ChunkId(c));
-        engine::Input in = inputs[i].input();
-        in.reference_diagonal = diagonal;
-        steppers[i] = std::make_unique<engine::Stepper>(in, p, sch.initial);
-      });
-      if (failed()) break;
-      auto live = [&] {
-        std::uint64_t n = 0;
-        for (const auto& s : steppers) n += s->live_triangles();
-        return n;
-      };
-      std::vector<std::uint64_t> stop(wn, 0);
-      std::vector<std::uint8_t> dry(wn, 0);
-      double level = sch.initial;
-      std::uint64_t now = live();
-      while (now > target && !(cancel && cancel->cancelled())) {
-        std::fill(dry.begin(), dry.end(), 0);
-        for (;;) {
-          std::vector<std::uint32_t> wet;
-          std::uint64_t wet_live = 0;
-          for (std::size_t i = 0; i < wn; ++i)
-            if (!dry[i]) {
-              wet.push_back(std::uint32_t(w0 + i));
-              wet_live += steppers[i]->live_triangles();
-            }
-          if (wet.empty() || now <= target || wet_live == 0) break;
-          const std::uint64_t surplus = now - target;
-          std::uint64_t cum = 0, given = 0;
-          for (std::uint32_t c : wet) {
-            const std::uint64_t lc = steppers[c - w0]->live_triangles();
-            cum += lc;
-            // note: in double, exact enough and the same on every run.
-            const auto upto = std::uint64_t(double(cum) / double(wet_live) * double(surplus));
-            const std::uint64_t share = upto - given;
-            given = upto;
-            stop[c - w0] = lc > share ? lc - share : 0;
-          }
-          for_chunks(wet, [&](std::size_t c) {
-            const std::size_t i = c - w0;
-            steppers[i]->run_level(level, stop[i], cancel);
-            if (steppers[i]->live_triangles() > stop[i]) dry[i] = 1;  // ran out of candidates at this level
-          });
-          const std::uint64_t after = live();
-          const bool progress_made = after < now;
-          now = after;
-          if (!progress_made) break;
-        }
-        if (total_surplus > 0)
-          report(std::min(1.0, double(removed_before + (wave_in - now)) / double(total_surplus)));
-        triangles_now = nt - removed_before - (wave_in - now);
-        counts();
-        if (now <= target || level >= sch.max) break;
-        double next = std::numeric_limits<double>::infinity();
-        for (const auto& s : steppers) next = std::min(next, s->next_level());
-        if (!(next < std::numeric_limits<double>::infinity())) break;
-        level = std::min(std::max(level + sch.step, next), sch.max);
-      }
-      for_chunks(wave, [&](std::size_t c) {
-        const std::size_t i = c - w0;
-        engine::Output out = steppers[i]->finish();
-        out.stats.target_met = now <= target;
-        steppers[i].reset();
-        collect(c, inputs[i], std::move(out));
-        inputs[i] = ChunkInput{};
-      });
-      removed_before += wave_in - now;
-      wave_in_before += wave_in;
-      chunks_done += wn;
-      triangles_now = nt - removed_before;
-      counts();
-      w0 = w1;
-    }
+    return results;
   }
-  if (!failure) return failure;
-  if (cancel && cancel->cancelled()) return st;
+  // The wave's chunks climb one threshold schedule together, so no chunk
+  // reaches errors the others never see. At each level the surplus still to
+  // remove is shared out by live triangles; a chunk that fills its share
+  // while it still has candidates gets another share at the same level, and
+  // the level rises only when every chunk has run dry at it.
+  engine::Parameters p = params;
+  p.target_triangles = wave.target;
+  const engine::Schedule sch = engine::target_schedule(p, diagonal);
+  std::vector<std::unique_ptr<engine::Stepper>> steppers(wn);
+  for_each(all, [&](std::size_t i) {
+    engine::Input in = inputs[i].input();
+    in.reference_diagonal = diagonal;
+    steppers[i] = std::make_unique<engine::Stepper>(in, p, sch.initial);
+  });
+  auto live = [&] {
+    std::uint64_t n = 0;
+    for (const auto& st : steppers) n += st->live_triangles();
+    return n;
+  };
+  const std::uint64_t target = wave.target;
+  std::vector<std::uint64_t> stop(wn, 0);
+  std::vector<std::uint8_t> dry(wn, 0);
+  double level = sch.initial;
+  std::uint64_t now = live();
+  while (now > target && !(cancel && cancel->cancelled())) {
+    std::fill(dry.begin(), dry.end(), 0);
+    for (;;) {
+      std::vector<std::uint32_t> wet;
+      std::uint64_t wet_live = 0;
+      for (std::size_t i = 0; i < wn; ++i)
+        if (!dry[i]) {
+          wet.push_back(std::uint32_t(i));
+          wet_live += steppers[i]->live_triangles();
+        }
+      if (wet.empty() || now <= target || wet_live == 0) break;
+      const std::uint64_t surplus = now - target;
+      std::uint64_t cum = 0, given = 0;
+      for (std::uint32_t i : wet) {
+        const std::uint64_t lc = steppers[i]->live_triangles();
+        cum += lc;
+        // note: in double, exact enough and the same on every run.
+        const auto upto = std::uint64_t(double(cum) / double(wet_live) * double(surplus));
+        const std::uint64_t share = upto - given;
+        given = upto;
+        stop[i] = lc > share ? lc - share : 0;
+      }
+      for_each(wet, [&](std::size_t i) {
+        steppers[i]->run_level(level, stop[i], cancel);
+        if (steppers[i]->live_triangles() > stop[i]) dry[i] = 1;  // ran out of candidates at this level
+      });
+      const std::uint64_t after = live();
+      const bool progress_made = after < now;
+      now = after;
+      if (!progress_made) break;
+    }
+    if (on_level) on_level(now);
+    if (now <= target || level >= sch.max) break;
+    double next = std::numeric_limits<double>::infinity();
+    for (const auto& st : steppers) next = std::min(next, st->next_level());
+    if (!(next < std::numeric_limits<double>::infinity())) break;
+    level = std::min(std::max(level + sch.step, next), sch.max);
+  }
+  for_each(all, [&](std::size_t i) {
+    engine::Output out = steppers[i]->finish();
+    out.stats.target_met = now <= target;
+    steppers[i].reset();
+    collect(i, std::move(out));
+  });
+  return results;
+}
 
-  // Stitch: a vertex survives if the chunk(s) holding it kept it (a locked
-  // vertex is kept by all of its chunks); new ids follow the old order.
+void stitch(Mesh& mesh, std::vector<float>& error, std::vector<ChunkResult>& results,
+            const std::vector<std::uint8_t>& locked, ChunkPassStats& st, std::vector<std::uint8_t>* locked_out) {
+  // A vertex survives if the chunk(s) holding it kept it (a locked vertex is
+  // kept by all of its chunks); new ids follow the old order.
+  const std::size_t nv = mesh.vertex_count();
   std::vector<std::uint8_t> keep(nv, 0);
   std::vector<float> new_error(nv, 0.0f);
   for (ChunkResult& r : results) {
-    for (VertexIndex g : r.kept) keep[g] = 1;
-    for (const auto& [g, e] : r.error) new_error[g] = std::max(new_error[g], e);
+    for (std::size_t i = 0; i < r.kept.size(); ++i) {
+      keep[r.kept[i]] = 1;
+      new_error[r.kept[i]] = std::max(new_error[r.kept[i]], r.error[i]);
+    }
     add_stats(st.engine, r.stats);
     st.target_met = st.target_met && r.stats.target_met;
     st.max_final_threshold = std::max(st.max_final_threshold, r.stats.final_threshold);
@@ -465,6 +404,111 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
   mesh.triangles = std::move(tris);
   error = std::move(err);
   st.triangles_out = mesh.triangle_count();
+}
+
+Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, TriangleStore& store,
+                                       const std::vector<std::uint8_t>& locked, const engine::Parameters& params,
+                                       double diagonal, const ChunkPass& pass, const ProgressFn& progress,
+                                       const CancelToken* cancel, std::vector<std::uint8_t>* locked_out) {
+  ChunkPassStats st;
+  const std::size_t nc = store.chunk_count();
+  st.chunks = std::uint32_t(nc);
+  std::uint64_t nt = 0;
+  for (std::size_t c = 0; c < nc; ++c) nt += store.triangles(ChunkId(c));
+  st.triangles_in = nt;
+  if (error.size() != mesh.vertex_count()) error.assign(mesh.vertex_count(), 0.0f);
+  for (std::uint8_t l : locked) st.locked_vertices += l;
+
+  std::mutex mutex;  // guards the callbacks
+  std::uint64_t chunks_done = 0, removed = 0;
+  auto report = [&](std::uint64_t triangles_now) {
+    std::lock_guard<std::mutex> lock(mutex);
+    const std::uint64_t surplus = pass.target_triangles > 0 && nt > pass.target_triangles
+                                      ? nt - pass.target_triangles : 0;
+    if (progress)
+      progress("decimate", surplus > 0 ? std::min(1.0, double(nt - triangles_now) / double(surplus))
+                                       : double(chunks_done) / double(std::max<std::size_t>(1, nc)));
+    if (pass.on_counts) pass.on_counts(chunks_done, triangles_now);
+  };
+
+  const std::vector<Wave> waves = plan_waves(store, pass.target_triangles, pass.wave_triangles);
+  std::vector<ChunkResult> results;
+  results.reserve(nc);
+  const int threads = std::max(1, pass.threads);
+  tbb::task_arena arena(threads);
+  if (pass.target_triangles == 0 || nt <= pass.target_triangles) {
+    // Independent chunks: each loaded, decimated and dropped on its own, at
+    // most `threads` at once.
+    results.resize(nc);
+    Status failure = Status::ok();
+    auto one = [&](std::size_t c) {
+      if (cancel && cancel->cancelled()) return;
+      std::vector<ChunkInput> in(1);
+      Status s = make_chunk_input(store, ChunkId(c), mesh, locked, error, in[0]);
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        if (!s && failure) failure = s;
+        if (!s || !failure) return;
+      }
+      store.drop(ChunkId(c));
+      const Wave w{{ChunkId(c)}, 0, 0};
+      if (pass.target_triangles > 0) {
+        // Nothing to remove: the chunk as it is.
+        ChunkResult& r = results[c];
+        r.chunk = ChunkId(c);
+        r.kept = in[0].global;
+        r.error = in[0].carried;
+        for (VertexIndex t : in[0].tris) r.triangles.push_back(r.kept[t]);
+      } else {
+        results[c] = std::move(decimate_wave(in, w, params, diagonal, 1, {}, cancel)[0]);
+      }
+      std::uint64_t now;
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        ++chunks_done;
+        removed += in[0].tris.size() / 3 - results[c].triangles.size() / 3;
+        now = nt - removed;
+      }
+      report(now);
+    };
+    if (threads == 1) {
+      for (std::size_t c = 0; c < nc; ++c) one(c);
+    } else {
+      arena.execute([&] {
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+          for (std::size_t c = r.begin(); c < r.end(); ++c) one(c);
+        });
+      });
+    }
+    if (!failure) return failure;
+  } else {
+    for (const Wave& w : waves) {
+      if (cancel && cancel->cancelled()) break;
+      std::vector<ChunkInput> inputs(w.chunks.size());
+      std::vector<Status> loaded(w.chunks.size());
+      arena.execute([&] {
+        tbb::parallel_for(std::size_t(0), w.chunks.size(), [&](std::size_t i) {
+          loaded[i] = make_chunk_input(store, w.chunks[i], mesh, locked, error, inputs[i]);
+        });
+      });
+      for (const Status& s : loaded)
+        if (!s) return s;
+      for (ChunkId c : w.chunks) store.drop(c);
+      const std::uint64_t base = removed;
+      std::vector<ChunkResult> r = decimate_wave(
+          inputs, w, params, diagonal, threads,
+          [&](std::uint64_t wave_now) { report(nt - base - (w.triangles - wave_now)); }, cancel);
+      inputs = {};
+      std::uint64_t out = 0;
+      for (const ChunkResult& x : r) out += x.triangles.size() / 3;
+      removed += w.triangles - out;
+      chunks_done += w.chunks.size();
+      report(nt - removed);
+      for (ChunkResult& x : r) results.push_back(std::move(x));
+    }
+  }
+  if (cancel && cancel->cancelled()) return st;
+  stitch(mesh, error, results, locked, st, locked_out);
   return st;
 }
 

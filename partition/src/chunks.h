@@ -114,6 +114,58 @@ ChunkPassStats decimate_chunks(Mesh& mesh, std::vector<float>& error, const Chun
                                const ProgressFn& progress, const CancelToken* cancel,
                                std::vector<std::uint8_t>* locked_out = nullptr);
 
+// One chunk ready for the engine, in chunk-local vertex ids: `global` holds
+// the sorted global ids of its vertices.
+struct ChunkInput {
+  std::vector<VertexIndex> global;
+  std::vector<float> pos, carried;
+  std::vector<std::uint8_t> lock;
+  std::vector<VertexIndex> tris;
+  engine::Input input() const;  // views into this
+};
+
+// What a chunk kept, in global ids.
+struct ChunkResult {
+  ChunkId chunk = 0;
+  std::vector<VertexIndex> kept;       // sorted global ids of the vertices kept
+  std::vector<float> error;            // per kept vertex, its error bound (mm)
+  std::vector<VertexIndex> triangles;  // 3 global ids each
+  engine::Stats stats;
+};
+
+// Chunk c's triangles from `store` with the positions, locks and carried
+// errors (`error` may be empty: none) of their vertices.
+Status make_chunk_input(const TriangleStore& store, ChunkId c, const Mesh& vertices,
+                        const std::vector<std::uint8_t>& locked, const std::vector<float>& error, ChunkInput& ci);
+
+// Chunks that climb the threshold schedule together, and the triangles they
+// must come down to (0: fixed-threshold mode, each chunk on its own).
+struct Wave {
+  std::vector<ChunkId> chunks;
+  std::uint64_t triangles = 0;  // input triangles of its chunks
+  std::uint64_t target = 0;
+};
+
+// Consecutive chunks whose triangles fit `wave_triangles` (0: all in one
+// wave), each wave's target its share of `target` in proportion to its
+// triangles. Fixed mode (target 0), or nothing to remove: one wave per chunk.
+std::vector<Wave> plan_waves(const TriangleStore& store, std::uint64_t target, std::uint64_t wave_triangles);
+
+// Decimates one wave's chunks (inputs[i] is chunk wave.chunks[i]), at most
+// `threads` at once; `on_level` hears the wave's live triangles after each
+// threshold level. The result depends on the wave alone, never on threads.
+std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wave& wave,
+                                       const engine::Parameters& params, double diagonal, int threads,
+                                       const std::function<void(std::uint64_t)>& on_level,
+                                       const CancelToken* cancel);
+
+// Joins chunk results by global id into `mesh` (whose positions and
+// attributes are the pass's input vertices) and `error`, adding their
+// statistics to `st`. Results may come in any order of chunks but must be
+// given in chunk order for the same output bytes.
+void stitch(Mesh& mesh, std::vector<float>& error, std::vector<ChunkResult>& results,
+            const std::vector<std::uint8_t>& locked, ChunkPassStats& st, std::vector<std::uint8_t>* locked_out);
+
 // The same over chunks held in `store`: `vertices` holds the positions and
 // attributes (its triangles are ignored) and becomes the stitched output;
 // `locked` marks the vertices two or more chunks share. A chunk's triangles

@@ -1,6 +1,7 @@
 #include "pare/partition/pipeline.h"
 
 #include <chrono>
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -11,13 +12,15 @@
 #include <thread>
 
 #include "chunks.h"
+#include "pare/extract/extract.h"
 #include "pare/io/mesh_stream.h"
+#include "pare/io/volume_io.h"
+#include "stages.h"
 #include "store.h"
 #include "pare/metrics/compare.h"
 #include "pare/metrics/topology.h"
 
 namespace pare::partition {
-namespace {
 
 double since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -75,9 +78,6 @@ PassReport pass_report(const ChunkPassStats& s) {
   return p;
 }
 
-
-}  // namespace
-
 std::uint64_t peak_rss_bytes() {
   std::ifstream f("/proc/self/status");
   std::string line;
@@ -86,40 +86,115 @@ std::uint64_t peak_rss_bytes() {
   return 0;
 }
 
-Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progress, const CancelToken* cancel,
-                               const ProgressCountsFn& counts) {
-  const auto t_start = std::chrono::steady_clock::now();
-  JobReport r;
-  r.input = job.input;
-  r.output = job.output;
-  r.threads = job.threads > 0 ? job.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+namespace {
 
+extract::ExtractOptions extract_options(const DecimateJob& job) {
+  extract::ExtractOptions o;
+  o.iso = *job.iso;
+  o.smooth_sigma_mm = job.smooth_sigma_mm;
+  o.largest_component = job.largest_component;
+  o.threads = job.threads;
+  return o;
+}
+
+// Collects the vertices in memory (the pipeline holds them anyway) and
+// spools the triangles to a temporary file as the slabs come, so a volume's
+// surface is never in memory as a whole.
+class SpoolSink final : public extract::SurfaceSink {
+ public:
+  explicit SpoolSink(std::FILE* f) : f_(f) {}
+  Status add_vertices(VertexIndex, std::span<const float> xyz) override {
+    positions.insert(positions.end(), xyz.begin(), xyz.end());
+    return Status::ok();
+  }
+  Status add_triangles(std::span<const VertexIndex> abc) override {
+    if (std::fwrite(abc.data(), sizeof(VertexIndex), abc.size(), f_) != abc.size())
+      return Status(ErrorCode::IoError, "extracted surface spool: write failed: " + std::string(std::strerror(errno)));
+    triangles += abc.size() / 3;
+    return Status::ok();
+  }
+  std::vector<float> positions;
+  std::uint64_t triangles = 0;
+
+ private:
+  std::FILE* f_;
+};
+
+}  // namespace
+
+Result<Mesh> extract_volume_mesh(const DecimateJob& job, const ProgressFn& progress, const CancelToken* cancel) {
+  Result<Volume> v = io::read_volume(job.input);
+  if (!v) return v.status();
+  return extract::extract_mesh(v.value(), extract_options(job), nullptr, progress, cancel);
+}
+
+Status stream_volume(const DecimateJob& job, const io::MeshStreamSink& sink, const ProgressFn& progress,
+                     const CancelToken* cancel) {
+  if (!job.iso) return Status(ErrorCode::InvalidArgument, job.input + ": a volume needs an isovalue (--iso)");
+  if (job.largest_component) {
+    // Components are a property of the whole surface: in memory.
+    Result<Mesh> m = extract_volume_mesh(job, progress, cancel);
+    if (!m) return m.status();
+    std::vector<VertexIndex> tris = std::move(m.value().triangles);
+    m.value().triangles = {};
+    if (Status s = sink.vertices(m.value()); !s) return s;
+    return sink.triangles(tris);
+  }
+  Result<Volume> v = io::read_volume(job.input);
+  if (!v) return v.status();
+  std::FILE* f = std::tmpfile();
+  if (!f) return Status(ErrorCode::IoError, "cannot make a temporary file: " + std::string(std::strerror(errno)));
+  struct Closer {
+    std::FILE* f;
+    ~Closer() { std::fclose(f); }
+  } closer{f};
+  SpoolSink spool(f);
+  Result<extract::ExtractStats> st = extract::extract_surface(v.value(), extract_options(job), spool, progress, cancel);
+  if (!st) return st.status();
+  v.value() = Volume{};
+  Mesh vertices;
+  vertices.positions = std::move(spool.positions);
+  if (Status s = sink.vertices(vertices); !s) return s;
+  if (std::fflush(f) != 0 || std::fseek(f, 0, SEEK_SET) != 0)
+    return Status(ErrorCode::IoError, "extracted surface spool: " + std::string(std::strerror(errno)));
+  std::vector<VertexIndex> block(3 * std::max<std::size_t>(1, sink.block_triangles));
+  for (std::uint64_t left = spool.triangles; left > 0;) {
+    const std::size_t n = std::size_t(std::min<std::uint64_t>(left, block.size() / 3));
+    if (std::fread(block.data(), 3 * sizeof(VertexIndex), n, f) != n)
+      return Status(ErrorCode::IoError, "extracted surface spool: read failed");
+    if (Status s = sink.triangles(std::span<const VertexIndex>(block.data(), 3 * n)); !s) return s;
+    left -= n;
+  }
+  return Status::ok();
+}
+
+Result<Partitioned> read_and_partition(const DecimateJob& job, bool spill, const ProgressFn& progress,
+                                       const CancelToken* cancel) {
   // Read, plan and partition in one go: the vertices arrive first and decide
   // the chunks; the triangles then stream into them (spilled to disk under a
   // memory budget), so the whole input is never in memory at once.
+  Partitioned p;
   if (progress) progress("read", 0);
-  auto t0 = std::chrono::steady_clock::now();
-  Mesh mesh;
-  ChunkTree tree;
-  std::uint64_t chunk_tris = 0;
-  std::unique_ptr<TriangleStore> store;
+  const auto t0 = std::chrono::steady_clock::now();
   std::optional<Partitioner> partitioner;
   io::MeshStreamSink sink;
   sink.vertices = [&](Mesh& v) -> Status {
-    mesh = std::move(v);
+    p.vertices = std::move(v);
     // note: the plan is made before the triangles are read, so it counts
     // them as a closed surface has them: two per vertex.
-    const std::uint64_t estimate = 2 * std::uint64_t(mesh.vertex_count());
-    chunk_tris = chunk_size(job, estimate);
-    tree = plan_tree(mesh.positions, chunk_tris == 0 || estimate <= chunk_tris ? 0 : chunk_tris / 2, false);
-    if (job.memory_bytes > 0 && tree.chunk_count > 1) {
-      Result<std::unique_ptr<TriangleStore>> d = disk_store(tree.chunk_count, temp_dir(job));
+    const std::uint64_t estimate = 2 * std::uint64_t(p.vertices.vertex_count());
+    p.chunk_triangles = chunk_size(job, estimate);
+    p.tree = plan_tree(p.vertices.positions,
+                       p.chunk_triangles == 0 || estimate <= p.chunk_triangles ? 0 : p.chunk_triangles / 2, false);
+    if (p.tree.chunk_count <= 1) p.chunk_triangles = 0;
+    if (spill && p.tree.chunk_count > 1) {
+      Result<std::unique_ptr<TriangleStore>> d = disk_store(p.tree.chunk_count, temp_dir(job));
       if (!d) return d.status();
-      store = std::move(d.value());
+      p.store = std::move(d.value());
     } else {
-      store = memory_store(tree.chunk_count);
+      p.store = memory_store(p.tree.chunk_count);
     }
-    partitioner.emplace(tree, mesh.positions, *store);
+    partitioner.emplace(p.tree, p.vertices.positions, *p.store);
     return Status::ok();
   };
   sink.triangles = [&](std::span<const VertexIndex> t) -> Status {
@@ -127,55 +202,47 @@ Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progres
     return partitioner->add(t);
   };
   if (progress) sink.progress = [&](double f) { progress("read", f); };
-  if (Status s = io::stream_mesh(job.input, sink, &r.read_info); !s) return s;
-  if (Status s = store->seal(); !s) return s;
-  std::vector<std::uint8_t> locked = partitioner->take_shared();
-  r.input_triangles = partitioner->triangles();
-  partitioner.reset();
-  r.seconds_read = since(t0);
-  r.input_vertices = mesh.vertex_count();
-  if (cancel && cancel->cancelled()) return Status(ErrorCode::Cancelled, "cancelled");
-
-  r.diagonal = compute_bounds(mesh.positions).diagonal();
-  r.parameters = engine::resolve(job.spec, r.diagonal, r.input_triangles);
-
-  t0 = std::chrono::steady_clock::now();
-  std::vector<float> error;
-  // Pass 1: chunks with their shared vertices locked. In target mode it aims
-  // above the target by the seams' share of the surplus (the locked fraction
-  // of the vertices), which only the second pass can remove.
-  r.chunks = tree.chunk_count;
-  r.chunk_triangles = tree.chunk_count > 1 ? chunk_tris : 0;
-  ChunkPass pass;
-  pass.threads = r.threads;
-  pass.wave_triangles = wave_size(job, mesh, r.input_triangles, chunk_tris);
-  const std::uint64_t target = r.parameters.target_triangles;
-  if (target > 0 && tree.chunk_count > 1 && r.input_triangles > target) {
-    std::uint64_t n_locked = 0;
-    for (std::uint8_t l : locked) n_locked += l;
-    const std::uint64_t excess = r.input_triangles - target;
-    const double free_share = 1.0 - double(n_locked) / double(std::max<std::size_t>(1, mesh.vertex_count()));
-    pass.target_triangles = r.input_triangles - std::uint64_t(double(excess) * free_share);
-  } else {
-    pass.target_triangles = target;
+  if (io::is_volume_path(job.input)) {
+    if (Status s = stream_volume(job, sink, progress, cancel); !s) return s;
+  } else if (Status s = io::stream_mesh(job.input, sink, &p.read_info); !s) {
+    return s;
   }
-  const std::uint32_t chunks1 = tree.chunk_count;
-  if (counts)
-    pass.on_counts = [&](std::uint64_t done, std::uint64_t now) {
-      counts({1, done, chunks1, r.input_triangles, now});
-    };
-  const ProgressFn pass1 = progress ? ProgressFn([&](std::string_view, double f) {
-    progress("decimate", chunks1 > 1 ? 0.8 * f : f);
-  }) : ProgressFn{};
-  Result<ChunkPassStats> first_r =
-      decimate_stored(mesh, error, *store, locked, r.parameters, r.diagonal, pass, pass1, cancel);
-  store.reset();  // removes the spill files
-  locked = {};
-  if (!first_r) return first_r.status();
-  if (cancel && cancel->cancelled()) return Status(ErrorCode::Cancelled, "cancelled");
-  const ChunkPassStats& first = first_r.value();
+  if (Status s = p.store->seal(); !s) return s;
+  p.locked = partitioner->take_shared();
+  p.triangles = partitioner->triangles();
+  p.seconds = since(t0);
+  return p;
+}
+
+// Pass 1 aims above the target by the seams' share of the surplus (the
+// locked fraction of the vertices), which only the second pass can remove.
+std::uint64_t first_pass_target(std::uint64_t target, std::uint64_t triangles, const Partitioned& p) {
+  if (target == 0 || p.tree.chunk_count <= 1 || triangles <= target) return target;
+  std::uint64_t n_locked = 0;
+  for (std::uint8_t l : p.locked) n_locked += l;
+  const std::uint64_t excess = triangles - target;
+  const double free_share = 1.0 - double(n_locked) / double(std::max<std::size_t>(1, p.vertices.vertex_count()));
+  return triangles - std::uint64_t(double(excess) * free_share);
+}
+
+std::uint64_t first_pass_waves(const DecimateJob& job, const Partitioned& p) {
+  if (job.wave_triangles >= 0) return std::uint64_t(job.wave_triangles);
+  return wave_size(job, p.vertices, p.triangles, p.chunk_triangles);
+}
+
+void start_report(JobReport& r, const DecimateJob& job) {
+  r.input = job.input;
+  r.output = job.output;
+  r.threads = job.threads > 0 ? job.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+}
+
+Status finish_job(JobReport& r, const DecimateJob& job, Mesh& mesh, std::vector<float>& error,
+                  const ChunkPassStats& first, std::uint32_t chunks1, std::uint64_t chunk_tris,
+                  std::chrono::steady_clock::time_point t_decimate, std::chrono::steady_clock::time_point t_start,
+                  const ProgressFn& progress, const CancelToken* cancel, const ProgressCountsFn& counts) {
   r.stats = first.engine;
   r.passes.push_back(pass_report(first));
+  const std::uint64_t target = r.parameters.target_triangles;
 
   // Pass 2: chunks cut elsewhere, so the first pass's seams lie inside them
   // and go down to the density around them (docs/pipeline.md). Its input is
@@ -185,7 +252,8 @@ Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progres
     ChunkPass seam_pass;
     seam_pass.threads = r.threads;
     seam_pass.target_triangles = target;
-    seam_pass.wave_triangles = wave_size(job, mesh, mesh.triangle_count(), chunk_tris);
+    seam_pass.wave_triangles = job.wave_triangles >= 0 ? std::uint64_t(job.wave_triangles)
+                                                       : wave_size(job, mesh, mesh.triangle_count(), chunk_tris);
     if (counts)
       seam_pass.on_counts = [&](std::uint64_t done, std::uint64_t now) {
         counts({2, done, plan2.chunk_count, r.input_triangles, now});
@@ -205,14 +273,14 @@ Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progres
     r.stats.target_met = target == 0 || mesh.triangle_count() <= target;
     r.passes.push_back(pass_report(second));
   }
-  r.seconds_decimate = since(t0);
+  r.seconds_decimate = since(t_decimate);
 
   r.output_triangles = mesh.triangle_count();
   r.output_vertices = mesh.vertex_count();
   r.ratio = r.output_triangles ? double(r.input_triangles) / double(r.output_triangles) : 0.0;
 
   if (progress) progress("write", 0);
-  t0 = std::chrono::steady_clock::now();
+  const auto t0 = std::chrono::steady_clock::now();
   if (Status s = io::write_mesh(mesh, job.output, job.write); !s) return s;
   r.seconds_write = since(t0);
 
@@ -221,7 +289,7 @@ Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progres
     if (progress) progress("measure", 0);
     // The comparison needs the whole input surface: read it again rather than
     // hold a copy through the decimation.
-    Result<Mesh> again = io::read_mesh(job.input);
+    Result<Mesh> again = io::is_volume_path(job.input) ? extract_volume_mesh(job, {}, cancel) : io::read_mesh(job.input);
     if (!again) return again.status();
     const Mesh& original = again.value();
     metrics::CompareOptions options;
@@ -240,9 +308,54 @@ Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progres
     r.measurement.normal_deviation_p95_deg = m.normal_deviation_p95_deg.symmetric;
     r.measurement.json = metrics::compare_to_json(m);
   }
-
   r.seconds = since(t_start);
   r.peak_rss_bytes = peak_rss_bytes();
+  return Status::ok();
+}
+
+Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progress, const CancelToken* cancel,
+                               const ProgressCountsFn& counts) {
+  const auto t_start = std::chrono::steady_clock::now();
+  JobReport r;
+  start_report(r, job);
+  Result<Partitioned> pr = read_and_partition(job, job.memory_bytes > 0, progress, cancel);
+  if (!pr) return pr.status();
+  Partitioned& p = pr.value();
+  r.read_info = p.read_info;
+  r.seconds_read = p.seconds;
+  r.input_triangles = p.triangles;
+  r.input_vertices = p.vertices.vertex_count();
+  if (cancel && cancel->cancelled()) return Status(ErrorCode::Cancelled, "cancelled");
+  r.diagonal = compute_bounds(p.vertices.positions).diagonal();
+  r.parameters = engine::resolve(job.spec, r.diagonal, r.input_triangles);
+
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<float> error;
+  r.chunks = p.tree.chunk_count;
+  r.chunk_triangles = p.chunk_triangles;
+  ChunkPass pass;
+  pass.threads = r.threads;
+  pass.wave_triangles = first_pass_waves(job, p);
+  pass.target_triangles = first_pass_target(r.parameters.target_triangles, r.input_triangles, p);
+  const std::uint32_t chunks1 = p.tree.chunk_count;
+  if (counts)
+    pass.on_counts = [&](std::uint64_t done, std::uint64_t now) {
+      counts({1, done, chunks1, r.input_triangles, now});
+    };
+  const ProgressFn pass1 = progress ? ProgressFn([&](std::string_view, double f) {
+    progress("decimate", chunks1 > 1 ? 0.8 * f : f);
+  }) : ProgressFn{};
+  Mesh mesh = std::move(p.vertices);
+  Result<ChunkPassStats> first =
+      decimate_stored(mesh, error, *p.store, p.locked, r.parameters, r.diagonal, pass, pass1, cancel);
+  p.store.reset();  // removes the spill files
+  p.locked = {};
+  if (!first) return first.status();
+  if (cancel && cancel->cancelled()) return Status(ErrorCode::Cancelled, "cancelled");
+  if (Status s = finish_job(r, job, mesh, error, first.value(), chunks1, p.chunk_triangles, t0, t_start, progress,
+                            cancel, counts);
+      !s)
+    return s;
   return r;
 }
 

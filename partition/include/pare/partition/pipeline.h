@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -21,11 +22,22 @@ struct DecimateJob {
   io::WriteOptions write;
   int threads = 0;                  // 0 = all cores
   std::uint64_t memory_bytes = 0;   // 0 = no limit given
-  std::int64_t chunk_triangles = -1;  // -1 = from memory and threads; 0 = one chunk
+  std::int64_t chunk_triangles = -1;  // -1 = from the input's size and memory; 0 = one chunk
+  // Target mode: chunks that climb the threshold schedule together, at most
+  // this many input triangles' worth (whole chunks). -1 = what --memory
+  // allows (all chunks without a budget); the separate steps default to one
+  // chunk per wave, the unit of work they hand out.
+  std::int64_t wave_triangles = -1;
   bool measure = false;             // compare output against input (Hausdorff, normals)
   // Under a memory budget, chunks are spilled to a directory made here
   // (removed at the end, whatever happens); empty: $TMPDIR, else /tmp.
   std::string temp_dir;
+  // A volume input (.nii, .nii.gz, .nrrd, .nhdr) is turned into its
+  // isosurface at `iso` first (required for volumes), optionally smoothed
+  // (Gaussian, mm) and reduced to its largest connected component.
+  std::optional<double> iso;
+  double smooth_sigma_mm = 0;
+  bool largest_component = false;
 };
 
 struct Measurement {

@@ -1,0 +1,93 @@
+#include "steps_command.h"
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <cstdio>
+
+#include "pare/io/mesh_io.h"
+#include "pare/partition/steps.h"
+#include "progress.h"
+
+namespace pare::cli {
+
+struct StepsCommands::Args {
+  CLI::App* chunk = nullptr;
+  CLI::App* stitch = nullptr;
+  std::string dir;
+  std::int64_t task = -1;
+  bool all = false;
+  int threads = 1;
+  std::string output, report;
+  bool measure = false, ascii = false, quiet = false;
+};
+
+StepsCommands::StepsCommands(CLI::App& app) : args_(std::make_unique<Args>()) {
+  Args& a = *args_;
+  a.chunk = app.add_subcommand("decimate-chunk",
+                               "Step 2 of 3: decimate one task of a chunk directory (safe to rerun; docs/steps.md)");
+  a.chunk->add_option("dir", a.dir, "Chunk directory written by `pare partition`")->required();
+  a.chunk->add_option("--chunk", a.task, "Task K (0 .. tasks-1; the manifest's `tasks`)");
+  a.chunk->add_flag("--all", a.all, "Every task, one after another");
+  a.chunk->add_option("--threads", a.threads, "Worker threads for the task's chunks")->capture_default_str();
+  a.stitch = app.add_subcommand("stitch", "Step 3 of 3: join the tasks' results, decimate the seams, write the mesh");
+  a.stitch->add_option("dir", a.dir, "Chunk directory")->required();
+  a.stitch->add_option("-o,--output", a.output, "Output mesh; format by extension")->required();
+  a.stitch->add_option("--threads", a.threads, "Worker threads (0 = all cores)")->capture_default_str();
+  a.stitch->add_option("--report", a.report, "Write a JSON report to this file");
+  a.stitch->add_flag("--measure", a.measure, "Measure the result against the input");
+  a.stitch->add_flag("--ascii", a.ascii, "Write ASCII PLY/STL");
+  a.stitch->add_flag("-q,--quiet", a.quiet, "No progress, only errors");
+}
+
+StepsCommands::~StepsCommands() = default;
+
+bool StepsCommands::parsed() const { return args_->chunk->parsed() || args_->stitch->parsed(); }
+
+int StepsCommands::run() const {
+  const Args& a = *args_;
+  if (a.chunk->parsed()) {
+    std::vector<std::uint32_t> tasks;
+    if (a.all) {
+      auto n = partition::task_count(a.dir);
+      if (!n) {
+        spdlog::error("{}", n.status().message());
+        return 1;
+      }
+      for (std::uint32_t t = 0; t < n.value(); ++t) tasks.push_back(t);
+    } else if (a.task >= 0) {
+      tasks.push_back(std::uint32_t(a.task));
+    } else {
+      spdlog::error("decimate-chunk: give --chunk K or --all");
+      return 2;
+    }
+    for (std::uint32_t t : tasks) {
+      if (Status s = partition::decimate_task_step(a.dir, t, a.threads); !s) {
+        spdlog::error("{}", s.message());
+        return 1;
+      }
+    }
+    return 0;
+  }
+  if (a.quiet) spdlog::set_level(spdlog::level::warn);
+  io::WriteOptions w;
+  if (a.ascii) w.encoding = io::Encoding::Ascii;
+  ProgressLine line(a.quiet);
+  auto r = partition::stitch_step(a.dir, a.output, w, a.threads, a.measure,
+                                  [&](std::string_view st, double f) { line(st, f); });
+  line.finish();
+  if (!r) {
+    spdlog::error("{}", r.status().message());
+    return 1;
+  }
+  if (!a.report.empty())
+    if (Status s = io::write_file_atomically(a.report, partition::report_to_json(r.value()) + "\n"); !s) {
+      spdlog::error("{}", s.message());
+      return 1;
+    }
+  spdlog::info("{}: {} -> {} triangles (ratio {:.2f})", a.output, r.value().input_triangles,
+               r.value().output_triangles, r.value().ratio);
+  return 0;
+}
+
+}  // namespace pare::cli

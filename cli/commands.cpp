@@ -1,16 +1,24 @@
 #include "commands.h"
+#include "client_commands.h"
 #include "compare_command.h"
+#include "demo_command.h"
+#include "extract_command.h"
+#include "serve_command.h"
+#include "steps_command.h"
 
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
+#include "pare/io/draco_io.h"
 #include "pare/io/mesh_io.h"
 #include "pare/metrics/topology.h"
 #include "pare/partition/pipeline.h"
+#include "pare/partition/steps.h"
 #include "progress.h"
 
 namespace pare::cli {
@@ -67,13 +75,19 @@ struct DecimateArgs {
   partition::DecimateJob job;
   std::string report_path;
   std::string memory;
-  bool ascii = false, big_endian = false, quiet = false, no_normal = false;
+  bool ascii = false, big_endian = false, quiet = false, no_normal = false, mpi = false;
+  std::optional<double> iso;
 };
 
-void add_decimate_options(CLI::App* app, DecimateArgs& a) {
+// `pare decimate` and `pare partition` (which writes a chunk directory
+// instead of a mesh) take the same options.
+void add_decimate_options(CLI::App* app, DecimateArgs& a, bool with_output = true) {
   auto& s = a.job.spec;
-  app->add_option("input", a.job.input, "Input mesh (.ply, .stl, .obj)")->required();
-  app->add_option("-o,--output", a.job.output, "Output mesh; format by extension (.ply, .stl, .obj)")->required();
+  app->add_option("input", a.job.input, "Input mesh (.ply, .stl, .obj, .drc, .pdrc, .glb)")->required();
+  if (with_output) app->add_option("-o,--output", a.job.output,
+                  "Output mesh; format by extension (.ply, .stl, .obj, .drc Draco, .pdrc chunked Draco stream, "
+                  ".glb glTF with Draco); '-' streams the chunked Draco form to standard output")
+      ->required();
   app->add_option("--ratio", s.ratio, "Target: input/output triangle ratio, e.g. 8.5")->check(CLI::PositiveNumber);
   app->add_option("--target-triangles", s.target_triangles, "Target: output triangle count")
       ->check(CLI::PositiveNumber);
@@ -111,25 +125,74 @@ void add_decimate_options(CLI::App* app, DecimateArgs& a) {
   app->add_option("--chunk-triangles", a.job.chunk_triangles,
                   "Triangles per spatial chunk (0 = one chunk; default: one chunk under 1M triangles, "
                   "else about eight chunks of 250k-2M, capped by --memory; never from --threads)");
+  app->add_option("--iso", a.iso, "Volume inputs (.nii, .nii.gz, .nrrd, .nhdr): the isovalue of the surface to decimate");
+  app->add_option("--smooth", a.job.smooth_sigma_mm, "Volume inputs: Gaussian pre-smoothing, sigma in mm");
+  app->add_flag("--largest", a.job.largest_component, "Volume inputs: keep the largest connected component only");
+  app->add_option("--wave-triangles", a.job.wave_triangles,
+                  "Target mode: chunks that climb the threshold schedule together, in input triangles "
+                  "(default: all, or what --memory allows; the separate steps and --mpi: one chunk each)");
+  if (with_output)
+    app->add_flag("--mpi", a.mpi,
+                  "Run under mpirun: rank 0 partitions into --temp-dir (shared by the ranks), every rank "
+                  "decimates tasks as it frees up, rank 0 stitches");
   app->add_option("--temp-dir", a.job.temp_dir,
                   "Where chunks are spilled under --memory (default: $TMPDIR, else /tmp); removed when done");
   app->add_option("--report", a.report_path, "Write a JSON report to this file");
   app->add_flag("--measure", a.job.measure, "Measure the result against the input (Hausdorff, normals) in the report");
   app->add_flag("--ascii", a.ascii, "Write ASCII PLY/STL instead of binary");
   app->add_flag("--big-endian", a.big_endian, "Write binary big-endian PLY");
+  app->add_option("--quantization", a.job.write.quantization_bits,
+                  "Draco outputs: position bits, 8-30 (default: the fewest bits whose error, sqrt(3)/2 of a step "
+                  "over the longest side, stays below 0.00005 x diagonal, 1/20 of the --quality 3 distance)")
+      ->check(CLI::Range(io::kMinQuantizationBits, io::kMaxQuantizationBits));
+  app->add_option("--compression", a.job.write.compression_level,
+                  "Draco outputs: 0 (fastest, keeps vertex order) to 10 (smallest); Draco speed = 10 - level")
+      ->check(CLI::Range(0, 10))
+      ->capture_default_str();
   app->add_flag("-q,--quiet", a.quiet, "No progress, only errors");
   app->footer(quality_table());
 }
 
-int run_decimate(DecimateArgs& a) {
+// The options that decimate and partition share: false (with the exit code)
+// when one is invalid.
+bool finish_options(DecimateArgs& a, int& code) {
   a.job.spec.normal_criterion = !a.no_normal;
+  a.job.iso = a.iso;
   if (a.ascii) a.job.write.encoding = io::Encoding::Ascii;
   else if (a.big_endian) a.job.write.encoding = io::Encoding::BinaryBigEndian;
   if (!a.memory.empty() && !parse_size(a.memory, a.job.memory_bytes)) {
     spdlog::error("--memory: '{}' is not a size (e.g. 512M, 1G)", a.memory);
-    return kExitUsage;
+    code = kExitUsage;
+    return false;
   }
   if (a.quiet) spdlog::set_level(spdlog::level::warn);
+  return true;
+}
+
+int run_partition(DecimateArgs& a, const std::string& dir) {
+  int code = 0;
+  if (!finish_options(a, code)) return code;
+  ProgressLine line(a.quiet);
+  auto r = partition::partition_step(a.job, dir, [&](std::string_view st, double f) { line(st, f); });
+  line.finish();
+  if (!r) {
+    spdlog::error("{}", r.status().message());
+    return kExitFailure;
+  }
+  spdlog::info("{}: {} triangles in {} chunks, {} task{} (run `pare decimate-chunk {} --chunk K` for K = 0..{})",
+               dir, r.value().triangles, r.value().chunks, r.value().tasks, r.value().tasks == 1 ? "" : "s", dir,
+               r.value().tasks - 1);
+  return 0;
+}
+
+int run_decimate(DecimateArgs& a) {
+  if (a.mpi) {
+    int code = 0;
+    if (!finish_options(a, code)) return code;
+    return run_mpi_decimate(a.job, a.report_path);
+  }
+  int code = 0;
+  if (!finish_options(a, code)) return code;
   ProgressLine line(a.quiet);
   auto result = partition::run_decimate(
       a.job, [&](std::string_view st, double f) { line(st, f); }, nullptr,
@@ -165,10 +228,64 @@ int run_decimate(DecimateArgs& a) {
   return 0;
 }
 
+// The chunk table of a chunked Draco stream (by extension), read even when a
+// damaged chunk stops the full read, so `pare info` shows what is still usable.
+std::optional<io::DracoStreamTable> draco_table(const std::string& path) {
+  if (io::format_from_path(path) != io::Format::DracoStream) return std::nullopt;
+  auto t = io::read_draco_stream_table(path);
+  if (!t) return std::nullopt;
+  return std::move(t.value());
+}
+
+std::string count_text(std::uint64_t n) { return n == io::kUnknownCount ? "unknown" : std::to_string(n); }
+
+void print_chunk_table(const io::DracoStreamTable& t) {
+  const io::DracoStreamHeader& h = t.header;
+  std::printf("  stream                version %u, %llu bytes, quantization %d bits (step %g), compression %d\n",
+              h.version, (unsigned long long)t.stream_bytes, h.grid.bits, h.grid.step(), h.compression_level);
+  std::printf("  grid                  origin [%g, %g, %g], range %g\n", h.grid.origin[0], h.grid.origin[1],
+              h.grid.origin[2], h.grid.range);
+  std::printf("  declared              %s chunks, %s vertices, %s triangles\n", count_text(h.chunk_count).c_str(),
+              count_text(h.vertex_count).c_str(), count_text(h.triangle_count).c_str());
+  std::printf("  chunk  offset        draco bytes  vertices  triangles  bounds\n");
+  for (const io::DracoChunkEntry& c : t.chunks)
+    std::printf("  %5u  %-12llu  %-11llu  %-8u  %-9u  [%g, %g, %g] .. [%g, %g, %g]\n", c.index,
+                (unsigned long long)c.offset, (unsigned long long)c.draco_bytes, c.vertices, c.triangles,
+                c.bounds.min[0], c.bounds.min[1], c.bounds.min[2], c.bounds.max[0], c.bounds.max[1], c.bounds.max[2]);
+  if (!t.complete) std::printf("  incomplete: %s\n", t.error.message().c_str());
+}
+
+nlohmann::ordered_json chunk_table_json(const io::DracoStreamTable& t) {
+  nlohmann::ordered_json j;
+  j["quantization_bits"] = t.header.grid.bits;
+  j["quantization_step"] = t.header.grid.step();
+  j["grid_origin"] = {t.header.grid.origin[0], t.header.grid.origin[1], t.header.grid.origin[2]};
+  j["grid_range"] = t.header.grid.range;
+  j["compression_level"] = t.header.compression_level;
+  j["complete"] = t.complete;
+  if (!t.complete) j["error"] = t.error.message();
+  nlohmann::ordered_json chunks = nlohmann::ordered_json::array();
+  for (const io::DracoChunkEntry& c : t.chunks)
+    chunks.push_back({{"index", c.index},
+                      {"offset", c.offset},
+                      {"draco_bytes", c.draco_bytes},
+                      {"vertices", c.vertices},
+                      {"triangles", c.triangles},
+                      {"bounds_min", {c.bounds.min[0], c.bounds.min[1], c.bounds.min[2]}},
+                      {"bounds_max", {c.bounds.max[0], c.bounds.max[1], c.bounds.max[2]}}});
+  j["chunks"] = chunks;
+  return j;
+}
+
 int run_info(const std::string& path, bool json) {
   io::ReadInfo info;
+  const std::optional<io::DracoStreamTable> table = draco_table(path);
   auto m = io::read_mesh(path, &info);
   if (!m) {
+    if (table && !json) {
+      std::printf("%s (chunked Draco stream, unreadable as a whole)\n", path.c_str());
+      print_chunk_table(*table);
+    }
     spdlog::error("{}", m.status().message());
     return kExitFailure;
   }
@@ -198,6 +315,7 @@ int run_info(const std::string& path, bool json) {
   nlohmann::ordered_json attrs = nlohmann::ordered_json::array();
   for (const auto& a : mesh.attributes) attrs.push_back(a.name);
   j["attributes"] = attrs;
+  if (table) j["stream"] = chunk_table_json(*table);
   if (json) {
     std::printf("%s\n", j.dump(2).c_str());
     return 0;
@@ -220,6 +338,7 @@ int run_info(const std::string& path, bool json) {
                 (unsigned long long)t.duplicate_triangles);
   if (info.welded_vertices) std::printf("  welded STL corners    %zu\n", info.welded_vertices);
   for (const auto& a : mesh.attributes) std::printf("  attribute             %s\n", a.name.c_str());
+  if (table) print_chunk_table(*table);
   return 0;
 }
 
@@ -234,12 +353,24 @@ int run(int argc, char** argv) {
   CLI::App* decimate = app.add_subcommand("decimate", "Decimate a mesh: pare decimate IN -o OUT --ratio 8.5");
   add_decimate_options(decimate, dec);
 
+  DecimateArgs part;
+  std::string part_dir;
+  CLI::App* partition_cmd = app.add_subcommand(
+      "partition", "Step 1 of 3 for a cluster: read and cut a mesh into a chunk directory (docs/steps.md)");
+  add_decimate_options(partition_cmd, part, false);
+  partition_cmd->add_option("--out", part_dir, "The chunk directory to write (shared by the later steps)")->required();
+  const StepsCommands steps(app);
+
   std::string info_path;
   bool info_json = false;
   CLI::App* info = app.add_subcommand("info", "Counts, bounds and topology of a mesh file");
   info->add_option("file", info_path, "Mesh file")->required();
   info->add_flag("--json", info_json, "Print JSON");
   const CompareCommand compare(app);
+  const ExtractCommand extract(app);
+  const DemoCommand demo(app);
+  const ServeCommand serve(app);
+  const ClientCommands client(app);
 
   try {
     app.parse(argc, argv);
@@ -248,8 +379,14 @@ int run(int argc, char** argv) {
     return code == 0 ? 0 : kExitUsage;
   }
   if (decimate->parsed()) return run_decimate(dec);
+  if (partition_cmd->parsed()) return run_partition(part, part_dir);
+  if (steps.parsed()) return steps.run();
   if (info->parsed()) return run_info(info_path, info_json);
   if (compare.parsed()) return compare.run();
+  if (extract.parsed()) return extract.run();
+  if (demo.parsed()) return demo.run();
+  if (serve.parsed()) return serve.run();
+  if (client.parsed()) return client.run();
   return kExitUsage;
 }
 

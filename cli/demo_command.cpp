@@ -28,7 +28,7 @@ struct DemoCommand::Args {
   CLI::App* sub = nullptr;
   std::string out_dir = "out";
   std::string volume = kDefaultVolume;
-  std::string output;  // default: DIR/skin_8.5.ply
+  std::string output;  // default: DIR/skin_8.5.drc
   extract::ExtractOptions options;
   double ratio = 8.5;
   int threads = 0;
@@ -49,7 +49,7 @@ DemoCommand::DemoCommand(CLI::App& app) : args_(std::make_unique<Args>()) {
                              "The main job on a real MRI head: extract the skin, decimate it 8.5:1, measure, report");
   CLI::App* s = a.sub;
   s->add_option("--out", a.out_dir, "Directory for skin.ply, the result and its JSON report")->capture_default_str();
-  s->add_option("-o,--output", a.output, "The decimated mesh (default DIR/skin_8.5.ply); format by extension");
+  s->add_option("-o,--output", a.output, "The decimated mesh (default DIR/skin_8.5.drc, Draco); format by extension");
   s->add_option("--volume", a.volume, "The head volume (NIfTI-1 or NRRD)")->capture_default_str();
   s->add_option("--iso", a.options.iso, "Isovalue of the skin")->capture_default_str();
   s->add_option("--smooth", a.options.smooth_sigma_mm, "Gaussian pre-smoothing in mm")
@@ -82,7 +82,7 @@ int DemoCommand::run() const {
     return kExitFailure;
   }
   const std::string skin = (std::filesystem::path(a.out_dir) / "skin.ply").string();
-  const std::string output = a.output.empty() ? (std::filesystem::path(a.out_dir) / "skin_8.5.ply").string() : a.output;
+  const std::string output = a.output.empty() ? (std::filesystem::path(a.out_dir) / "skin_8.5.drc").string() : a.output;
   const std::string report_path = std::filesystem::path(output).replace_extension(".json").string();
 
   ProgressLine line(a.quiet);

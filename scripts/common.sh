@@ -8,10 +8,20 @@ PARE_BUILD="${PARE_BUILD:-$PARE_ROOT/build}"
 PARE_PACKAGES=(
   cmake ninja-build g++ pkg-config
   libtbb-dev libspdlog-dev libfmt-dev libcli11-dev nlohmann-json3-dev libgtest-dev
-  assimp-testmodels
+  libcpp-httplib-dev libssl-dev curl
+  zlib1g-dev
+  libopenmpi-dev openmpi-bin
+  assimp-testmodels mricron-data
+  libdraco-dev draco
+  chromium nodejs
 )
-# The demo also makes its input: an MRI head (mricron-data) through VTK's marching cubes.
-PARE_DEMO_PACKAGES=(python3 python3-numpy python3-vtk9 mricron-data)
+# npm ships inside NodeSource's nodejs but is a separate Debian package; asking
+# apt for Debian's npm next to NodeSource's nodejs would be a conflict.
+command -v npm >/dev/null 2>&1 || PARE_PACKAGES+=(npm)
+# scripts/fuzz.sh: clang and its compiler-rt (libFuzzer, the sanitizers' runtimes).
+PARE_FUZZ_PACKAGES=(clang libclang-rt-14-dev)
+# The demo's input: a real MRI head volume (Colin27), extracted by pare itself.
+PARE_DEMO_PACKAGES=(mricron-data)
 
 # pare_install_deps [extra packages...]
 pare_install_deps() {

@@ -24,7 +24,27 @@ pare_module_tests(io pare_io pare_metrics pare_testutil)
 pare_module_tests(metrics pare_metrics pare_io pare_testutil)
 pare_module_tests(partition pare_partition pare_metrics pare_io pare_testutil)
 pare_module_tests(cli pare_io pare_metrics pare_testutil)
+pare_module_tests(extract pare_extract pare_io pare_metrics pare_testutil)
+pare_module_tests(server pare_server pare_io pare_testutil PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
+# The io tests write .nii.gz and gzip NRRD files with zlib.
+if(TARGET test_io)
+  target_link_libraries(test_io PRIVATE ZLIB::ZLIB)
+endif()
 # The chunk stages are internal to partition; their tests reach in.
 if(TARGET test_partition)
   target_include_directories(test_partition PRIVATE ${PROJECT_SOURCE_DIR}/partition/src)
+endif()
+
+# The .glb in the tools a viewer uses: the Khronos glTF validator, then three.js
+# (GLTFLoader + DRACOLoader) in headless Chromium, with a screenshot left in
+# tests/browser/ of the build dir. Node modules come from tests/browser's
+# package-lock.json (scripts/test.sh runs `npm ci` there before ctest).
+find_program(PARE_NODE node)
+if(PARE_NODE)
+  add_test(NAME browser.glb_three_chromium
+           COMMAND ${PARE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/glb_browser_test.mjs
+                   --pare $<TARGET_FILE:pare> --out ${CMAKE_CURRENT_BINARY_DIR}/browser)
+  set_tests_properties(browser.glb_three_chromium PROPERTIES TIMEOUT 300)
+else()
+  message(STATUS "tests: node not found, the browser .glb test is not registered")
 endif()

@@ -1,0 +1,30 @@
+# libFuzzer targets, one per reader (scripts/fuzz.sh builds and runs them).
+# Configure with clang and -DPARE_FUZZ=ON -DPARE_SANITIZE=address,undefined: the
+# top-level file then instruments every pare library for coverage
+# (-fsanitize=fuzzer-no-link), and each target links libFuzzer's main here.
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "PARE_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++")
+endif()
+
+# name -> the libraries its reader lives in.
+set(_pare_fuzz_targets ply ply_stream stl obj drc draco_stream glb nifti nrrd job_options)
+foreach(name IN LISTS _pare_fuzz_targets)
+  add_executable(fuzz_${name} fuzz_${name}.cpp)
+  target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+  target_link_libraries(fuzz_${name} PRIVATE pare_io pare_core)
+endforeach()
+# The streaming PLY parser is internal to io.
+target_include_directories(fuzz_ply_stream PRIVATE ${PROJECT_SOURCE_DIR}/io/src)
+target_link_libraries(fuzz_job_options PRIVATE pare_server)
+
+# Seeds: drawn by a small program, never committed (make_seeds.cpp).
+add_executable(pare_fuzz_make_seeds make_seeds.cpp)
+target_link_libraries(pare_fuzz_make_seeds PRIVATE pare_io pare_core ZLIB::ZLIB)
+add_custom_target(fuzz_seeds
+  COMMAND pare_fuzz_make_seeds ${CMAKE_CURRENT_BINARY_DIR}/seeds
+  COMMENT "Writing the fuzz seed corpora to ${CMAKE_CURRENT_BINARY_DIR}/seeds"
+  VERBATIM)
+add_custom_target(fuzz_all DEPENDS fuzz_seeds)
+foreach(name IN LISTS _pare_fuzz_targets)
+  add_dependencies(fuzz_all fuzz_${name})
+endforeach()

@@ -1,0 +1,16 @@
+// Fuzz target: read_mesh_from_memory as Format::Glb.
+// glTF 2.0 binary with KHR_draco_mesh_compression (.glb): the GLB chunks, the JSON, the Draco buffer view.
+#include <cstddef>
+#include <cstdint>
+
+#include "fuzz_common.h"
+#include "pare/io/mesh_io.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  using namespace pare;
+  io::ReadInfo info;
+  Result<Mesh> m = io::read_mesh_from_memory(fuzz::bytes_of(data, size), io::Format::Glb, fuzz::kName, &info);
+  if (m) fuzz::check_mesh(m.value());
+  else fuzz::check_error(m.status());
+  return 0;
+}

@@ -275,6 +275,11 @@ Result<Mesh> from_draco(const draco::Mesh& dm, std::string_view where, std::vect
   if (pos_id < 0) return error_in_file(where, "the Draco mesh has no positions");
   const draco::PointAttribute* pos = dm.attribute(pos_id);
   if (pos->num_components() < 3) return error_in_file(where, "Draco positions have fewer than 3 components");
+  // note: Draco converts any stored type to float, bools by loading them as
+  // bool, which is undefined for bytes other than 0 and 1.
+  if (pos->data_type() == draco::DT_BOOL || pos->data_type() == draco::DT_INVALID ||
+      pos->data_type() >= draco::DT_TYPES_COUNT)
+    return error_at_byte(where, 0, "the Draco data's positions have a non-numeric type");
 
   Mesh mesh;
   resize_for_fill(mesh.positions, 3 * n);

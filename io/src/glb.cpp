@@ -366,6 +366,7 @@ Result<Mesh> read_glb(Bytes bytes, std::string_view name, ReadInfo& info) {
   if (length > bytes.size())
     return error_at_byte(name, 8, "GLB says " + std::to_string(length) + " bytes, the file has " +
                                       std::to_string(bytes.size()) + " (truncated)");
+  if (length < 20) return error_at_byte(name, 8, "GLB says " + std::to_string(length) + " bytes, less than its header");
   if (length < bytes.size()) add_note(info.warnings, std::to_string(bytes.size() - length) + " bytes after the GLB");
   bytes = bytes.first(length);
   const std::uint32_t json_len = get_u32(bytes.data() + 12);

@@ -431,7 +431,6 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
     if (pass.on_counts) pass.on_counts(chunks_done, triangles_now);
   };
 
-  const std::vector<Wave> waves = plan_waves(store, pass.target_triangles, pass.wave_triangles);
   std::vector<ChunkResult> results;
   results.reserve(nc);
   const int threads = std::max(1, pass.threads);
@@ -482,7 +481,7 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
     }
     if (!failure) return failure;
   } else {
-    for (const Wave& w : waves) {
+    for (const Wave& w : plan_waves(store, pass.target_triangles, pass.wave_triangles)) {
       if (cancel && cancel->cancelled()) break;
       std::vector<ChunkInput> inputs(w.chunks.size());
       std::vector<Status> loaded(w.chunks.size());

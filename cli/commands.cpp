@@ -16,6 +16,7 @@
 
 #include "pare/io/draco_io.h"
 #include "pare/io/mesh_io.h"
+#include "pare/io/temp_files.h"
 #include "pare/metrics/topology.h"
 #include "pare/partition/pipeline.h"
 #include "pare/partition/steps.h"
@@ -378,6 +379,8 @@ int run(int argc, char** argv) {
     const int code = app.exit(e);
     return code == 0 ? 0 : kExitUsage;
   }
+  // The daemon takes SIGTERM itself (it re-queues its running jobs).
+  if (!serve.parsed()) io::remove_temporaries_on_termination();
   if (decimate->parsed()) return run_decimate(dec);
   if (partition_cmd->parsed()) return run_partition(part, part_dir);
   if (steps.parsed()) return steps.run();

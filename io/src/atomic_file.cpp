@@ -7,12 +7,9 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include <atomic>
 #include <cerrno>
-#include <chrono>
 #include <cstdio>
 #include <cstring>
-#include <random>
 
 namespace pare::io::detail {
 namespace {
@@ -23,24 +20,6 @@ std::string errno_text(int err) {
   char buf[256];
   const char* s = strerror_r(err, buf, sizeof buf);
   return s ? std::string(s) : std::string("errno ") + std::to_string(err);
-}
-
-std::uint64_t random_suffix() {
-  // Unique per process and per call; unpredictability does not matter because
-  // the file is created with O_EXCL and a collision just retries.
-  static std::atomic<std::uint64_t> counter{0};
-  static const std::uint64_t seed = [] {
-    std::random_device rd;
-    return (std::uint64_t{rd()} << 32) ^ rd() ^
-           static_cast<std::uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count());
-  }();
-  std::uint64_t x = seed + 0x9E3779B97F4A7C15ull * (counter.fetch_add(1) + 1);
-  x ^= x >> 30;
-  x *= 0xBF58476D1CE4E5B9ull;
-  x ^= x >> 27;
-  x *= 0x94D049BB133111EBull;
-  x ^= x >> 31;
-  return x;
 }
 
 }  // namespace
@@ -66,18 +45,19 @@ Status AtomicFile::open(const std::string& path) {
     return Status(ErrorCode::InvalidArgument, path + ": output path names a directory");
 
   for (int attempt = 0; attempt < 100; ++attempt) {
-    char suffix[17];
-    std::snprintf(suffix, sizeof suffix, "%016llx", static_cast<unsigned long long>(random_suffix()));
-    std::string tmp = (slash == std::string::npos ? std::string() : path.substr(0, slash + 1)) + "." +
-                      base + ".tmp-" + std::to_string(::getpid()) + "-" + suffix;
+    std::string tmp = (slash == std::string::npos ? std::string() : path.substr(0, slash + 1)) + "." + base +
+                      ".tmp-" + unique_temp_suffix();
+    // Registered before it exists, so no signal can fall between the two.
+    registration_ = TempRegistration(tmp, TempKind::File);
     const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
     if (fd >= 0) {
       fd_ = fd;
       temp_path_ = std::move(tmp);
       return Status::ok();
     }
-    if (errno != EEXIST) {
-      const int err = errno;
+    const int err = errno;
+    registration_.release();
+    if (err != EEXIST) {
       std::string m = path_;
       m.append(": cannot create a temporary file in '").append(dir_).append("': ").append(errno_text(err));
       return Status(ErrorCode::IoError, std::move(m));
@@ -112,6 +92,7 @@ Status AtomicFile::commit() {
   if (::close(fd) != 0) return fail("close failed", errno);
   if (::rename(temp_path_.c_str(), path_.c_str()) != 0) return fail("rename failed", errno);
   committed_ = true;
+  registration_.release();
   const int dfd = ::open(dir_.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (dfd >= 0) {
     (void)::fsync(dfd);
@@ -127,6 +108,7 @@ void AtomicFile::abort() {
   }
   if (!committed_ && !temp_path_.empty()) {
     ::unlink(temp_path_.c_str());
+    registration_.release();
     temp_path_.clear();
   }
 }

@@ -8,6 +8,7 @@
 
 #include "io_common.h"
 #include "pare/core/status.h"
+#include "pare/io/temp_files.h"
 
 namespace pare::io::detail {
 
@@ -36,6 +37,7 @@ class AtomicFile final : public ByteSink {
   std::string path_;
   std::string dir_;
   std::string temp_path_;
+  TempRegistration registration_;  // removed by a terminating signal until committed
   int fd_ = -1;
   bool committed_ = false;
 };

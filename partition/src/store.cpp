@@ -7,6 +7,8 @@
 #include <cerrno>
 #include <cstring>
 
+#include "pare/io/temp_files.h"
+
 namespace pare::partition {
 namespace {
 
@@ -45,14 +47,28 @@ class DiskStore final : public TriangleStore {
     if (fd_ >= 0) ::close(fd_);
     if (!file_.empty()) (void)::unlink(file_.c_str());
     if (!dir_.empty()) (void)::rmdir(dir_.c_str());
+    file_registration_.release();
+    dir_registration_.release();
   }
 
   Status open(std::uint32_t chunks, const std::string& parent) {
-    std::string templ = (parent.empty() ? std::string("/tmp") : parent) + "/pare-spill-XXXXXX";
-    if (!::mkdtemp(templ.data()))
-      return Status(ErrorCode::IoError, templ + ": cannot make a spill directory: " + errno_text(errno));
-    dir_ = templ;
+    // Named and registered before mkdir and open, so a terminating signal at
+    // any moment finds them (mkdtemp would pick the name only as it creates it).
+    const std::string base = (parent.empty() ? std::string("/tmp") : parent) + "/pare-spill-";
+    for (int attempt = 0; attempt < 100 && dir_.empty(); ++attempt) {
+      std::string d = base + io::unique_temp_suffix();
+      dir_registration_ = io::TempRegistration(d, io::TempKind::Directory);
+      if (::mkdir(d.c_str(), 0700) == 0) {
+        dir_ = std::move(d);
+        break;
+      }
+      const int err = errno;
+      dir_registration_.release();
+      if (err != EEXIST) return Status(ErrorCode::IoError, d + ": cannot make a spill directory: " + errno_text(err));
+    }
+    if (dir_.empty()) return Status(ErrorCode::IoError, base + "*: cannot find a free spill directory name");
     file_ = dir_ + "/triangles.bin";
+    file_registration_ = io::TempRegistration(file_, io::TempKind::File);
     fd_ = ::open(file_.c_str(), O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
     if (fd_ < 0) return io_error("cannot create", errno);
     buffers_.resize(chunks);
@@ -122,6 +138,7 @@ class DiskStore final : public TriangleStore {
   }
 
   std::string dir_, file_;
+  io::TempRegistration dir_registration_, file_registration_;  // removed by a terminating signal
   int fd_ = -1;
   std::uint64_t end_ = 0;
   std::vector<std::vector<VertexIndex>> buffers_;

@@ -364,10 +364,10 @@ bool has_entry_starting(const fs::path& dir, std::string_view prefix, std::strin
   return false;
 }
 
-// KNOWN BUG, open in issue 9: pare has no SIGTERM handler yet, so a job
-// killed this way leaves its temporaries; disabled so the suite can land.
-// Run it with --gtest_also_run_disabled_tests.
-TEST_F(CliFaults, DISABLED_SigtermWhileSpillingRemovesTheSpillAndKeepsThePreviousOutput) {
+// A scheduler's SIGTERM mid-job: the handler removes the registered spill
+// file and directory, and the process still dies of SIGTERM so the parent
+// sees why.
+TEST_F(CliFaults, SigtermWhileSpillingRemovesTheSpillAndKeepsThePreviousOutput) {
   const std::string in = write_sphere(dir_ / "in.ply", 8);  // 1.3M triangles
   const fs::path spill = dir_ / "spill", out = dir_ / "out.ply", log = dir_ / "log.txt";
   fs::create_directories(spill);
@@ -380,16 +380,15 @@ TEST_F(CliFaults, DISABLED_SigtermWhileSpillingRemovesTheSpillAndKeepsThePreviou
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
   c.signal(SIGTERM);
   const int st = c.wait();
-  EXPECT_TRUE((WIFEXITED(st) && WEXITSTATUS(st) != 0) || (WIFSIGNALED(st) && WTERMSIG(st) == SIGTERM)) << st;
+  EXPECT_TRUE(WIFSIGNALED(st) && WTERMSIG(st) == SIGTERM) << "wait status " << st;
+  EXPECT_NE(slurp(log).find("terminated (SIGTERM)"), std::string::npos) << slurp(log);
+  EXPECT_NE(slurp(log).find("removed temporary"), std::string::npos) << slurp(log);
   EXPECT_EQ(slurp(out), "the previous result");
   EXPECT_TRUE(temporaries(spill).empty()) << "left after SIGTERM: " << joined(temporaries(spill));
   EXPECT_TRUE(temporaries(dir_.path()).empty()) << "left after SIGTERM: " << joined(temporaries(dir_.path()));
 }
 
-// KNOWN BUG, open in issue 9: pare has no SIGTERM handler yet, so a job
-// killed this way leaves its temporaries; disabled so the suite can land.
-// Run it with --gtest_also_run_disabled_tests.
-TEST_F(CliFaults, DISABLED_SigtermWhileWritingTheOutputRemovesTheTemporary) {
+TEST_F(CliFaults, SigtermWhileWritingTheOutputRemovesTheTemporary) {
   const std::string in = write_sphere(dir_ / "in.ply", 8);
   const fs::path outdir = dir_ / "results", out = outdir / "out.obj", log = dir_ / "log.txt";
   fs::create_directories(outdir);
@@ -400,7 +399,9 @@ TEST_F(CliFaults, DISABLED_SigtermWhileWritingTheOutputRemovesTheTemporary) {
     GTEST_SKIP() << "the output write was too short to interrupt: " << slurp(log);
   c.signal(SIGTERM);
   const int st = c.wait();
-  EXPECT_TRUE((WIFEXITED(st) && WEXITSTATUS(st) != 0) || (WIFSIGNALED(st) && WTERMSIG(st) == SIGTERM)) << st;
+  EXPECT_TRUE(WIFSIGNALED(st) && WTERMSIG(st) == SIGTERM) << "wait status " << st;
+  EXPECT_NE(slurp(log).find("terminated (SIGTERM)"), std::string::npos) << slurp(log);
+  EXPECT_NE(slurp(log).find("removed temporary"), std::string::npos) << slurp(log);
   EXPECT_EQ(slurp(out), "the previous result");
   EXPECT_TRUE(temporaries(outdir).empty()) << "left after SIGTERM: " << joined(temporaries(outdir));
 }

@@ -1,6 +1,7 @@
 add_library(pare_io STATIC
   src/atomic_file.cpp
   src/draco_codec.cpp
+  src/draco_header.cpp
   src/draco_stream.cpp
   src/glb.cpp
   src/mesh_io.cpp

@@ -242,6 +242,7 @@ Result<std::unique_ptr<draco::Mesh>> decode_draco(Bytes bytes, std::string_view 
   if (!type.ok()) return error_in_file(where, "not a Draco mesh: " + draco_message(type.status()));
   if (type.value() != draco::TRIANGULAR_MESH)
     return error_in_file(where, "the Draco data is a point cloud, not a triangle mesh", ErrorCode::Unsupported);
+  if (Status s = check_draco_counts(bytes, where); !s) return s;
   draco::Decoder decoder;
   auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
   if (!decoded.ok()) return error_in_file(where, "Draco decoding failed: " + draco_message(decoded.status()));

@@ -42,6 +42,9 @@ Result<std::string> encode_draco(const Mesh& mesh, const DracoEncodeParams& para
 
 // Decodes one Draco mesh; `where` prefixes errors ("x.pdrc: chunk 3 at byte 96").
 Result<std::unique_ptr<draco::Mesh>> decode_draco(Bytes bytes, std::string_view where);
+// Refuses a buffer whose header claims more faces or vertices than its size
+// can encode, before Draco allocates for them (draco_header.cpp).
+Status check_draco_counts(Bytes bytes, std::string_view where);
 
 // Copies a decoded draco::Mesh into a pare::Mesh: positions as float, faces,
 // every other attribute by its Draco type (COLOR, NORMAL, TEX_COORD, GENERIC;

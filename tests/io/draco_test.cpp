@@ -259,6 +259,27 @@ TEST(DracoDrc, EmptyAndTinyMeshes) {
   }
 }
 
+// The header check refuses more than 1024 faces per byte; the densest real
+// encoding, a regular grid at the highest compression, must stay well under it
+// and decode. (A 1001 x 1001 grid measured 39 faces per byte.)
+TEST(DracoDrc, TheDensestRegularGridIsNotRefusedByTheCountCheck) {
+  const Mesh m = grid(300);
+  for (int level : {7, 10}) {
+    SCOPED_TRACE(level);
+    io::WriteOptions o;
+    o.quantization_bits = 11;
+    o.compression_level = level;
+    auto bytes = io::encode_mesh(m, io::Format::Drc, o);
+    ASSERT_TRUE(bytes) << bytes.status().message();
+    const double per_byte = double(m.triangle_count()) / double(bytes->size());
+    EXPECT_GT(per_byte, 10.0) << "the grid is no longer the dense case this test is about";
+    EXPECT_LT(per_byte, 1024.0 / 4);
+    auto back = read_bytes(bytes.value(), io::Format::Drc);
+    ASSERT_TRUE(back) << back.status().message();
+    EXPECT_EQ(back->triangle_count(), m.triangle_count());
+  }
+}
+
 // Debian's draco_decoder is a decoder pare does not contain: it must read
 // pare's .drc back to the same triangles and coordinates.
 TEST(DracoDrc, DebianDracoDecoderReadsIt) {

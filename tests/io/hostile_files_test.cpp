@@ -256,7 +256,7 @@ TEST_F(HostileFiles, PlyFaceListsOfLength0_1_2And255) {
       EXPECT_EQ(info.dropped_degenerate_faces, 1u);
     }
     std::string face_line = std::to_string(n);
-    for (std::size_t k = 0; k < n; ++k) face_line += " " + std::to_string(k);
+    for (std::size_t k = 0; k < n; ++k) face_line.append(" ").append(std::to_string(k));
     m = mesh("short_face_ascii.ply", ascii_ply(kAsciiTetraVertices, "3 0 2 1\n" + face_line + "\n3 0 3 2\n3 1 2 3\n", 4, 4),
              Expect::ReadOrRefused, &info);
     if (m) { EXPECT_EQ(m->triangle_count(), 3u); }
@@ -404,7 +404,7 @@ TEST_F(HostileFiles, ObjFacesOf0_1_2And255Corners) {
     if (m) { EXPECT_EQ(m->triangle_count(), 4u); }
   }
   std::string big = "f";
-  for (int k = 0; k < 255; ++k) big += " " + std::to_string(k % 4 + 1);
+  for (int k = 0; k < 255; ++k) big.append(" ").append(std::to_string(k % 4 + 1));
   io::ReadInfo info;
   Result<Mesh> m = mesh("face_255.obj", kObj + big + "\n", Expect::ReadOrRefused, &info);
   if (m) { EXPECT_EQ(info.extra_triangles_from_polygons, 252u); }
@@ -822,20 +822,21 @@ std::string from_hex(std::string_view hex) {
 // fuzz_drc (a timeout, minimized by hand to 36 bytes): a Draco 1.1 edgebreaker
 // header whose connectivity counts are 0x01010101 made Draco's CornerTable
 // reserve and fill ~400 MB for 16.8M faces and take 7 s (Release) before it
-// failed; read_drc hands the buffer to Draco without checking the counts.
-// note: a current-format (2.2) sibling found later takes 5.6 GB and 54 s from
-// 79 bytes, too heavy to run here until the counts are checked:
-// 445241434f0202010100000010eeffedf20006dfd3a75a7d0aff011101ff0001e101000903000002010111
-// 000f032701140110010ca4aaa92aaa00000054550020000000ff3f00000000000040400e
-// KNOWN BUG, open in issue 9: disabled so the suite can land; it fails until
-// read_drc checks Draco's connectivity counts against the buffer before
-// decoding. Run it with --gtest_also_run_disabled_tests.
-TEST_F(HostileFiles, DISABLED_DrcConnectivityCountsIn36BytesMakeDracoAllocate400MB) {
-  const std::string file = from_hex("445241434f01010101010101010101010101010101010101010101010101010101010202");
-  ASSERT_EQ(file.size(), 36u);
-  const auto t0 = std::chrono::steady_clock::now();
-  mesh("counts.drc", file);
-  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 2.0);
+// failed, because read_drc handed the buffer to Draco without checking the
+// counts. Its current-format (2.2) sibling, 79 bytes claiming 240M faces, took
+// 5.6 GB and 54 s. Both must now be refused from the header, at once.
+TEST_F(HostileFiles, DrcConnectivityCountsIn36BytesMakeDracoAllocate400MB) {
+  for (std::string_view hex :
+       {"445241434f01010101010101010101010101010101010101010101010101010101010202",
+        "445241434f0202010100000010eeffedf20006dfd3a75a7d0aff011101ff0001e101000903000002010111"
+        "000f032701140110010ca4aaa92aaa00000054550020000000ff3f00000000000040400e"}) {
+    SCOPED_TRACE(hex.substr(0, 24));
+    const auto t0 = std::chrono::steady_clock::now();
+    Result<Mesh> m = mesh("counts.drc", from_hex(hex));
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 0.5);
+    ASSERT_FALSE(m);
+    EXPECT_NE(m.status().message().find("claims"), std::string::npos) << m.status().message();
+  }
 }
 
 // fuzz_glb (heap-buffer-overflow under ASan, 22 bytes): a GLB whose header

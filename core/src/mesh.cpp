@@ -26,6 +26,30 @@ void compact_vertices(Mesh& mesh, std::span<const VertexIndex> new_index, std::s
   }
 }
 
+Mesh sub_mesh(const Mesh& mesh, std::span<const VertexIndex> ids, std::span<const VertexIndex> triangles) {
+  Mesh out;
+  const std::size_t n = ids.size();
+  out.positions.resize(3 * n);
+  for (std::size_t k = 0; k < n; ++k)
+    std::memcpy(&out.positions[3 * k], &mesh.positions[3 * std::size_t{ids[k]}], 3 * sizeof(float));
+  for (const VertexAttribute& a : mesh.attributes) {
+    VertexAttribute b;
+    b.name = a.name;
+    b.semantic = a.semantic;
+    b.type = a.type;
+    b.components = a.components;
+    b.component_names = a.component_names;
+    const std::size_t s = a.stride();
+    b.data.resize(n * s);
+    for (std::size_t k = 0; k < n; ++k) std::memcpy(b.data.data() + k * s, a.data.data() + std::size_t{ids[k]} * s, s);
+    out.attributes.push_back(std::move(b));
+  }
+  out.triangles.resize(triangles.size());
+  for (std::size_t i = 0; i < triangles.size(); ++i)
+    out.triangles[i] = static_cast<VertexIndex>(std::lower_bound(ids.begin(), ids.end(), triangles[i]) - ids.begin());
+  return out;
+}
+
 double Bounds::diagonal() const {
   if (empty) return 0.0;
   double s = 0;

@@ -587,43 +587,25 @@ void kd_split(std::vector<std::uint32_t>& tris, std::size_t b, std::size_t e, co
 // global index, which is also their id.
 void cut_chunk(const Mesh& mesh, const std::uint32_t* tris, std::size_t count, Mesh& chunk,
                std::vector<VertexIndex>& ids) {
-  ids.clear();
-  ids.reserve(3 * count);
+  std::vector<VertexIndex> corners;
+  corners.reserve(3 * count);
   for (std::size_t i = 0; i < count; ++i)
-    for (int c = 0; c < 3; ++c) ids.push_back(mesh.triangles[3 * std::size_t{tris[i]} + c]);
+    for (int c = 0; c < 3; ++c) corners.push_back(mesh.triangles[3 * std::size_t{tris[i]} + c]);
+  ids = corners;
   std::sort(ids.begin(), ids.end());
   ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
-  const std::size_t n = ids.size();
-  chunk.positions.resize(3 * n);
-  for (std::size_t k = 0; k < n; ++k)
-    std::memcpy(&chunk.positions[3 * k], &mesh.positions[3 * std::size_t{ids[k]}], 3 * sizeof(float));
-  chunk.attributes.clear();
-  for (const VertexAttribute& a : mesh.attributes) {
-    VertexAttribute b;
-    b.name = a.name;
-    b.semantic = a.semantic;
-    b.type = a.type;
-    b.components = a.components;
-    b.component_names = a.component_names;
-    const std::size_t s = a.stride();
-    b.data.resize(n * s);
-    for (std::size_t k = 0; k < n; ++k) std::memcpy(b.data.data() + k * s, a.data.data() + ids[k] * s, s);
-    chunk.attributes.push_back(std::move(b));
-  }
-  chunk.triangles.resize(3 * count);
-  for (std::size_t i = 0; i < count; ++i)
-    for (int c = 0; c < 3; ++c) {
-      const VertexIndex v = mesh.triangles[3 * std::size_t{tris[i]} + c];
-      chunk.triangles[3 * i + c] = static_cast<VertexIndex>(std::lower_bound(ids.begin(), ids.end(), v) - ids.begin());
-    }
+  chunk = sub_mesh(mesh, ids, corners);
 }
 
 }  // namespace
 
-Status write_draco_stream(const Mesh& mesh, DracoStreamWriter& writer, std::size_t chunk_triangles) {
+Status write_draco_stream(const Mesh& mesh, DracoStreamWriter& writer, std::size_t chunk_triangles,
+                          std::span<const VertexIndex> global_ids) {
   if (chunk_triangles == 0) chunk_triangles = kDefaultStreamChunkTriangles;
   const std::size_t f = mesh.triangle_count();
   if (f >= 0xFFFFFFFFu) return Status(ErrorCode::InvalidArgument, "mesh: too many triangles for a stream");
+  if (!global_ids.empty() && global_ids.size() != mesh.vertex_count())
+    return Status(ErrorCode::InvalidArgument, "mesh: one global id per vertex is needed");
   std::vector<float> centroid(3 * f);
   for (std::size_t t = 0; t < f; ++t)
     for (int c = 0; c < 3; ++c)
@@ -662,6 +644,8 @@ Status write_draco_stream(const Mesh& mesh, DracoStreamWriter& writer, std::size
                                          std::vector<VertexIndex> ids;
                                          const auto [b, e] = leaves[job->leaf];
                                          cut_chunk(mesh, tris.data() + b, e - b, chunk, ids);
+                                         if (!global_ids.empty())
+                                           for (VertexIndex& id : ids) id = global_ids[id];
                                          job->result = encode_draco_chunk(chunk, ids, grid, level);
                                          return job;
                                        }) &

@@ -168,17 +168,16 @@ void add_stats(engine::Stats& into, const engine::Stats& s) {
   into.peak_engine_bytes = std::max(into.peak_engine_bytes, s.peak_engine_bytes);
 }
 
-ChunkPassStats decimate_chunks(Mesh& mesh, std::vector<float>& error, const ChunkPlan& plan,
-                               const engine::Parameters& params, double diagonal, const ChunkPass& pass,
-                               const ProgressFn& progress, const CancelToken* cancel,
-                               std::vector<std::uint8_t>* locked_out) {
+Result<ChunkPassStats> decimate_chunks(Mesh& mesh, std::vector<float>& error, const ChunkPlan& plan,
+                                       const engine::Parameters& params, double diagonal, const ChunkPass& pass,
+                                       const ProgressFn& progress, const CancelToken* cancel,
+                                       std::vector<std::uint8_t>* locked_out) {
   const std::vector<std::uint8_t> locked = shared_vertices(mesh, plan);
   std::unique_ptr<TriangleStore> store = memory_store(plan.chunk_count);
   for (std::size_t t = 0; t < mesh.triangle_count(); ++t)
     (void)store->append(plan.triangle_chunk[t], std::span<const VertexIndex>(&mesh.triangles[3 * t], 3));
   mesh.triangles = {};
-  // note: the memory store cannot fail.
-  return decimate_stored(mesh, error, *store, locked, params, diagonal, pass, progress, cancel, locked_out).value();
+  return decimate_stored(mesh, error, *store, locked, params, diagonal, pass, progress, cancel, locked_out);
 }
 
 engine::Input ChunkInput::input() const {
@@ -433,15 +432,44 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
 
   std::vector<ChunkResult> results;
   results.reserve(nc);
+  // Streaming out (pass.on_final): one emitter at a time hands over the run
+  // of finished chunks that follows the last one emitted, so the calls come
+  // in chunk order whichever worker finishes first.
+  std::mutex emit_mutex;
+  std::vector<std::uint8_t> finished;
+  std::size_t emitted = 0;
+  bool emitting = false;
+  Status emit_failure = Status::ok();
+  auto emit_ready = [&] {
+    std::unique_lock<std::mutex> lock(emit_mutex);
+    if (emitting) return;  // the active emitter will see this chunk too
+    emitting = true;
+    while (emit_failure) {
+      std::size_t end = emitted;
+      while (end < finished.size() && finished[end]) ++end;
+      if (end == emitted) break;
+      lock.unlock();
+      Status s = pass.on_final(std::span<const ChunkResult>(results.data() + emitted, end - emitted));
+      lock.lock();
+      if (!s) emit_failure = s;
+      emitted = end;
+    }
+    emitting = false;
+  };
   const int threads = std::max(1, pass.threads);
   tbb::task_arena arena(threads);
   if (pass.target_triangles == 0 || nt <= pass.target_triangles) {
     // Independent chunks: each loaded, decimated and dropped on its own, at
     // most `threads` at once.
     results.resize(nc);
+    if (pass.on_final) finished.assign(nc, 0);
     Status failure = Status::ok();
     auto one = [&](std::size_t c) {
       if (cancel && cancel->cancelled()) return;
+      if (pass.on_final) {
+        std::lock_guard<std::mutex> lock(emit_mutex);
+        if (!emit_failure) return;
+      }
       std::vector<ChunkInput> in(1);
       Status s = make_chunk_input(store, ChunkId(c), mesh, locked, error, in[0]);
       {
@@ -469,6 +497,13 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
         now = nt - removed;
       }
       report(now);
+      if (pass.on_final) {
+        {
+          std::lock_guard<std::mutex> lock(emit_mutex);
+          finished[c] = 1;
+        }
+        emit_ready();
+      }
     };
     if (threads == 1) {
       for (std::size_t c = 0; c < nc; ++c) one(c);
@@ -480,6 +515,11 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
       });
     }
     if (!failure) return failure;
+    if (pass.on_final && !(cancel && cancel->cancelled())) {
+      // A chunk that finished while another emitted is still waiting.
+      emit_ready();
+      if (!emit_failure) return emit_failure;
+    }
   } else {
     for (const Wave& w : plan_waves(store, pass.target_triangles, pass.wave_triangles)) {
       if (cancel && cancel->cancelled()) break;
@@ -504,6 +544,11 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
       chunks_done += w.chunks.size();
       report(nt - removed);
       for (ChunkResult& x : r) results.push_back(std::move(x));
+      if (pass.on_final && !(cancel && cancel->cancelled())) {
+        finished.resize(results.size(), 1);
+        emit_ready();
+        if (!emit_failure) return emit_failure;
+      }
     }
   }
   if (cancel && cancel->cancelled()) return st;

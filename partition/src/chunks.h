@@ -87,6 +87,8 @@ struct ChunkPassStats {
   engine::Stats engine;  // summed over chunks (sweeps left empty)
 };
 
+struct ChunkResult;
+
 struct ChunkPass {
   // Whole-mesh target; 0 = fixed-threshold mode, where each chunk runs the
   // paper's sweeps on its own. With a target, all chunks climb one threshold
@@ -101,6 +103,12 @@ struct ChunkPass {
   // Told the chunks finished and the triangles the pass holds now, after
   // every chunk (fixed mode) or threshold level (target mode).
   std::function<void(std::uint64_t chunks_done, std::uint64_t triangles_now)> on_counts;
+  // Told each run of consecutive chunks whose triangles are final, in chunk
+  // order and never two calls at once, while later chunks are still being
+  // decimated: the output can be written as it is made. The results are in
+  // the pass's input ids and stay valid until the pass returns. An error
+  // stops the pass and is its result.
+  std::function<Status(std::span<const ChunkResult>)> on_final;
 };
 
 // Decimates every chunk of `plan` (in parallel, at most `threads` at once) and
@@ -108,11 +116,11 @@ struct ChunkPass {
 // the output's. Vertices used by two or more chunks are locked; `locked_out`
 // (optional) receives, per output vertex, whether it was. The result is the
 // same for any thread count: chunks are independent and assembled in chunk
-// order.
-ChunkPassStats decimate_chunks(Mesh& mesh, std::vector<float>& error, const ChunkPlan& plan,
-                               const engine::Parameters& params, double diagonal, const ChunkPass& pass,
-                               const ProgressFn& progress, const CancelToken* cancel,
-                               std::vector<std::uint8_t>* locked_out = nullptr);
+// order. Fails only when pass.on_final does.
+Result<ChunkPassStats> decimate_chunks(Mesh& mesh, std::vector<float>& error, const ChunkPlan& plan,
+                                       const engine::Parameters& params, double diagonal, const ChunkPass& pass,
+                                       const ProgressFn& progress, const CancelToken* cancel,
+                                       std::vector<std::uint8_t>* locked_out = nullptr);
 
 // One chunk ready for the engine, in chunk-local vertex ids: `global` holds
 // the sorted global ids of its vertices.

@@ -1,5 +1,8 @@
 #include "pare/partition/pipeline.h"
 
+#include <tbb/task_arena.h>
+
+#include <algorithm>
 #include <chrono>
 #include <cerrno>
 #include <cstdio>
@@ -13,6 +16,7 @@
 
 #include "chunks.h"
 #include "pare/extract/extract.h"
+#include "pare/io/draco_io.h"
 #include "pare/io/mesh_stream.h"
 #include "pare/io/volume_io.h"
 #include "stages.h"
@@ -230,6 +234,22 @@ std::uint64_t first_pass_waves(const DecimateJob& job, const Partitioned& p) {
   return wave_size(job, p.vertices, p.triangles, p.chunk_triangles);
 }
 
+// Appends finished seam-pass chunks in order, each cut into the stream's
+// usual records (at most 100k triangles, encoded in parallel), with the
+// pass's input vertex indices as ids. A chunk left empty adds nothing.
+Status write_stream_chunks(const Mesh& mesh, std::span<const ChunkResult> done, io::DracoStreamWriter& writer,
+                           int threads) {
+  tbb::task_arena arena(std::max(1, threads));
+  Status status = Status::ok();
+  for (const ChunkResult& c : done) {
+    if (c.triangles.empty()) continue;
+    const Mesh chunk = sub_mesh(mesh, c.kept, c.triangles);
+    arena.execute([&] { status = io::write_draco_stream(chunk, writer, 0, c.kept); });
+    if (!status) return status;
+  }
+  return status;
+}
+
 void start_report(JobReport& r, const DecimateJob& job) {
   r.input = job.input;
   r.output = job.output;
@@ -247,9 +267,27 @@ Status finish_job(JobReport& r, const DecimateJob& job, Mesh& mesh, std::vector<
   // Pass 2: chunks cut elsewhere, so the first pass's seams lie inside them
   // and go down to the density around them (docs/pipeline.md). Its input is
   // the first pass's output, so it is held in memory.
+  // A chunked Draco stream is written as the seam pass finishes each chunk
+  // (docs/draco.md), so a reader can draw while the job runs; its ids are the
+  // seam pass's input vertex indices, whose order the stitched mesh keeps.
+  // With a one-chunk seam pass there is nothing to overlap: write_mesh then
+  // cuts the finished mesh into the stream's usual chunks.
+  std::optional<io::DracoStreamWriter> stream;
+  const ChunkPlan plan2 = chunks1 > 1 ? plan_chunks(mesh, chunk_tris, true) : ChunkPlan{};
+  if (plan2.chunk_count > 1 && io::format_from_path(job.output) == io::Format::DracoStream) {
+    io::DracoStreamOptions o;
+    o.bounds = compute_bounds(mesh.positions);  // decimation only removes vertices
+    o.quantization_bits = job.write.quantization_bits;
+    o.compression_level = job.write.compression_level;
+    stream.emplace();
+    if (Status s = job.output == "-" ? stream->open_fd(1, o) : stream->open(job.output, o); !s) return s;
+  }
   if (chunks1 > 1) {
-    const ChunkPlan plan2 = plan_chunks(mesh, chunk_tris, true);
     ChunkPass seam_pass;
+    if (stream)
+      seam_pass.on_final = [&](std::span<const ChunkResult> done) {
+        return write_stream_chunks(mesh, done, *stream, r.threads);
+      };
     seam_pass.threads = r.threads;
     seam_pass.target_triangles = target;
     seam_pass.wave_triangles = job.wave_triangles >= 0 ? std::uint64_t(job.wave_triangles)
@@ -261,9 +299,11 @@ Status finish_job(JobReport& r, const DecimateJob& job, Mesh& mesh, std::vector<
     const ProgressFn pass2 = progress ? ProgressFn([&](std::string_view, double f) {
       progress("decimate", 0.8 + 0.2 * f);
     }) : ProgressFn{};
-    ChunkPassStats second =
+    Result<ChunkPassStats> pass_result =
         decimate_chunks(mesh, error, plan2, r.parameters, r.diagonal, seam_pass, pass2, cancel);
     if (cancel && cancel->cancelled()) return Status(ErrorCode::Cancelled, "cancelled");
+    if (!pass_result) return pass_result.status();
+    const ChunkPassStats& second = pass_result.value();
     // Classes are counted before the first sweep, so only the first pass's
     // count; why the survivors stayed is the last pass's to say.
     engine::Stats later = second.engine;
@@ -281,8 +321,8 @@ Status finish_job(JobReport& r, const DecimateJob& job, Mesh& mesh, std::vector<
 
   if (progress) progress("write", 0);
   const auto t0 = std::chrono::steady_clock::now();
-  if (Status s = io::write_mesh(mesh, job.output, job.write); !s) return s;
-  r.seconds_write = since(t0);
+  if (Status s = stream ? stream->finish() : io::write_mesh(mesh, job.output, job.write); !s) return s;
+  r.seconds_write = since(t0);  // a stream's chunks were encoded and written during the seam pass
 
   // note: an empty output has no surface to measure; the report says measured: false.
   if (job.measure && mesh.triangle_count() > 0) {

@@ -82,7 +82,7 @@ TEST(DecimateChunks, ManyChunksStitchBackWatertightWithTheSameTopology) {
     ASSERT_GT(plan.chunk_count, 4u);
     ChunkPass pass;
     pass.target_triangles = m.triangle_count() / 4;
-    const auto st = decimate_chunks(out, error, plan, target_params(m, 4), compute_bounds(m.positions).diagonal(),
+    const auto st = *decimate_chunks(out, error, plan, target_params(m, 4), compute_bounds(m.positions).diagonal(),
                                     pass, {}, nullptr);
     EXPECT_GT(st.locked_vertices, 0u);
     EXPECT_LT(out.triangle_count(), m.triangle_count() / 2);
@@ -179,7 +179,7 @@ TEST(DecimateChunks, EmptyAndAllBoundaryChunks) {
   std::vector<float> none;
   const ChunkPlan nothing = plan_chunks(empty, 100, false);
   EXPECT_EQ(nothing.chunk_count, 0u);
-  const auto st = decimate_chunks(empty, none, nothing, target_params(strip, 3), 1.0, pass, {}, nullptr);
+  const auto st = *decimate_chunks(empty, none, nothing, target_params(strip, 3), 1.0, pass, {}, nullptr);
   EXPECT_EQ(st.triangles_out, 0u);
   EXPECT_EQ(empty.triangle_count(), 0u);
 }

@@ -132,7 +132,7 @@ TEST(Pipeline, ATightBudgetDecimatesInWavesWithTheSameTopology) {
   for (int t = 1; t <= 2; ++t) {
     partition::DecimateJob job;
     job.input = in;
-    job.output = (dir.path / ("w" + std::to_string(t) + ".ply")).string();
+    job.output = (dir.path / std::string("w").append(std::to_string(t)).append(".ply")).string();
     job.spec.ratio = 8;
     job.memory_bytes = 8u << 20;
     job.temp_dir = dir.path.string();

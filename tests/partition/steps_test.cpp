@@ -93,7 +93,9 @@ TEST(Steps, StitchNamesTheMissingTasksAndWritesNothing) {
   ASSERT_TRUE(sum) << sum.status().message();
   ASSERT_GE(sum.value().tasks, 3u);
   for (std::uint32_t t = 0; t < sum.value().tasks; ++t) {
-    if (t != 1) ASSERT_TRUE(partition::decimate_task_step(dir, t));
+    if (t != 1) {
+      ASSERT_TRUE(partition::decimate_task_step(dir, t));
+    }
   }
   // A damaged result counts as missing too.
   std::ofstream(dir + "/results/2.result", std::ios::trunc) << "PARERES1 cut short";

@@ -70,6 +70,11 @@ struct Mesh {
 // in every attribute. Triangles are left alone: the caller renumbers them.
 void compact_vertices(Mesh& mesh, std::span<const VertexIndex> new_index, std::size_t new_count);
 
+// The piece of `mesh` made of `triangles` (3 vertex indices of `mesh` each):
+// its vertices are `ids` (ascending, and every index the triangles use), in
+// that order, with positions and every attribute; the triangles are renumbered.
+Mesh sub_mesh(const Mesh& mesh, std::span<const VertexIndex> ids, std::span<const VertexIndex> triangles);
+
 struct Bounds {
   float min[3] = {0, 0, 0};
   float max[3] = {0, 0, 0};

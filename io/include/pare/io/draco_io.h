@@ -201,8 +201,10 @@ Result<DracoStreamTable> read_draco_stream_table(const std::string& path);
 Result<Mesh> weld_draco_chunks(std::span<const DracoChunk> chunks, std::string_view name);
 
 // Cuts `mesh` into spatial chunks (a k-d split by triangle centroid of about
-// chunk_triangles each; 0 = the default) with global ids 0..n-1, encodes them in
-// parallel on oneTBB and writes them in k-d order: the same bytes for any thread count.
-Status write_draco_stream(const Mesh& mesh, DracoStreamWriter& writer, std::size_t chunk_triangles = 0);
+// chunk_triangles each; 0 = the default) with global ids 0..n-1, or
+// global_ids[v] for vertex v when given, encodes them in parallel on oneTBB
+// and writes them in k-d order: the same bytes for any thread count.
+Status write_draco_stream(const Mesh& mesh, DracoStreamWriter& writer, std::size_t chunk_triangles = 0,
+                          std::span<const VertexIndex> global_ids = {});
 
 }  // namespace pare::io

@@ -7,7 +7,7 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
 endif()
 
 # name -> the libraries its reader lives in.
-set(_pare_fuzz_targets ply ply_stream stl obj drc draco_stream glb nifti nrrd job_options)
+set(_pare_fuzz_targets ply ply_stream stl obj drc draco_stream glb nifti nrrd job_options job_request)
 foreach(name IN LISTS _pare_fuzz_targets)
   add_executable(fuzz_${name} fuzz_${name}.cpp)
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
@@ -16,6 +16,7 @@ endforeach()
 # The streaming PLY parser is internal to io.
 target_include_directories(fuzz_ply_stream PRIVATE ${PROJECT_SOURCE_DIR}/io/src)
 target_link_libraries(fuzz_job_options PRIVATE pare_server)
+target_link_libraries(fuzz_job_request PRIVATE pare_server)
 
 # Seeds: drawn by a small program, never committed (make_seeds.cpp).
 add_executable(pare_fuzz_make_seeds make_seeds.cpp)

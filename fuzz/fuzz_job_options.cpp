@@ -1,10 +1,7 @@
 // Fuzz target: the daemon's job-option validator (server/job_options.h), the
 // one function every submission's options go through, and parse_duration
 // (--keep / --max-age). Input: lines of "name=value"; the first line is also
-// given to parse_duration.
-//
-// note: the JSON body itself is parsed inside the HTTP handler
-// (server/src/http_api.cpp); there is no function to call without a socket.
+// given to parse_duration. The JSON body around them is fuzz_job_request's.
 #include <cmath>
 #include <cstddef>
 #include <cstdint>

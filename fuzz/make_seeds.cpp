@@ -227,6 +227,14 @@ void job_option_seeds(const fs::path& out) {
   write(j, "target.txt", "15m\ntarget-triangles=1000\nquality=4\ndistance-to-plane=0.2\nrelative=true");
   write(j, "flags.txt", "forever\nno-normal-criterion=1\nfeature-angle=60\naspect-ratio=40\niterations=3");
   write(j, "memory.txt", "0\nmemory=64M\nchunk-triangles=1000\nthreads=1\nmax-error=0.5\ninitial-error=0.01");
+  // Bodies of POST /jobs, and upload queries (a leading '?').
+  const fs::path r = out / "job_request";
+  write(r, "full.json", R"({"input": "/data/skull.ply", "format": "drc", "options": {"ratio": 8.5, "relative": true}})");
+  write(r, "minimal.json", R"({"input": "/a.stl"})");
+  write(r, "options.json",
+        R"({"input": "/a.obj", "options": {"target-triangles": 1000, "quality": "4", "memory": "64M", "threads": 1}})");
+  write(r, "escapes.json", R"({"input": "/d\u00e9j\u00e0/a b.ply", "format": "glb", "options": {}})");
+  write(r, "upload.txt", "?ratio=4&input_format=obj&format=pdrc");
 }
 
 }  // namespace

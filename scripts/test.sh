@@ -40,6 +40,6 @@ TSAN_OPTIONS="halt_on_error=0:exitcode=0:suppressions=$PARE_ROOT/scripts/tsan.su
   /WARNING: ThreadSanitizer/ { n++; if ($0 !~ /tbb/) { bad++; print } }
   END { printf "TSan: %d report(s) inside oneTBB task hand-overs, %d elsewhere\n", n - bad, bad; exit bad > 0 }'
 
-echo "== Fuzz smoke run: every reader's fuzzer for ${PARE_FUZZ_SECONDS:-20} s"
-PARE_FUZZ_BUILD="$PARE_BUILD-fuzz" PARE_FUZZ_JOBS="$(nproc)" bash "$PARE_ROOT/scripts/fuzz.sh" "${PARE_FUZZ_SECONDS:-20}"
+echo "== Fuzz smoke run: every reader's fuzzer for ${PARE_FUZZ_SECONDS:-60} s"
+PARE_FUZZ_BUILD="$PARE_BUILD-fuzz" PARE_FUZZ_JOBS="$(nproc)" bash "$PARE_ROOT/scripts/fuzz.sh" "${PARE_FUZZ_SECONDS:-60}"
 echo "All tests passed."

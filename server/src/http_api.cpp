@@ -34,33 +34,11 @@ bool valid_id(const std::string& id) {
   return id.size() == 16 && id.find_first_not_of("0123456789abcdef") == std::string::npos;
 }
 
-bool is_format(std::string_view f) {
-  for (std::string_view k : output_formats())
-    if (k == f) return true;
-  return false;
-}
-
 std::string lower_extension(const std::string& path) {
   std::string ext = fs::path(path).extension().string();
   if (!ext.empty()) ext.erase(0, 1);
   for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
   return ext;
-}
-
-std::string formats_text() {
-  std::string s;
-  for (std::string_view f : output_formats()) s.append(s.empty() ? "" : ", ").append(f);
-  return s;
-}
-
-// JSON option values as the text job_from_options reads: numbers as written,
-// booleans as true/false, strings as they are.
-bool option_text(const json& v, std::string& out) {
-  if (v.is_string()) out = v.get<std::string>();
-  else if (v.is_boolean()) out = v.get<bool>() ? "true" : "false";
-  else if (v.is_number()) out = v.dump();
-  else return false;
-  return true;
 }
 
 void reply_queue_full(httplib::Response& res, const std::string& message) {
@@ -138,67 +116,31 @@ class Api {
     if (too_big)
       return reply_error(res, 413, "JSON body larger than " + std::to_string(config_.max_json_bytes) + " bytes");
     if (!read_ok) return reply_error(res, 400, "request body could not be read");
-    json doc;
-    try {
-      doc = json::parse(body);
-    } catch (const json::parse_error& e) {
-      return reply_error(res, 400, std::string("malformed JSON: ") + e.what());
-    }
-    if (!doc.is_object()) return reply_error(res, 400, "the body must be a JSON object");
-    for (const auto& [key, value] : doc.items())
-      if (key != "input" && key != "format" && key != "options")
-        return reply_error(res, 400, "unknown field '" + key + "' (fields: input, format, options)");
-    if (!doc.contains("input") || !doc["input"].is_string())
-      return reply_error(res, 400, "'input' must be the absolute path of a mesh file, as a string");
-    OptionList options;
-    if (doc.contains("options")) {
-      const json& o = doc["options"];
-      if (!o.is_object()) return reply_error(res, 400, "'options' must be an object");
-      for (const auto& [key, value] : o.items()) {
-        std::string text;
-        if (!option_text(value, text))
-          return reply_error(res, 400, "option '" + key + "': must be a number, a boolean or a string");
-        options.emplace_back(key, std::move(text));
-      }
-    }
-    if (Result<partition::DecimateJob> j = job_from_options(options); !j) return reply_error(res, 400, j.status().message());
-    Result<std::string> input = checked_input_path(doc["input"].get<std::string>());
+    Result<JobRequest> r = parse_job_request(body);
+    if (!r) return reply_error(res, 400, r.status().message());
+    Result<std::string> input = checked_input_path(r->input);
     if (!input) return reply_error(res, 400, input.status().message());
-    std::string format;
-    if (doc.contains("format")) {
-      if (!doc["format"].is_string()) return reply_error(res, 400, "'format' must be a string");
-      format = doc["format"].get<std::string>();
-      if (!is_format(format))
-        return reply_error(res, 400, "format '" + format + "' is not one this daemon writes (" + formats_text() + ")");
-    } else {
+    std::string format = r->format;
+    if (format.empty()) {
       const std::string ext = lower_extension(input.value());
-      format = is_format(ext) ? ext : "ply";
+      format = is_output_format(ext) ? ext : "ply";
     }
     if (std::string why; !jobs_.queue_has_room(&why)) return reply_queue_full(res, why);
-    enqueue(res, NewJob{jobs_.new_id(), input.value(), false, format, std::move(options)});
+    enqueue(res, NewJob{jobs_.new_id(), input.value(), false, format, std::move(r->options)});
   }
 
   void submit_upload(const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {
-    OptionList options;
-    std::string format, input_format;
-    for (const auto& [key, value] : req.params) {
-      if (key == "format") format = value;
-      else if (key == "input_format") input_format = value;
-      else options.emplace_back(key, value);
-    }
-    if (!input_format.empty() && !is_format(input_format))
-      return reply_error(res, 400, "input_format '" + input_format + "' is not one of " + formats_text());
-    if (format.empty()) format = input_format.empty() ? "ply" : input_format;
-    if (!is_format(format))
-      return reply_error(res, 400, "format '" + format + "' is not one this daemon writes (" + formats_text() + ")");
-    if (Result<partition::DecimateJob> j = job_from_options(options); !j) return reply_error(res, 400, j.status().message());
+    OptionList params(req.params.begin(), req.params.end());
+    Result<JobRequest> r = parse_upload_request(params);
+    if (!r) return reply_error(res, 400, r.status().message());
+    const std::string input_format = r->input_format;
     if (req.has_header("Content-Length") &&
         req.get_header_value<std::uint64_t>("Content-Length") > config_.max_upload_bytes)
       return reply_error(res, 413, "upload larger than " + std::to_string(config_.max_upload_bytes) + " bytes");
     // Refuse before the upload is read, rather than after.
     if (std::string why; !jobs_.queue_has_room(&why)) return reply_queue_full(res, why);
 
-    NewJob job{jobs_.new_id(), "", true, format, std::move(options)};
+    NewJob job{jobs_.new_id(), "", true, r->format, std::move(r->options)};
     const std::string dir = jobs_.job_dir(job.id);
     std::error_code ec;
     fs::create_directories(dir, ec);

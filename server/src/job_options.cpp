@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <vector>
 
@@ -198,6 +199,98 @@ Result<partition::DecimateJob> job_from_options(const OptionList& options) {
   if (ascii) job.write.encoding = io::Encoding::Ascii;
   else if (big_endian) job.write.encoding = io::Encoding::BinaryBigEndian;
   return job;
+}
+
+bool is_output_format(std::string_view f) {
+  for (std::string_view k : output_formats())
+    if (k == f) return true;
+  return false;
+}
+
+std::string output_formats_text() {
+  std::string s;
+  for (std::string_view f : output_formats()) s.append(s.empty() ? "" : ", ").append(f);
+  return s;
+}
+
+namespace {
+
+Status bad(std::string m) { return Status(ErrorCode::InvalidArgument, std::move(m)); }
+
+// JSON option values as the text job_from_options reads: numbers as written,
+// booleans as true/false, strings as they are.
+bool option_text(const nlohmann::json& v, std::string& out) {
+  if (v.is_string()) out = v.get<std::string>();
+  else if (v.is_boolean()) out = v.get<bool>() ? "true" : "false";
+  else if (v.is_number()) out = v.dump();
+  else return false;
+  return true;
+}
+
+Status check_format(const std::string& format, std::string_view what) {
+  if (format.empty() || is_output_format(format)) return Status::ok();
+  std::string m(what);
+  m.append(" '").append(format).append("' is not one this daemon writes (").append(output_formats_text()).append(")");
+  return bad(std::move(m));
+}
+
+}  // namespace
+
+Result<JobRequest> parse_job_request(std::string_view body) {
+  using nlohmann::json;
+  json doc;
+  try {
+    doc = json::parse(body);
+  } catch (const json::parse_error& e) {
+    return bad("malformed JSON at byte " + std::to_string(e.byte) + ": " + e.what());
+  } catch (const json::exception& e) {
+    // e.g. a number beyond double's range, which is out_of_range, not a parse error
+    return bad(std::string("unreadable JSON: ") + e.what());
+  }
+  if (!doc.is_object()) return bad("the body must be a JSON object");
+  for (const auto& [key, value] : doc.items())
+    if (key != "input" && key != "format" && key != "options")
+      return bad("unknown field '" + key + "' (fields: input, format, options)");
+  JobRequest r;
+  const auto input = doc.find("input");
+  if (input == doc.end() || !input->is_string())
+    return bad("'input' must be the absolute path of a mesh file, as a string");
+  r.input = input->get<std::string>();
+  if (const auto o = doc.find("options"); o != doc.end()) {
+    if (!o->is_object()) return bad("'options' must be an object");
+    for (const auto& [key, value] : o->items()) {
+      std::string text;
+      if (!option_text(value, text)) return bad("option '" + key + "': must be a number, a boolean or a string");
+      r.options.emplace_back(key, std::move(text));
+    }
+  }
+  Result<partition::DecimateJob> job = job_from_options(r.options);
+  if (!job) return job.status();
+  r.job = std::move(job).value();
+  if (const auto f = doc.find("format"); f != doc.end()) {
+    if (!f->is_string()) return bad("'format' must be a string");
+    r.format = f->get<std::string>();
+    if (r.format.empty()) return bad("'format' is empty (" + output_formats_text() + ")");
+    if (Status s = check_format(r.format, "format"); !s) return s;
+  }
+  return r;
+}
+
+Result<JobRequest> parse_upload_request(const OptionList& params) {
+  JobRequest r;
+  for (const auto& [key, value] : params) {
+    if (key == "format") r.format = value;
+    else if (key == "input_format") r.input_format = value;
+    else r.options.emplace_back(key, value);
+  }
+  if (!r.input_format.empty() && !is_output_format(r.input_format))
+    return bad("input_format '" + r.input_format + "' is not one of " + output_formats_text());
+  if (r.format.empty()) r.format = r.input_format.empty() ? "ply" : r.input_format;
+  if (Status s = check_format(r.format, "format"); !s) return s;
+  Result<partition::DecimateJob> job = job_from_options(r.options);
+  if (!job) return job.status();
+  r.job = std::move(job).value();
+  return r;
 }
 
 }  // namespace pare::server

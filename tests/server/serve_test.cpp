@@ -361,6 +361,8 @@ TEST_F(ServeTest, MalformedInputFailsAloneAndRequestsAreChecked) {
       {json{{"input", (dir_ / "missing.ply").string()}}.dump(), "No such file"},
       {json{{"input", good}, {"extra", 1}}.dump(), "unknown field"},
       {std::string(70000, ' '), "larger than"},
+      // nlohmann throws out_of_range, not parse_error, for this number.
+      {"{\"input\": \"" + good + "\", \"options\": {\"ratio\": 1e999}}", "1e999"},
   };
   for (const auto& [body, message] : refused) {
     auto r = c.Post("/jobs", body, "application/json");

@@ -47,4 +47,26 @@ using OptionList = std::vector<std::pair<std::string, std::string>>;
 // are an InvalidArgument whose message names the option and says what it takes.
 Result<partition::DecimateJob> job_from_options(const OptionList& options);
 
+bool is_output_format(std::string_view format);
+std::string output_formats_text();  // "ply, stl, ..." for messages
+
+// A submission as the daemon receives it, parsed and validated but with its
+// input not yet looked at on disk.
+struct JobRequest {
+  std::string input;         // JSON: the path as sent; an upload: empty
+  std::string format;        // the output format; empty when not given
+  std::string input_format;  // an upload's declared input format, or empty
+  OptionList options;        // as sent, for the job's record
+  partition::DecimateJob job;  // what the options mean
+};
+
+// A POST /jobs JSON body: {"input": PATH, "format": F, "options": {...}}.
+// Anything else (not JSON, not an object, unknown fields, wrong types, bad
+// options) is an InvalidArgument whose message the client is shown.
+Result<JobRequest> parse_job_request(std::string_view body);
+
+// A POST /jobs/upload query: format, input_format, and the options; the
+// output format defaults to the input's, then to ply.
+Result<JobRequest> parse_upload_request(const OptionList& params);
+
 }  // namespace pare::server

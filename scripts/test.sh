@@ -35,7 +35,7 @@ tsan_logs="$PARE_BUILD-tsan/tsan-logs"
 rm -rf "$tsan_logs" && mkdir -p "$tsan_logs"
 TSAN_OPTIONS="halt_on_error=0:exitcode=0:suppressions=$PARE_ROOT/scripts/tsan.supp:log_path=$tsan_logs/tsan" \
   ctest --test-dir "$PARE_BUILD-tsan" --output-on-failure --parallel "$(nproc)" --timeout 1800 \
-  -R '^(Pipeline|DecimateChunks|PlanChunks|TriangleStore)\.' -E 'DefaultChunkSizeDoesNotDependOnThreads'
+  -R '^(Pipeline|DecimateChunks|PlanChunks|TriangleStore|Modes/StreamOutput)\.' -E 'DefaultChunkSizeDoesNotDependOnThreads'
 { cat "$tsan_logs"/tsan.* 2>/dev/null || true; } | awk 'BEGIN { RS = "==================" }
   /WARNING: ThreadSanitizer/ { n++; if ($0 !~ /tbb/) { bad++; print } }
   END { printf "TSan: %d report(s) inside oneTBB task hand-overs, %d elsewhere\n", n - bad, bad; exit bad > 0 }'

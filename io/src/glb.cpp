@@ -313,6 +313,9 @@ Result<Mesh> read_plain_primitive(const Json& j, const Json& prim, Bytes bin, st
 
 // `bin_at`: the BIN data's offset in the file, for messages.
 Result<Mesh> read_draco_primitive(const Json& j, const Json& ext, Bytes bin, std::size_t bin_at, std::string_view name) {
+  // The JSON is checked before the (possibly slow) Draco decode, not after.
+  if (!ext.is_object() || !ext.contains("attributes") || !ext["attributes"].is_object())
+    return error_at_byte(name, 20, "in the JSON chunk: the Draco extension has no \"attributes\" object");
   const std::size_t bv_index = ext.at("bufferView").get<std::size_t>();
   if (!j.contains("bufferViews") || bv_index >= j["bufferViews"].size())
     return error_in_file(name, "the Draco extension names a missing buffer view");
@@ -386,13 +389,17 @@ Result<Mesh> read_glb(Bytes bytes, std::string_view name, ReadInfo& info) {
   }
   const Json j = Json::parse(as_text(bytes.subspan(20, json_len)), nullptr, false);
   if (j.is_discarded() || !j.is_object()) return error_at_byte(name, 20, "the JSON chunk is not valid JSON");
+  std::string where = "the document";  // the JSON being read, for a message
   try {
     if (!j.contains("meshes") || !j["meshes"].is_array() || j["meshes"].empty())
       return error_in_file(name, "the glTF holds no mesh");
     Mesh out;
-    std::size_t primitives = 0;
+    std::size_t primitives = 0, mesh_index = 0;
     for (const Json& mesh : j["meshes"]) {
+      std::size_t prim_index = 0;
+      where = "meshes[" + std::to_string(mesh_index++) + "]";
       for (const Json& prim : mesh.at("primitives")) {
+        where = "meshes[" + std::to_string(mesh_index - 1) + "].primitives[" + std::to_string(prim_index++) + "]";
         if (prim.value("mode", 4) != 4) {
           add_note(info.dropped_attributes, "a primitive that is not triangles");
           continue;
@@ -422,7 +429,7 @@ Result<Mesh> read_glb(Bytes bytes, std::string_view name, ReadInfo& info) {
     }
     return out;
   } catch (const nlohmann::json::exception& e) {
-    return error_in_file(name, std::string("malformed glTF JSON: ") + e.what());
+    return error_at_byte(name, 20, "malformed glTF JSON in the JSON chunk, at " + where + ": " + e.what());
   }
 }
 

@@ -875,4 +875,63 @@ TEST_F(HostileFiles, DrcPositionsDeclaredBoolLoadInvalidBoolValues) {
        from_hex("445241434f02020101bc0000040400030000012f01013001ff000001000b03000f005f6e52413bffffffffffffffffffff10000000ff117400"));
 }
 
+
+// fuzz_glb (timeouts, 10 min): a 1,152-byte .glb whose Draco buffer makes
+// Debian's libdraco decode a texture-coordinate orientation count read from
+// the buffer unchecked (MeshPredictionSchemeTexCoordsPortableDecoder, up to
+// 2^31 bits). The fuzzer's file also misspells the extension's "attributes"
+// key, which pare read only after decoding: 5.7 s and ~230 MB in Release,
+// 10.7 s under ASan, then an error that named no offset. Now the JSON is
+// checked first and the error names the JSON chunk. With the key repaired the
+// file is a valid tetrahedron that still costs those seconds and megabytes:
+// KNOWN LIMIT, inside Draco (pare cannot see that count without decoding the
+// mesh itself), so the allocation bound of the other cases is not asserted;
+// the file must still read as a well-formed mesh. The fuzz runs allow 30 s
+// per input because of it.
+TEST_F(HostileFiles, GlbWhoseDracoTexCoordOrientationCountIsUncheckedInsideDraco) {
+  const std::string json =
+      R"({"asset":{"version":"2.0","generator":"pare"},"extensionsUsed":["KHR_draco_mesh_compression"],"e)"
+      R"(xtensionsRequired":["KHR_draco_mesh_compression"],"scene":0,"scenes":[{"nodes":[8]}],"nodes":[{")"
+      R"(mesh":0,"scale":[0.001,0.001,0.001]}],"meshes":[{"primitives":[{"attributes":{"POSITION":1,"COLO)"
+      R"(R_0":2,"NORMAL":6,"TEXCOORD_0":4},"indices":0,"mode":4,"extensions":{"KHR_draco_mesh_compression)"
+      R"(":{"bufferView":0,"attrib$tes":{"POSITION":0,"COLOR_0":1,"NORMAL":2,"TEXCOORD_0":3}}}}]}],"acces)"
+      R"(sors":[{"componentType":5123,"count":12,"type":"SCALAR"},{"componentType":5126,"count":8,"type":)"
+      R"("VEC3","min":[0.0,0.0,0.0],"max":[1.0,1.0,1.0]},{"componentType":5121,"count":4,"type":"VEC3","n)"
+      R"(ormalized":true},{"componentType":5126,"count":4,"type":"VEC3"},{"componentType":5126,"count":4,)"
+      R"("type":"VEC2"}],"bufferViews":[{"buffar":1,"byteOffsdt":0,"byteLength":246}],"buffers":[{"byteLe)"
+      R"(ngth":246}]})";
+  const std::string bin = from_hex(
+      "445241434f02020101000000040403030000012f010110ff026640ff026640ff02664004ff0000000000010000020000"
+      "010009030000020102020301010101010903000203010309020003020101010003030110013003005082249104000000"
+      "00ff3f00000000000000000000000000000000803f0e01010100091b012001200300e883f0b50e4f1ee0130f00ba0300"
+      "00000000ff000000060301000b0301101b012001100300a090fcffafcaaa00fe03ff030000ff0100004003c086800a05"
+      "0101000d03011023011001200300f090a52a00601500aacaaa026d696e8002807000000000ff0f000000000000000000"
+      "3f0000403f0c0000");
+  auto le32 = [](std::uint32_t v) {
+    std::string s(4, '\0');
+    for (int i = 0; i < 4; ++i) s[std::size_t(i)] = char((v >> (8 * i)) & 0xff);
+    return s;
+  };
+  const std::string glb = "glTF" + le32(2) + le32(std::uint32_t(12 + 8 + json.size() + 8 + bin.size())) +
+                          le32(std::uint32_t(json.size())) + "JSON" + json + le32(std::uint32_t(bin.size())) +
+                          std::string("BIN\0", 4) + bin;
+  ASSERT_EQ(glb.size(), 1152u);
+  const std::string path = dir_.file("orientations.glb");
+  test::write_file_bytes(path, glb);
+  Result<Mesh> m = io::read_mesh(path);
+  ASSERT_FALSE(m);
+  EXPECT_TRUE(located(m.status(), path)) << m.status().message();
+  EXPECT_NE(m.status().message().find("attributes"), std::string::npos) << m.status().message();
+
+  std::string repaired = glb;
+  const std::size_t typo = repaired.find("attrib$tes");
+  ASSERT_NE(typo, std::string::npos);
+  repaired.replace(typo, 10, "attributes");
+  test::write_file_bytes(path, repaired);
+  m = io::read_mesh(path);
+  ASSERT_TRUE(m) << m.status().message();
+  EXPECT_TRUE(test::well_formed(m.value()));
+  EXPECT_EQ(m->triangle_count(), 4u);
+}
+
 }  // namespace

@@ -4,6 +4,8 @@
 // otherwise CORNER).
 #include "classify.h"
 
+#include <cmath>
+
 namespace pare::engine {
 
 VertexClass classify(const MeshState& m, VertexIndex v, double cos_feature, Fan& fan, ClassifyScratch& s) {
@@ -96,8 +98,11 @@ VertexClass classify(const MeshState& m, VertexIndex v, double cos_feature, Fan&
   fan.tris.resize(n);
   fan.loop.resize(fan.closed ? n : n + 1);
 
-  // Geometry: area-weighted average plane. A zero-area triangle has no normal,
-  // so its feature edges cannot be judged: such a vertex is treated as COMPLEX.
+  // Geometry: area-weighted average plane. note: a zero-area triangle (two
+  // coincident corners, as Marching Cubes makes where a voxel equals the iso
+  // value) weighs nothing in the plane and makes no feature edge, so it does
+  // not hold the vertex back: removing the vertex is how such triangles go.
+  // Only a fan with no area at all is COMPLEX, as in Schroeder's vtkDecimate.
   const Vec3 p = m.pos(v);
   const std::size_t nl_loop = fan.loop.size();
   fan.pts.resize(nl_loop);
@@ -111,7 +116,7 @@ VertexClass classify(const MeshState& m, VertexIndex v, double cos_feature, Fan&
     const Vec3 b = fan.pts[i + 1 == nl_loop ? 0 : i + 1];
     const Vec3 c = cross(a - p, b - p);
     const double w = length(c);
-    if (!(w > 0)) return fan.cls = VertexClass::Complex;
+    if (!std::isfinite(w)) return fan.cls = VertexClass::Complex;
     fan.tri_cross[i] = c;
     fan.tri_len[i] = w;
     nsum += c;
@@ -119,7 +124,8 @@ VertexClass classify(const MeshState& m, VertexIndex v, double cos_feature, Fan&
     wsum += w;
   }
   const double nl = length(nsum);
-  if (!(nl > 1e-30 * wsum)) return fan.cls = VertexClass::Complex;  // the fan folds onto itself
+  // The fan has no area, or folds onto itself.
+  if (!(wsum > 0) || !(nl > 1e-30 * wsum)) return fan.cls = VertexClass::Complex;
   fan.normal = nsum * (1.0 / nl);
   fan.centroid = csum * (1.0 / (3.0 * wsum));
 
@@ -129,7 +135,8 @@ VertexClass classify(const MeshState& m, VertexIndex v, double cos_feature, Fan&
   int features = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const std::size_t h = i == 0 ? n - 1 : i - 1;
-    // cos(angle between the normals) < cos_feature, without the division.
+    // cos(angle between the normals) < cos_feature, without the division; an
+    // edge of a zero-area triangle has length 0 on the right and never counts.
     if (dot(fan.tri_cross[h], fan.tri_cross[i]) < cos_feature * fan.tri_len[h] * fan.tri_len[i]) {
       if (features < 2) fan.feature[features] = int(i);
       ++features;

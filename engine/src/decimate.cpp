@@ -6,12 +6,30 @@
 //   -> retriangulate (3.5, 3.6) -> update the rings
 // and repeats sweeps (NUMBER OF ITERATIONS, or rising thresholds in target mode).
 //
-// A vertex's last verdict is cached (its cost: the threshold it would need);
-// a vertex is evaluated again only when a removal changed its fan (or, for
-// one the normal test held, its neighbours' normals) or the threshold reached
-// its cost, so a sweep over vertices that cannot go yet costs a comparison
-// each. Target-mode levels run through Decimator::run_level, which
-// engine::Stepper exposes so chunks can share one schedule.
+// Fixed-threshold mode is the paper's algorithm: index-order sweeps, each
+// vertex tested against the six parameters. A vertex's last verdict is cached
+// (its cost: the threshold it would need); a vertex is evaluated again only
+// when a removal changed its fan (or, for one the normal test held, its
+// neighbours' normals), so a sweep over vertices that cannot go yet costs a
+// comparison each.
+//
+// Target mode removes the cheapest vertex first, from a heap on the cost
+// (the level at which the vertex could go), as vtkDecimatePro orders its
+// removals. Two things differ from the fixed mode, both where the paper is
+// silent on reaching a target:
+//  - Every threshold follows the level. The feature and normal variation
+//    angles grow in proportion to the level beyond the quality's distance
+//    (twice the distance allows twice the angle), and so does the aspect
+//    ratio; a vertex held by an angle is held only while cheaper ones exist
+//    (vtkDecimate scheduled its feature angle the same way).
+//  - The error is measured, not bounded: every removed vertex stays attached
+//    to the nearest triangle of the patch that replaced it, and a removal
+//    costs the largest distance of the attached original vertices to the new
+//    triangles (Klein, Liebich & Strasser, "Mesh reduction with error
+//    control", 1996). The accumulated bound overstated error where removals
+//    pile up, and held back exactly the flat regions that should go first.
+// Levels run through Decimator::run_level, which engine::Stepper exposes so
+// chunks can share one schedule.
 #include "pare/engine/decimate.h"
 
 #include <chrono>
@@ -20,6 +38,7 @@
 #include <memory>
 
 #include "classify.h"
+#include "heap.h"
 #include "pare/core/large_vector.h"
 #include "retriangulate.h"
 #include "state.h"
@@ -41,8 +60,17 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }
 
 // What one evaluation concluded.
+// Held: a CORNER at this level's feature angle, until a higher level.
 // Candidate: passed every test short of retriangulation (internal to evaluate).
-enum class Verdict : std::uint8_t { Removed, Never, TooFar, Normal, NoSplit, Topology, Candidate };
+enum class Verdict : std::uint8_t { Removed, Never, Held, TooFar, Normal, NoSplit, Topology, Candidate };
+
+constexpr std::uint32_t kNoPoint = 0xFFFFFFFFu;
+
+double cos_degrees(double deg) {
+  // note: at 180 degrees or more nothing may exceed the angle; -2 is below
+  // any rounded dot product of unit vectors.
+  return deg >= 180.0 ? -2.0 : std::cos(deg * kPi / 180.0);
+}
 
 class Decimator {
  public:
@@ -64,6 +92,12 @@ class Decimator {
   void build();
   void classify_all(double level);
   Verdict screen(VertexIndex v, double level, double& d, double& carried);
+  double attached_error2();
+  double best_fill(double d, double e);
+  void relink_points();
+  void rekey_after_removal();
+  double plane_distance(VertexIndex v) const;
+  void pop_and_evaluate(double cap);
   void record(VertexIndex v, Verdict r);
   void add_plane(const VertexIndex* corners, double sign);
   void refresh_normal(VertexIndex v);
@@ -79,6 +113,13 @@ class Decimator {
 
   double plane_threshold(double level) const { return target_mode_ ? level : p_.distance_to_plane; }
   double edge_threshold(double level) const { return target_mode_ ? level : p_.distance_to_edge; }
+  // Target mode: how much the angles and the aspect ratio are relaxed at a level.
+  double relax(double level) const { return target_mode_ && level > angle_ref_ ? level / angle_ref_ : 1.0; }
+  // The level at which an angle of `deg` comes within a limit of `base` degrees.
+  double level_for_angle(double deg, double base) const {
+    return angle_ref_ * std::max(1.0, deg / std::max(base, 1e-9)) * (1.0 + 1e-6);
+  }
+  double carried_in(VertexIndex v) const { return carried_.empty() ? 0.0 : double(carried_[v]); }
 
   const Input in_;  // spans only: the Stepper may outlive the caller's Input object
   const Parameters p_;
@@ -102,6 +143,24 @@ class Decimator {
   LargeVector<Verdict> verdict_;  // the last evaluation's verdict
   Stats stats_;
 
+  // Target mode.
+  VertexHeap heap_;                    // live, unlocked vertices with a finite cost
+  double angle_ref_ = 1.0;             // mm: the level up to which the angles hold as given
+  double watermark_ = 0;               // the highest level a removal has reached
+  std::span<const float> carried_;     // Input::carried_error, or empty
+  // The removed vertices attached to each triangle slot, as singly linked
+  // lists through the (dead) vertices: Klein et al.'s exact error.
+  LargeVector<std::uint32_t> pt_head_;  // per slot
+  LargeVector<std::uint32_t> pt_next_;  // per vertex
+  struct Attached {
+    VertexIndex v;
+    std::uint32_t tri;  // index of the nearest new triangle
+  };
+  Scratch<Attached> attached_;
+  Scratch<Vec3> tri_pts_;  // corners of the new triangles
+  double normal_weight_ = 1.0;  // target mode: the normal test's factor on the cost
+  std::vector<VertexIndex> best_tris_, fan_tris_;
+
   Fan fan_;
   ClassifyScratch scratch_;
   Retriangulator retri_;
@@ -122,6 +181,12 @@ void Decimator::build() {
   verdict_.assign(nv, Verdict::TooFar);
   if (in_.carried_error.size() == nv) error_.assign(in_.carried_error.begin(), in_.carried_error.end());
   else error_.assign(nv, 0.0f);
+  if (target_mode_) {
+    if (in_.carried_error.size() == nv) carried_ = in_.carried_error;
+    heap_.reset(nv);
+    pt_head_.assign(m_.tris.size() / 3, kNoPoint);
+    pt_next_.assign(nv, kNoPoint);
+  }
   normal_.assign(3 * nv, 0.0f);
   plane_.assign(nv, PlaneSums{});
   class_.assign(nv, VertexClass::Complex);
@@ -157,6 +222,14 @@ void Decimator::classify_all(double level) {
     double d = 0, carried = 0;
     const Verdict r = screen(VertexIndex(v), level, d, carried);
     ++stats_.initial_classes[std::size_t(fan_.cls)];
+    if (target_mode_) {
+      // note: a candidate's key is its distance criterion, a lower bound of
+      // the removal's error; the exact error is measured when it comes up.
+      if (r == Verdict::Candidate) cost_[v] = float(std::max(d, carried));
+      record(VertexIndex(v), r);
+      if (cost_[v] < kNever) heap_.update(VertexIndex(v), cost_.data());
+      continue;
+    }
     if (r == Verdict::Candidate) continue;  // stays dirty: the first sweep retriangulates it
     record(VertexIndex(v), r);
     flags_[v] &= std::uint8_t(~kDirty);
@@ -190,46 +263,105 @@ void Decimator::refresh_normal(VertexIndex v) {
 // with its cost, exactly as the full evaluation would unless the removal made
 // it an INTERIOR_EDGE, COMPLEX or CORNER vertex, and then it is only seen
 // again later, when the threshold reaches that cost.
-bool Decimator::plane_too_far(VertexIndex v, double level) {
+double Decimator::plane_distance(VertexIndex v) const {
   const PlaneSums& s = plane_[v];
   const double nl = length(s.n);
-  if (!(nl > 0) || !(s.w > 0)) return false;
+  if (!(nl > 0) || !(s.w > 0)) return 0.0;
   const Vec3 centroid = s.c * (1.0 / (3.0 * s.w));
-  const double d = std::abs(dot(s.n, m_.pos(v) - centroid)) / nl;
+  return std::abs(dot(s.n, m_.pos(v) - centroid)) / nl;
+}
+
+bool Decimator::plane_too_far(VertexIndex v, double level) {
+  const double d = plane_distance(v);
   const double carried = p_.accumulate_error ? double(error_[v]) : 0.0;
   if (d + carried <= plane_threshold(level)) return false;
   cost_[v] = float(d + carried);
   return true;
 }
 
+// Counts a verdict; the evaluation that reached it has set the vertex's cost.
 void Decimator::record(VertexIndex v, Verdict r) {
   verdict_[v] = r;
   switch (r) {
     case Verdict::Removed:
-    case Verdict::Candidate: break;
+    case Verdict::Candidate:
+    case Verdict::Never:
+    case Verdict::Held: break;
     case Verdict::TooFar: ++stats_.rejected_distance; break;
-    case Verdict::Never: cost_[v] = kNever; break;
-    case Verdict::Normal: cost_[v] = kNever; ++stats_.rejected_normal; break;
-    case Verdict::NoSplit: cost_[v] = kNever; ++stats_.rejected_triangulation; break;
-    case Verdict::Topology: cost_[v] = kNever; ++stats_.rejected_topology; break;
+    case Verdict::Normal: ++stats_.rejected_normal; break;
+    case Verdict::NoSplit: ++stats_.rejected_triangulation; break;
+    case Verdict::Topology: ++stats_.rejected_topology; break;
   }
+}
+
+// The level at which a CORNER's feature edges come down to two (INTERIOR_EDGE)
+// or none (SIMPLE), read off the dihedral angles of its closed fan.
+static double corner_angle(const Fan& fan, double feature_angle) {
+  const std::size_t n = fan.tris.size();
+  double a1 = 0, a2 = 0, a3 = 0;  // the three largest dihedral angles, degrees
+  int above = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t h = i == 0 ? n - 1 : i - 1;
+    const double l = fan.tri_len[h] * fan.tri_len[i];
+    if (!(l > 0)) continue;
+    const double a = std::acos(std::clamp(dot(fan.tri_cross[h], fan.tri_cross[i]) / l, -1.0, 1.0)) * 180.0 / kPi;
+    if (a > feature_angle) ++above;
+    if (a > a1) {
+      a3 = a2;
+      a2 = a1;
+      a1 = a;
+    } else if (a > a2) {
+      a3 = a2;
+      a2 = a;
+    } else if (a > a3) {
+      a3 = a;
+    }
+  }
+  // From three or more feature edges, two remain once the angle passes the
+  // third largest (unless the second ties it); from one, none remain past it.
+  return above >= 3 && a2 > a3 ? a3 : a1;
 }
 
 // Classification (3.3), the normal test and the distance criterion (3.4):
 // every verdict short of retriangulating. On Candidate, `d` is the distance
 // criterion's value and `carried` the error the vertex already carries.
 Verdict Decimator::screen(VertexIndex v, double level, double& d, double& carried) {
-  const VertexClass c = classify(m_, v, cos_feature_, fan_, scratch_);
+  const double relaxed = relax(level);
+  const VertexClass c =
+      classify(m_, v, relaxed == 1.0 ? cos_feature_ : cos_degrees(p_.feature_angle * relaxed), fan_, scratch_);
   class_[v] = c;
-  if (c == VertexClass::Complex || c == VertexClass::Corner) return Verdict::Never;
+  if (c == VertexClass::Complex || (c == VertexClass::Corner && !target_mode_)) {
+    cost_[v] = kNever;
+    return Verdict::Never;
+  }
+  if (c == VertexClass::Corner) {
+    cost_[v] = float(level_for_angle(corner_angle(fan_, p_.feature_angle * relaxed), p_.feature_angle));
+    return Verdict::Held;
+  }
 
   // Keeve's normal criterion: keep the vertex if its normal and any
   // neighbour's differ by more than NORMAL VARIATION ANGLE.
+  normal_weight_ = 1.0;
   if (p_.normal_criterion) {
+    const double cos_normal = relaxed == 1.0 ? cos_normal_ : cos_degrees(p_.normal_variation * relaxed);
     const Vec3 nv = fan_.normal;
+    double worst = 2.0;
     for (VertexIndex u : fan_.loop) {
       const float* nu = &normal_[3 * std::size_t(u)];
-      if (nv.x * nu[0] + nv.y * nu[1] + nv.z * nu[2] < cos_normal_) return Verdict::Normal;
+      const double cu = nv.x * nu[0] + nv.y * nu[1] + nv.z * nu[2];
+      if (cu < cos_normal && !target_mode_) {
+        cost_[v] = kNever;
+        return Verdict::Normal;
+      }
+      worst = std::min(worst, cu);
+    }
+    // note: in target mode the test weighs instead of vetoing: a normal
+    // that turns past the angle raises the vertex's cost in proportion
+    // (twice the angle, twice the cost). As a veto scheduled by level it
+    // cost 8% in mean error on a cortex and 2.5% in normal deviation.
+    if (worst < cos_normal) {
+      const double angle = std::acos(std::clamp(worst, -1.0, 1.0)) * 180.0 / kPi;
+      normal_weight_ = angle / p_.normal_variation;
     }
   }
 
@@ -245,6 +377,15 @@ Verdict Decimator::screen(VertexIndex v, double level, double& d, double& carrie
     const std::size_t ib = c == VertexClass::Boundary ? fan_.loop.size() - 1 : std::size_t(fan_.feature[1]);
     d = distance_to_line(p, fan_.pts[ia], fan_.pts[ib]);
     limit = edge_threshold(level);
+  }
+  if (target_mode_) {
+    // The error measured in this pass; `carried` holds an earlier pass's.
+    carried = carried_in(v);
+    if (std::max(d * normal_weight_, carried) > limit) {
+      cost_[v] = float(std::max(d * normal_weight_, carried));
+      return Verdict::TooFar;
+    }
+    return Verdict::Candidate;
   }
   carried = p_.accumulate_error ? double(error_[v]) : 0.0;
   if (d + carried > limit) {
@@ -262,28 +403,185 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   const Vec3 p = m_.pos(v);
   const double limit = c == VertexClass::Simple ? plane_threshold(level) : edge_threshold(level);
 
-  const Retri r = retri_.run(m_, fan_, min_ratio_);
-  if (r == Retri::Topology) return Verdict::Topology;
-  if (r != Retri::Ok) return Verdict::NoSplit;
+  const double relaxed = relax(level);
+  const Retri r = retri_.run(m_, fan_, min_ratio_ / relaxed);
+  if (r == Retri::Topology) {
+    cost_[v] = kNever;
+    return Verdict::Topology;
+  }
+  if (r != Retri::Ok) {
+    cost_[v] = kNever;
+    // Target mode: the level whose aspect ratio admits the best fill there is.
+    if (target_mode_ && min_ratio_ > 0 && retri_.run(m_, fan_, 0.0) == Retri::Ok && retri_.worst_ratio() > 0)
+      cost_[v] = float(std::max(level, angle_ref_ * min_ratio_ / retri_.worst_ratio()) * (1.0 + 1e-6));
+    return Verdict::NoSplit;
+  }
 
-  // Schroeder's implementation: the error of the removal is how far the vertex
-  // ends up from the new triangles, which can exceed its plane distance.
   const auto& nt = retri_.triangles();
-  double d2 = std::numeric_limits<double>::infinity();
-  for (std::size_t i = 0; i < nt.size(); i += 3)
-    d2 = std::min(d2, distance2_to_triangle(p, m_.pos(nt[i]), m_.pos(nt[i + 1]), m_.pos(nt[i + 2])));
+  double e;
+  if (target_mode_) {
+    e = std::max(d, std::sqrt(attached_error2()));
+    if (c != VertexClass::InteriorEdge) e = best_fill(d, e);
+    e = std::max(e * normal_weight_, carried);
+  } else {
+    // Schroeder's implementation: the error of the removal is how far the
+    // vertex ends up from the new triangles, which can exceed its plane
+    // distance.
+    double d2 = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < nt.size(); i += 3)
+      d2 = std::min(d2, distance2_to_triangle(p, m_.pos(nt[i]), m_.pos(nt[i + 1]), m_.pos(nt[i + 2])));
+    e = std::max(d, std::sqrt(d2)) + carried;
+  }
   // note: the new triangles can also leave the old surface between the
   // vertices, across a fold the fan covered; the midpoints of the new edges
   // (the split lines, and a boundary's closing edge) are where they leave it
   // most, so their distance to the old fan counts too.
-  double e = std::max(d, std::sqrt(d2)) + carried;
-  if (e <= limit) e = std::max(e, std::sqrt(new_edge_distance2(limit - carried)) + carried);
+  const double base = target_mode_ ? 0.0 : carried;
+  if (e <= limit) e = std::max(e, std::sqrt(new_edge_distance2(limit - base)) + base);
   if (e > limit) {
     cost_[v] = float(e);
     return Verdict::TooFar;
   }
   apply(v, float(e));
   return Verdict::Removed;
+}
+
+// Klein et al.'s error: the vertex and every original vertex attached to the
+// fan go to their nearest new triangle; returns the largest squared distance.
+// The assignment is kept in attached_ for relink_points().
+double Decimator::attached_error2() {
+  const auto& nt = retri_.triangles();
+  const std::size_t k = nt.size() / 3;
+  tri_pts_.resize(3 * k);
+  for (std::size_t i = 0; i < 3 * k; ++i) tri_pts_[i] = m_.pos(nt[i]);
+  attached_.clear();
+  attached_.push_back({fan_.centre, 0});
+  for (TriIndex t : fan_.tris)
+    for (std::uint32_t q = pt_head_[t]; q != kNoPoint; q = pt_next_[q]) attached_.push_back({q, 0});
+  double worst = 0;
+  for (Attached& a : attached_) {
+    const Vec3 q = m_.pos(a.v);
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < k; ++i) {
+      const double d2 = distance2_to_triangle(q, tri_pts_[3 * i], tri_pts_[3 * i + 1], tri_pts_[3 * i + 2]);
+      if (d2 < best) {
+        best = d2;
+        a.tri = std::uint32_t(i);
+        if (best <= worst) break;  // cannot raise the maximum: the nearest is only bookkeeping now
+      }
+    }
+    worst = std::max(worst, best);
+  }
+  return worst;
+}
+
+// Target mode: besides the split-plane fill (3.5), each fan from one loop
+// vertex fills the polygon (the fill a half-edge collapse onto that vertex
+// makes); the fill with the smallest attached error wins. The split planes
+// choose by shape, which on a curved surface can cut across it where a fan
+// follows it: on a cortex at 8.5:1 this cut the mean distance by 12%. A fan
+// is refused on the same grounds as a split: a new edge that already exists
+// (or joins two seam vertices) or a triangle facing against the average
+// plane. `d` is the distance criterion's value, `e` the split fill's error;
+// returns the winner's, with retri_ and attached_ holding its fill.
+double Decimator::best_fill(double d, double e) {
+  const std::size_t k = fan_.loop.size();
+  if (k < 4) return e;  // a triangle has one fill
+  auto& out = retri_.mutable_triangles();
+  best_tris_.assign(out.begin(), out.end());
+  double best = e;
+  for (std::size_t j = 0; j < k; ++j) {
+    fan_tris_.clear();
+    bool ok = true;
+    for (std::size_t i = 1; i + 1 < k && ok; ++i) {
+      const std::size_t b = (j + i) % k, c = (j + i + 1) % k;
+      const Vec3 cr = cross(fan_.pts[b] - fan_.pts[j], fan_.pts[c] - fan_.pts[j]);
+      ok = dot(cr, fan_.normal) > 0 &&
+           (i < 2 || !(m_.edge_exists(fan_.loop[j], fan_.loop[b]) || m_.seam_edge(fan_.loop[j], fan_.loop[b])));
+      fan_tris_.insert(fan_tris_.end(), {fan_.loop[j], fan_.loop[b], fan_.loop[c]});
+    }
+    if (!ok) continue;
+    out.assign(fan_tris_.begin(), fan_tris_.end());
+    const double fe = std::max(d, std::sqrt(attached_error2()));
+    if (fe < best) {
+      best = fe;
+      best_tris_.swap(fan_tris_);
+    }
+  }
+  out.assign(best_tris_.begin(), best_tris_.end());
+  attached_error2();  // note: attached_ must hold the winner's assignment for relink_points()
+  return best;
+}
+
+// After apply() put new triangle i into slot fan_.tris[i]: each attached
+// vertex joins the list of its nearest new triangle.
+void Decimator::relink_points() {
+  for (TriIndex t : fan_.tris) pt_head_[t] = kNoPoint;
+  for (const Attached& a : attached_) {
+    const TriIndex slot = fan_.tris[a.tri];
+    pt_next_[a.v] = pt_head_[slot];
+    pt_head_[slot] = a.v;
+  }
+}
+
+// A removal changed the loop vertices' fans: they get a fresh key, a lower
+// bound where one is cheap (a SIMPLE vertex's plane distance) and the current
+// level otherwise, so they are evaluated again when that key comes up. The
+// vertices around them that the normal test held see changed normals; their
+// key follows the normal test alone.
+void Decimator::rekey_after_removal() {
+  const float now = float(watermark_);
+  float* key = cost_.data();
+  for (VertexIndex u : fan_.loop) {
+    if (flags_[u] & (kDead | kLocked)) continue;
+    // note: a stale key (the cost before this removal) would save most
+    // evaluations but misorders removals: 7% more mean error on a cortex.
+    key[u] = class_[u] == VertexClass::Simple ? float(std::max(plane_distance(u), carried_in(u))) : now;
+    heap_.update(u, key);
+  }
+  if (!p_.normal_criterion) return;
+  for (VertexIndex u : fan_.loop)
+    for (TriIndex t : m_.rings.ring(u)) {
+      const VertexIndex* c = m_.corners(t);
+      for (int j = 0; j < 3; ++j) {
+        const VertexIndex w = c[j];
+        if (verdict_[w] != Verdict::Normal || (flags_[w] & (kDead | kLocked))) continue;
+        verdict_[w] = Verdict::Candidate;  // once per removal
+        const Vec3 nw = load(&normal_[3 * std::size_t(w)]);
+        double worst = 1.0;
+        for (TriIndex tw : m_.rings.ring(w)) {
+          const VertexIndex* cw = m_.corners(tw);
+          for (int i = 0; i < 3; ++i)
+            if (cw[i] != w) worst = std::min(worst, dot(nw, load(&normal_[3 * std::size_t(cw[i])])));
+        }
+        const double angle = std::acos(std::clamp(worst, -1.0, 1.0)) * 180.0 / kPi;
+        key[w] = std::min(key[w], float(level_for_angle(angle, p_.normal_variation)));
+        heap_.update(w, key);
+      }
+    }
+}
+
+// Target mode's step: the cheapest vertex is evaluated at the level it brings
+// (never below the level reached so far, nor the next key: nothing cheaper
+// is known), and either goes or returns to the heap with its new cost.
+void Decimator::pop_and_evaluate(double cap) {
+  float* key = cost_.data();
+  const VertexIndex v = heap_.pop(key);
+  double level = std::max(double(key[v]), watermark_);
+  if (!heap_.empty()) level = std::max(level, double(key[heap_.top()]));
+  level = std::min(level, cap);
+  watermark_ = std::max(watermark_, std::min(double(key[v]), cap));
+  const Verdict r = evaluate(v, level);
+  record(v, r);
+  if (r == Verdict::Removed || !(key[v] < kNever)) return;
+  // note: the new key must lie above the level just tried, or the vertex
+  // would come straight back with the same verdict.
+  if (!(double(key[v]) > level)) {
+    float above = float(level);
+    while (!(double(above) > level)) above = std::nextafter(above, kNever);
+    key[v] = above;
+  }
+  heap_.update(v, key);
 }
 
 // The largest squared distance from the midpoint of a new edge to the fan the
@@ -353,7 +651,12 @@ void Decimator::apply(VertexIndex v, float cost) {
 
   for (VertexIndex u : fan_.loop) {
     refresh_normal(u);
-    if (p_.accumulate_error) error_[u] = std::max(error_[u], cost);
+    if (p_.accumulate_error || target_mode_) error_[u] = std::max(error_[u], cost);
+  }
+  if (target_mode_) {
+    relink_points();
+    rekey_after_removal();
+    return;
   }
   // Loop vertices changed rings: they need a fresh verdict. Their neighbours
   // only see changed normals, which matter solely to a vertex the normal test
@@ -395,6 +698,7 @@ void Decimator::sweep(double level, std::uint64_t target, const ProgressFn& prog
 // The smallest threshold at which some vertex could go: 0 if a vertex awaits
 // a fresh verdict, infinity if every vertex is kept for good.
 double Decimator::next_candidate_cost() const {
+  if (target_mode_) return heap_.empty() ? double(kNever) : double(cost_[heap_.top()]);
   float best = kNever;
   for (std::size_t v = 0; v < flags_.size(); ++v) {
     const std::uint8_t f = flags_[v];
@@ -414,7 +718,8 @@ void Decimator::count_kept() {
       continue;
     }
     switch (verdict_[v]) {
-      case Verdict::Never: ++k.classification; break;
+      case Verdict::Never:
+      case Verdict::Held: ++k.classification; break;
       case Verdict::Normal: ++k.normal; break;
       case Verdict::NoSplit: ++k.triangulation; break;
       case Verdict::Topology: ++k.topology; break;
@@ -446,9 +751,10 @@ Output Decimator::compact() {
 void Decimator::start(double initial_level) {
   using clock = std::chrono::steady_clock;
   auto t0 = clock::now();
+  target_mode_ = p_.target_triangles > 0;
+  angle_ref_ = p_.distance_to_plane > 0 ? p_.distance_to_plane : std::max(initial_level, 1e-12);
   build();
   stats_.seconds_build = seconds_since(t0);
-  target_mode_ = p_.target_triangles > 0;
   t0 = clock::now();
   classify_all(target_mode_ ? initial_level : 0.0);
   stats_.seconds_classify = seconds_since(t0);
@@ -457,7 +763,8 @@ void Decimator::start(double initial_level) {
 }
 
 void Decimator::note_peak() {
-  peak_bytes_ = std::max(peak_bytes_, m_.tris.capacity() * 4 + m_.rings.bytes() +
+  peak_bytes_ = std::max(peak_bytes_, m_.tris.capacity() * 4 + m_.rings.bytes() + heap_.bytes() +
+                                          pt_head_.capacity() * 4 + pt_next_.capacity() * 4 +
                                           flags_.size() * (1 + 4 + 4 + 12 + 1 + 1 + sizeof(PlaneSums)));
 }
 
@@ -468,6 +775,24 @@ std::uint64_t Decimator::run_level(double level, std::uint64_t stop_at, const Pr
   const std::uint64_t target = std::max<std::uint64_t>(stop_at, 1);
   const double done =
       input_tris_ > target ? double(input_tris_ - m_.live_triangles) / double(input_tris_ - target) : 1.0;
+  if (target_mode_) {
+    removed_in_sweep_ = 0;
+    std::uint64_t steps = 0;
+    while (m_.live_triangles > stop_at && !heap_.empty() && double(cost_[heap_.top()]) <= level) {
+      if ((++steps & 0xFFF) == 0) {
+        if (cancel && cancel->cancelled()) break;
+        if (progress)
+          progress("decimate", input_tris_ > target ? double(input_tris_ - m_.live_triangles) /
+                                                          double(input_tris_ - target)
+                                                    : 1.0);
+      }
+      pop_and_evaluate(level);
+    }
+    stats_.sweeps.push_back({level, removed_in_sweep_, m_.live_triangles});
+    stats_.final_threshold = std::max(stats_.final_threshold, watermark_);
+    stats_.seconds_decimate += seconds_since(t0);
+    return before - m_.live_triangles;
+  }
   for (int s = 0; s < std::max(1, p_.sweeps_per_level); ++s) {
     if (m_.live_triangles <= stop_at) break;
     sweep(level, stop_at, progress, cancel, done, 0.0);

@@ -19,6 +19,7 @@ Retri Retriangulator::run(const MeshState& m, const Fan& fan, double min_ratio) 
   min_ratio_ = min_ratio;
   out_.clear();
   topology_hit_ = false;
+  worst_ratio_ = std::numeric_limits<double>::infinity();
   const std::size_t n = fan.tris.size();
 
   if (fan.cls == VertexClass::Simple) {
@@ -144,6 +145,7 @@ Retri Retriangulator::split(const MeshState& m, std::size_t offset, std::size_t 
     excluded_.push_back({bi, bj});
   }
 
+  worst_ratio_ = std::min(worst_ratio_, best);
   // Stack both halves after the current polygon, then fill each.
   const std::size_t left = pool_.size();
   for (std::size_t q = bi; q <= bj; ++q) pool_.push_back(pool_[offset + q]);

@@ -23,6 +23,10 @@ class Retriangulator {
   // the fan was. min_ratio = 1 / TRIANGLE ASPECT RATIO.
   Retri run(const MeshState& m, const Fan& fan, double min_ratio);
   const std::vector<VertexIndex>& triangles() const { return out_; }
+  std::vector<VertexIndex>& mutable_triangles() { return out_; }
+  // On Ok, the smallest ratio (distance / split length) among the splits
+  // taken: how far the aspect ratio must allow for this fill.
+  double worst_ratio() const { return worst_ratio_; }
 
  private:
   struct Corner {
@@ -33,6 +37,7 @@ class Retriangulator {
   Retri split(const MeshState& m, std::size_t offset, std::size_t count, Vec3 normal);
 
   double min_ratio_ = 0;
+  double worst_ratio_ = 0;
   std::vector<VertexIndex> out_;
   Scratch<Corner> pool_;  // sub-polygons, stacked
   Scratch<VertexIndex> half_;

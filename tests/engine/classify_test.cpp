@@ -86,9 +86,31 @@ TEST(Classify, EdgeWithThreeTrianglesIsComplex) {
   EXPECT_EQ(class_of(m, 1), VertexClass::Complex);
 }
 
-TEST(Classify, DegenerateTriangleMakesComplex) {
+// Marching Cubes makes zero-area triangles where a voxel equals the iso
+// value; a vertex that touches one must stay removable, or every such
+// triangle would reach the output (Schroeder's vtkDecimate calls a vertex
+// COMPLEX only when its whole fan has no area).
+TEST(Classify, ZeroAreaTriangleInTheFanDoesNotMakeComplex) {
   Mesh m = test::make_fan(hexagon(), {0, 0, 0}, true);
   m.positions[3 * 2 + 0] = m.positions[3 * 1 + 0];  // loop vertex 2 on top of vertex 1: zero-area triangle
   m.positions[3 * 2 + 1] = m.positions[3 * 1 + 1];
+  EXPECT_EQ(class_of(m, 0), VertexClass::Simple);
+  // Nor at a low feature angle: a zero-area triangle has no normal, so its
+  // edges are never feature edges.
+  EXPECT_EQ(class_of(m, 0, 1.0), VertexClass::Simple);
+}
+
+TEST(Classify, CentreOnALoopVertexIsSimple) {
+  // A zero-length edge: the centre coincides with one of its neighbours, so
+  // two of its triangles have no area.
+  Mesh m = test::make_fan(hexagon(), {0, 0, 0}, true);
+  m.positions[0] = m.positions[3 * 1 + 0];
+  m.positions[1] = m.positions[3 * 1 + 1];
+  EXPECT_EQ(class_of(m, 0), VertexClass::Simple);
+}
+
+TEST(Classify, FanWithNoAreaIsComplex) {
+  Mesh m = test::make_fan(hexagon(), {0, 0, 0}, true);
+  for (std::size_t i = 0; i < m.positions.size(); i += 3) m.positions[i + 1] = 0.0f;  // everything on a line
   EXPECT_EQ(class_of(m, 0), VertexClass::Complex);
 }

@@ -37,3 +37,35 @@ if(PARE_MESHOPT_TARGET)
 else()
   message(STATUS "bench: meshoptimizer not found, meshopt_baseline skipped (apt install libmeshoptimizer-dev)")
 endif()
+
+# OpenMesh baseline (Decimater with ModQuadricT), only when OpenMesh is installed
+# (Debian: libopenmesh-dev ships OpenMeshConfig.cmake with the targets
+# OpenMeshCore and OpenMeshTools; else find_path/find_library).
+find_package(OpenMesh CONFIG QUIET)
+if(TARGET OpenMeshCore AND TARGET OpenMeshTools)
+  set(PARE_OPENMESH_TARGETS OpenMeshTools OpenMeshCore)
+else()
+  find_path(OPENMESH_INCLUDE_DIR OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh)
+  find_library(OPENMESH_CORE_LIBRARY OpenMeshCore)
+  find_library(OPENMESH_TOOLS_LIBRARY OpenMeshTools)
+  if(OPENMESH_INCLUDE_DIR AND OPENMESH_CORE_LIBRARY AND OPENMESH_TOOLS_LIBRARY)
+    add_library(pare_bench_openmesh_core UNKNOWN IMPORTED)
+    set_target_properties(pare_bench_openmesh_core PROPERTIES
+      IMPORTED_LOCATION "${OPENMESH_CORE_LIBRARY}"
+      INTERFACE_INCLUDE_DIRECTORIES "${OPENMESH_INCLUDE_DIR}")
+    add_library(pare_bench_openmesh_tools UNKNOWN IMPORTED)
+    set_target_properties(pare_bench_openmesh_tools PROPERTIES
+      IMPORTED_LOCATION "${OPENMESH_TOOLS_LIBRARY}"
+      INTERFACE_INCLUDE_DIRECTORIES "${OPENMESH_INCLUDE_DIR}"
+      INTERFACE_LINK_LIBRARIES pare_bench_openmesh_core)
+    set(PARE_OPENMESH_TARGETS pare_bench_openmesh_tools pare_bench_openmesh_core)
+  endif()
+endif()
+
+if(PARE_OPENMESH_TARGETS)
+  add_executable(openmesh_baseline baselines/openmesh_baseline.cpp)
+  target_link_libraries(openmesh_baseline PRIVATE pare_io ${PARE_OPENMESH_TARGETS})
+  message(STATUS "bench: openmesh_baseline enabled (${PARE_OPENMESH_TARGETS})")
+else()
+  message(STATUS "bench: OpenMesh not found, openmesh_baseline skipped (apt install libopenmesh-dev)")
+endif()

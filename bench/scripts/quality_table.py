@@ -165,6 +165,11 @@ def settle_count(tools, tris_in, ratio, tag):
               f"vtkDecimatePro {results['vtk']['tris_out']}", file=sys.stderr, flush=True)
         if results["vtk"]["tris_out"] == n or not use_meshopt or isinstance(results.get("meshopt"), Exception):
             break
+        # note: vtkDecimatePro with PreserveTopology on can stall far above the
+        # count (4:1 where 8.5:1 was asked on a cortex); chasing it would put
+        # every row at its count, so the others stay at the ratio asked.
+        if results["vtk"]["tris_out"] > n * 1.02:
+            break
         n = results["vtk"]["tris_out"]
     else:
         n = min(results["meshopt"]["tris_out"], results["vtk"]["tris_out"])

@@ -92,7 +92,7 @@ class Decimator {
   void build();
   void classify_all(double level);
   Verdict screen(VertexIndex v, double level, double& d, double& carried);
-  double attached_error2();
+  double attached_error2(double give_up2 = std::numeric_limits<double>::infinity());
   double best_fill(double d, double e);
   void relink_points();
   void rekey_after_removal();
@@ -157,6 +157,9 @@ class Decimator {
     std::uint32_t tri;  // index of the nearest new triangle
   };
   Scratch<Attached> attached_;
+  Scratch<Vec3> attached_pts_;
+  VertexIndex attached_for_ = kInvalidVertex;  // the fan attached_ was gathered for
+  std::size_t worst_at_ = 0;
   Scratch<Vec3> tri_pts_;  // corners of the new triangles
   double normal_weight_ = 1.0;  // target mode: the normal test's factor on the cost
   std::vector<VertexIndex> best_tris_, fan_tris_;
@@ -396,6 +399,7 @@ Verdict Decimator::screen(VertexIndex v, double level, double& d, double& carrie
 }
 
 Verdict Decimator::evaluate(VertexIndex v, double level) {
+  attached_for_ = kInvalidVertex;  // a new fan: its points are gathered afresh
   double d = 0, carried = 0;
   const Verdict screened = screen(v, level, d, carried);
   if (screened != Verdict::Candidate) return screened;
@@ -421,7 +425,7 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   double e;
   if (target_mode_) {
     e = std::max(d, std::sqrt(attached_error2()));
-    if (c != VertexClass::InteriorEdge) e = best_fill(d, e);
+    e = best_fill(d, e);
     e = std::max(e * normal_weight_, carried);
   } else {
     // Schroeder's implementation: the error of the removal is how far the
@@ -448,29 +452,53 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
 
 // Klein et al.'s error: the vertex and every original vertex attached to the
 // fan go to their nearest new triangle; returns the largest squared distance.
-// The assignment is kept in attached_ for relink_points().
-double Decimator::attached_error2() {
+// The assignment is kept in attached_ for relink_points(). With a finite
+// give_up2 it only measures: the assignment is left unusable, and once the
+// maximum reaches give_up2 it returns early.
+double Decimator::attached_error2(double give_up2) {
   const auto& nt = retri_.triangles();
   const std::size_t k = nt.size() / 3;
   tri_pts_.resize(3 * k);
   for (std::size_t i = 0; i < 3 * k; ++i) tri_pts_[i] = m_.pos(nt[i]);
-  attached_.clear();
-  attached_.push_back({fan_.centre, 0});
-  for (TriIndex t : fan_.tris)
-    for (std::uint32_t q = pt_head_[t]; q != kNoPoint; q = pt_next_[q]) attached_.push_back({q, 0});
+  // note: the fills of one fan share their points; they are gathered once.
+  if (attached_for_ != fan_.centre) {
+    attached_.clear();
+    attached_pts_.clear();
+    attached_.push_back({fan_.centre, 0});
+    for (TriIndex t : fan_.tris)
+      for (std::uint32_t q = pt_head_[t]; q != kNoPoint; q = pt_next_[q]) attached_.push_back({q, 0});
+    for (const Attached& a : attached_) attached_pts_.push_back(m_.pos(a.v));
+    attached_for_ = fan_.centre;
+    worst_at_ = 0;
+  }
   double worst = 0;
-  for (Attached& a : attached_) {
-    const Vec3 q = m_.pos(a.v);
+  const bool measure_only = give_up2 < std::numeric_limits<double>::infinity();
+  const std::size_t n = attached_.size();
+  // The point farthest from the last fill tried goes first: the likeliest to
+  // end a losing fill's measure at once.
+  const std::size_t first = worst_at_;
+  for (std::size_t s = 0; s < n; ++s) {
+    const std::size_t idx = s == 0 ? first : (s <= first ? s - 1 : s);
+    const Vec3 q = attached_pts_[idx];
     double best = std::numeric_limits<double>::infinity();
+    std::uint32_t nearest = 0;
     for (std::size_t i = 0; i < k; ++i) {
       const double d2 = distance2_to_triangle(q, tri_pts_[3 * i], tri_pts_[3 * i + 1], tri_pts_[3 * i + 2]);
       if (d2 < best) {
         best = d2;
-        a.tri = std::uint32_t(i);
-        if (best <= worst) break;  // cannot raise the maximum: the nearest is only bookkeeping now
+        nearest = std::uint32_t(i);
+        // A measure only needs to know the point cannot raise the maximum; an
+        // assignment needs the nearest (a farther one overstates every later
+        // error: 3% more mean distance on a cortex).
+        if (measure_only && best <= worst) break;
       }
     }
-    worst = std::max(worst, best);
+    if (!measure_only) attached_[idx].tri = nearest;
+    if (best > worst) {
+      worst = best;
+      worst_at_ = idx;
+    }
+    if (worst >= give_up2) return worst;
   }
   return worst;
 }
@@ -482,7 +510,8 @@ double Decimator::attached_error2() {
 // follows it: on a cortex at 8.5:1 this cut the mean distance by 12%. A fan
 // is refused on the same grounds as a split: a new edge that already exists
 // (or joins two seam vertices) or a triangle facing against the average
-// plane. `d` is the distance criterion's value, `e` the split fill's error;
+// plane (for a crease, its side's plane). `d` is the distance criterion's
+// value, `e` the split fill's error;
 // returns the winner's, with retri_ and attached_ holding its fill.
 double Decimator::best_fill(double d, double e) {
   const std::size_t k = fan_.loop.size();
@@ -490,26 +519,39 @@ double Decimator::best_fill(double d, double e) {
   auto& out = retri_.mutable_triangles();
   best_tris_.assign(out.begin(), out.end());
   double best = e;
+  bool split_wins = true;  // then attached_ still holds the split fill's assignment
+  const bool crease = fan_.cls == VertexClass::InteriorEdge;
   for (std::size_t j = 0; j < k; ++j) {
+    // note: on a crease only a fan from one end of the feature edges keeps
+    // the crease as an edge (the line between its two ends).
+    if (crease && int(j) != fan_.feature[0] && int(j) != fan_.feature[1]) continue;
     fan_tris_.clear();
     bool ok = true;
     for (std::size_t i = 1; i + 1 < k && ok; ++i) {
       const std::size_t b = (j + i) % k, c = (j + i + 1) % k;
       const Vec3 cr = cross(fan_.pts[b] - fan_.pts[j], fan_.pts[c] - fan_.pts[j]);
-      ok = dot(cr, fan_.normal) > 0 &&
-           (i < 2 || !(m_.edge_exists(fan_.loop[j], fan_.loop[b]) || m_.seam_edge(fan_.loop[j], fan_.loop[b])));
+      ok = dot(cr, fan_.normal) > 0;
       fan_tris_.insert(fan_tris_.end(), {fan_.loop[j], fan_.loop[b], fan_.loop[c]});
     }
     if (!ok) continue;
     out.assign(fan_tris_.begin(), fan_tris_.end());
-    const double fe = std::max(d, std::sqrt(attached_error2()));
-    if (fe < best) {
+    // A fan wins only below the best error so far: past it, stop measuring.
+    const double fe = std::max(d, std::sqrt(attached_error2(best * best)));
+    bool wins = fe < best;
+    // note: the mesh is read for existing edges only for a fan that would
+    // win; those reads were a quarter of the engine's time.
+    for (std::size_t i = 2; i + 1 < k && wins; ++i) {
+      const VertexIndex b = fan_.loop[(j + i) % k];
+      if (m_.edge_exists(fan_.loop[j], b) || m_.seam_edge(fan_.loop[j], b)) wins = false;
+    }
+    if (wins) {
+      split_wins = false;
       best = fe;
       best_tris_.swap(fan_tris_);
     }
   }
   out.assign(best_tris_.begin(), best_tris_.end());
-  attached_error2();  // note: attached_ must hold the winner's assignment for relink_points()
+  if (!split_wins) attached_error2();  // note: attached_ must hold the winner's assignment for relink_points()
   return best;
 }
 

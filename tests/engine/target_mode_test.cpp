@@ -1,0 +1,179 @@
+// Target mode: a reachable target is reached (every threshold follows the
+// level), zero-area input triangles go, and the error the engine reports
+// bounds the distance of every original vertex to the output.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <set>
+
+#include "common/shapes.h"
+#include "engine_fixtures.h"
+
+using namespace pare;
+
+namespace {
+
+engine::Parameters at_ratio(const Mesh& m, double ratio) {
+  engine::ParameterSpec spec;
+  spec.ratio = ratio;
+  return engine::resolve(spec, compute_bounds(m.positions).diagonal(), m.triangle_count());
+}
+
+// A sphere folded like a cortex: radial ridges whose neighbouring normals
+// differ by far more than the default 60 degrees of normal variation.
+Mesh folded_sphere() {
+  Mesh m = test::icosphere(5);
+  for (std::size_t i = 0; i < m.positions.size(); i += 3) {
+    float* p = &m.positions[i];
+    const double r = std::sqrt(double(p[0]) * p[0] + double(p[1]) * p[1] + double(p[2]) * p[2]);
+    const double theta = std::acos(p[2] / r), phi = std::atan2(p[1], p[0]);
+    const double s = 1.0 + 0.12 * std::sin(14 * theta) * std::sin(14 * phi);
+    for (int k = 0; k < 3; ++k) p[k] = float(p[k] * s);
+  }
+  return m;
+}
+
+// Moves every `every`-th vertex onto one of its neighbours, as Marching Cubes
+// does where a voxel equals the iso value: zero-length edges, and two
+// zero-area triangles at each.
+Mesh with_coincident_vertices(Mesh m, std::size_t every) {
+  std::set<VertexIndex> moved;
+  for (std::size_t t = 0; t < m.triangle_count(); ++t) {
+    const VertexIndex a = m.triangles[3 * t], b = m.triangles[3 * t + 1];
+    if (a % every != 0 || moved.count(a) || moved.count(b)) continue;
+    for (int k = 0; k < 3; ++k) m.positions[3 * a + k] = m.positions[3 * b + k];
+    moved.insert(a);
+    moved.insert(b);
+  }
+  return m;
+}
+
+double distance2_to_triangle(const float* p, const float* a, const float* b, const float* c) {
+  // Closest point by barycentric clamping over the three edges and the face.
+  auto sub = [](const float* x, const float* y, double* o) {
+    for (int k = 0; k < 3; ++k) o[k] = double(x[k]) - double(y[k]);
+  };
+  auto dot = [](const double* x, const double* y) { return x[0] * y[0] + x[1] * y[1] + x[2] * y[2]; };
+  double ab[3], ac[3], ap[3];
+  sub(b, a, ab);
+  sub(c, a, ac);
+  sub(p, a, ap);
+  const double d00 = dot(ab, ab), d01 = dot(ab, ac), d11 = dot(ac, ac), d20 = dot(ap, ab), d21 = dot(ap, ac);
+  const double den = d00 * d11 - d01 * d01;
+  if (den > 0) {
+    const double v = (d11 * d20 - d01 * d21) / den, w = (d00 * d21 - d01 * d20) / den;
+    if (v >= 0 && w >= 0 && v + w <= 1) {
+      double q[3];
+      for (int k = 0; k < 3; ++k) q[k] = ap[k] - v * ab[k] - w * ac[k];
+      return dot(q, q);
+    }
+  }
+  auto seg = [&](const float* x, const float* y) {
+    double xy[3], xp[3];
+    sub(y, x, xy);
+    sub(p, x, xp);
+    const double l = dot(xy, xy);
+    const double t = l > 0 ? std::clamp(dot(xp, xy) / l, 0.0, 1.0) : 0.0;
+    double q[3];
+    for (int k = 0; k < 3; ++k) q[k] = xp[k] - t * xy[k];
+    return dot(q, q);
+  };
+  return std::min({seg(a, b), seg(b, c), seg(c, a)});
+}
+
+}  // namespace
+
+TEST(TargetMode, AFoldedSurfaceReachesItsTargetWithTheNormalCriterionOn) {
+  const Mesh in = folded_sphere();
+  for (double ratio : {8.5, 20.0}) {
+    const engine::Parameters p = at_ratio(in, ratio);
+    ASSERT_TRUE(p.normal_criterion);
+    const engine::Output o = engine::decimate(test::input_of(in), p);
+    EXPECT_TRUE(o.stats.target_met) << ratio;
+    EXPECT_LE(o.triangles.size() / 3, p.target_triangles) << ratio;
+    const auto a = metrics::analyze_topology(in), b = metrics::analyze_topology(test::mesh_of(o));
+    EXPECT_EQ(b.euler, a.euler) << ratio;
+    EXPECT_EQ(b.non_manifold_edges, 0u) << ratio;
+  }
+}
+
+TEST(TargetMode, CornersGoWhenTheTargetNeedsThem) {
+  // At a 2 degree feature angle every vertex of a coarse sphere is a CORNER:
+  // the fixed mode removes nothing, target mode relaxes the angle until it can.
+  const Mesh in = test::icosphere(2);
+  engine::Parameters p = at_ratio(in, 4.0);
+  p.feature_angle = 2;
+  const auto classes = engine::classify_vertices(test::input_of(in), p);
+  std::size_t corners = 0;
+  for (engine::VertexClass c : classes) corners += c == engine::VertexClass::Corner;
+  ASSERT_EQ(corners, in.vertex_count());
+  const engine::Output o = engine::decimate(test::input_of(in), p);
+  EXPECT_TRUE(o.stats.target_met);
+  EXPECT_LE(o.triangles.size() / 3, p.target_triangles);
+  EXPECT_EQ(metrics::analyze_topology(test::mesh_of(o)).euler, 2);
+
+  engine::Parameters fixed = p;
+  fixed.target_triangles = 0;
+  EXPECT_EQ(engine::decimate(test::input_of(in), fixed).triangles.size(), in.triangles.size());
+}
+
+TEST(TargetMode, ZeroAreaTrianglesOfTheInputGo) {
+  const Mesh in = with_coincident_vertices(test::icosphere(4), 5);
+  const auto a = metrics::analyze_topology(in);
+  ASSERT_GT(a.degenerate_triangles, 100u);
+  for (double ratio : {2.0, 8.5}) {
+    const engine::Output o = engine::decimate(test::input_of(in), at_ratio(in, ratio));
+    EXPECT_TRUE(o.stats.target_met) << ratio;
+    const auto b = metrics::analyze_topology(test::mesh_of(o));
+    EXPECT_EQ(b.degenerate_triangles, 0u) << ratio;
+    EXPECT_EQ(b.euler, a.euler) << ratio;
+    EXPECT_EQ(b.non_manifold_edges, 0u) << ratio;
+    EXPECT_EQ(b.duplicate_triangles, 0u) << ratio;
+  }
+}
+
+TEST(TargetMode, TheReportedErrorBoundsEveryOriginalVertex) {
+  Mesh in = test::icosphere(4);
+  test::jitter_radial(in, 0.02f, 9);
+  const engine::Output o = engine::decimate(test::input_of(in), at_ratio(in, 10.0));
+  ASSERT_TRUE(o.stats.target_met);
+  const double bound = o.stats.max_accumulated_error;
+  ASSERT_GT(bound, 0.0);
+  double worst = 0;
+  for (std::size_t v = 0; v < in.vertex_count(); ++v) {
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t t = 0; t < o.triangles.size(); t += 3)
+      best = std::min(best, distance2_to_triangle(&in.positions[3 * v], &o.positions[3 * o.triangles[t]],
+                                                  &o.positions[3 * o.triangles[t + 1]],
+                                                  &o.positions[3 * o.triangles[t + 2]]));
+    worst = std::max(worst, std::sqrt(best));
+  }
+  EXPECT_LE(worst, bound * (1 + 1e-6) + 1e-7);
+  // The bound is the measured error, not a sum of steps: it is met closely.
+  EXPECT_GT(worst, 0.5 * bound);
+}
+
+TEST(TargetMode, TheCheapestVertexGoesFirst) {
+  // A flat grid with one bump: at a mild ratio the bump keeps its vertices
+  // and the flat part pays for the whole target.
+  Mesh in = test::grid(60);
+  std::vector<std::uint8_t> bump(in.vertex_count(), 0);
+  for (std::size_t v = 0; v < in.vertex_count(); ++v) {
+    float* p = &in.positions[3 * v];
+    const double dx = p[0] - 0.5, dy = p[1] - 0.5, r2 = dx * dx + dy * dy;
+    if (r2 < 0.01) {
+      p[2] = float(0.05 * std::cos(r2 * 157.0));
+      bump[v] = 1;
+    }
+  }
+  const engine::Output o = engine::decimate(test::input_of(in), at_ratio(in, 3.0));
+  ASSERT_TRUE(o.stats.target_met);
+  std::size_t bump_in = 0, bump_kept = 0;
+  for (std::size_t v = 0; v < in.vertex_count(); ++v)
+    if (bump[v]) {
+      ++bump_in;
+      bump_kept += o.vertex_map[v] != kInvalidVertex;
+    }
+  EXPECT_GT(double(bump_kept), 0.9 * double(bump_in));
+}

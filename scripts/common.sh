@@ -13,6 +13,7 @@ PARE_PACKAGES=(
   libopenmpi-dev openmpi-bin
   assimp-testmodels mricron-data
   libdraco-dev draco
+  libgdcm-dev
   chromium nodejs
 )
 # npm ships inside NodeSource's nodejs but is a separate Debian package; asking

@@ -210,6 +210,7 @@ VolumeFormat sniff(detail::Bytes head) {
 VolumeFormat volume_format_from_path(std::string_view path) {
   if (ends_with_ci(path, ".nii") || ends_with_ci(path, ".nii.gz")) return VolumeFormat::Nifti;
   if (ends_with_ci(path, ".nrrd") || ends_with_ci(path, ".nhdr")) return VolumeFormat::Nrrd;
+  if (is_dicom_path(path)) return VolumeFormat::Dicom;
   return VolumeFormat::Unknown;
 }
 
@@ -232,14 +233,27 @@ Result<Volume> read_volume_from_memory(std::span<const std::byte> bytes, VolumeF
     return detail::parse_nifti(mem, name, inf);
   }
   if (format == VolumeFormat::Nrrd) return detail::parse_nrrd(mem, name, std::string(), inf);
+  if (format == VolumeFormat::Dicom) {
+    const DicomMemoryFile one{std::string(name), bytes};
+    Result<Volume> v = read_dicom_from_memory({&one, 1}, name, {}, &inf.dicom);
+    inf.warnings = inf.dicom.warnings;
+    return v;
+  }
   return detail::error_in_file(name, "not a NIfTI-1 or NRRD volume (unknown extension and no known magic)",
                                ErrorCode::Unsupported);
 }
 
-Result<Volume> read_volume(const std::string& path, VolumeReadInfo* info) {
+Result<Volume> read_volume(const std::string& path, VolumeReadInfo* info, const DicomReadOptions& dicom) {
   VolumeReadInfo local;
   VolumeReadInfo& inf = info ? *info : local;
   inf = VolumeReadInfo{};
+  if (volume_format_from_path(path) == VolumeFormat::Dicom) {
+    inf.format = VolumeFormat::Dicom;
+    Result<Volume> v = read_dicom_series(path, dicom, &inf.dicom);
+    inf.warnings = inf.dicom.warnings;
+    if (v) inf.data_bytes = v->data.size();
+    return v;
+  }
   auto opened = detail::FileSource::open(path);
   if (!opened) return opened.status();
   detail::FileSource& file = *opened.value();

@@ -13,6 +13,8 @@
 //   means the voxel axes are mirrored relative to world.
 // - spacing: the lengths of the affine's first three columns (mm per voxel step),
 //   kept for reporting and for sizing kernels given in mm.
+// - modality, hounsfield: what the values measure, when the file says so (DICOM
+//   Modality, e.g. "CT", "MR"); NIfTI and NRRD do not record it: empty, false.
 #pragma once
 
 #include <array>
@@ -20,6 +22,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <string>
 #include <vector>
 
 #include "pare/core/mesh.h"
@@ -35,6 +38,8 @@ struct Volume {
   ScalarType type = ScalarType::Float32;
   double slope = 1.0, intercept = 0.0;
   std::vector<std::byte> data;
+  std::string modality;
+  bool hounsfield = false;  // scaled values are Hounsfield units (CT)
 
   std::uint64_t voxel_count() const { return dims[0] * dims[1] * dims[2]; }
   std::size_t voxel_bytes() const { return scalar_size(type); }

@@ -1,5 +1,6 @@
-// Volume files in: NIfTI-1 (.nii, .nii.gz) and NRRD (.nrrd with an attached
-// header, .nhdr with a detached raw or gzip data file). Knows no algorithm.
+// Volume files in: NIfTI-1 (.nii, .nii.gz), NRRD (.nrrd with an attached
+// header, .nhdr with a detached raw or gzip data file) and DICOM series (a
+// directory or a DICOMDIR, pare/io/dicom.h). Knows no algorithm.
 //
 // Contract:
 // - Readers never trust the file: every header field is checked, and an error
@@ -29,12 +30,14 @@
 
 #include "pare/core/status.h"
 #include "pare/core/volume.h"
+#include "pare/io/dicom.h"
 
 namespace pare::io {
 
-enum class VolumeFormat { Unknown, Nifti, Nrrd };
+enum class VolumeFormat { Unknown, Nifti, Nrrd, Dicom };
 
-// By extension, case-insensitive: .nii, .nii.gz -> Nifti; .nrrd, .nhdr -> Nrrd.
+// By extension, case-insensitive: .nii, .nii.gz -> Nifti; .nrrd, .nhdr -> Nrrd;
+// a directory or a file named DICOMDIR -> Dicom (the one case that asks the file system).
 VolumeFormat volume_format_from_path(std::string_view path);
 
 // True when the path names a volume rather than a mesh (the extensions above).
@@ -49,15 +52,19 @@ struct VolumeReadInfo {
   // Oddities that were tolerated, '; '-separated (first volume of a 4-D file,
   // zero pixdim taken as 1 mm, unknown NRRD fields).
   std::string warnings;
+  DicomInfo dicom;  // format Dicom: the series read, the others, what was skipped
 };
 
 // Format by extension; an unknown extension is sniffed (NIfTI sizeof_hdr,
 // gzip magic, "NRRD" magic). A file that cannot be opened or read is an IoError.
-Result<Volume> read_volume(const std::string& path, VolumeReadInfo* info = nullptr);
+// `dicom` chooses the series of a DICOM folder (default: the one with most slices).
+Result<Volume> read_volume(const std::string& path, VolumeReadInfo* info = nullptr,
+                           const DicomReadOptions& dicom = {});
 
 // The same parsers over bytes in memory; `name` is used in error messages.
 // A gzip stream (magic 1f 8b) is inflated first for NIfTI. An NRRD with a
-// detached `data file` needs the file system: Unsupported here.
+// detached `data file` needs the file system: Unsupported here. Dicom reads the
+// bytes as a folder of one file (read_dicom_from_memory takes several).
 Result<Volume> read_volume_from_memory(std::span<const std::byte> bytes, VolumeFormat format,
                                        std::string_view name, VolumeReadInfo* info = nullptr);
 

@@ -1,6 +1,6 @@
 add_executable(pare main.cpp commands.cpp compare_command.cpp serve_command.cpp client_commands.cpp)
 target_link_libraries(pare PRIVATE pare_server pare_partition pare_io pare_metrics pare_engine CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog)
-target_sources(pare PRIVATE extract_command.cpp demo_command.cpp)
+target_sources(pare PRIVATE extract_command.cpp demo_command.cpp volume_info.cpp)
 target_link_libraries(pare PRIVATE pare_extract)
 # The separate steps, and MPI behind `pare decimate --mpi` where Open MPI is installed.
 target_sources(pare PRIVATE steps_command.cpp)

@@ -5,6 +5,7 @@
 #include "extract_command.h"
 #include "serve_command.h"
 #include "steps_command.h"
+#include "volume_info.h"
 
 #include <CLI/CLI.hpp>
 #include <cmath>
@@ -14,9 +15,11 @@
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
+#include "pare/extract/iso_names.h"
 #include "pare/io/draco_io.h"
 #include "pare/io/mesh_io.h"
 #include "pare/io/temp_files.h"
+#include "pare/io/volume_io.h"
 #include "pare/metrics/topology.h"
 #include "pare/partition/pipeline.h"
 #include "pare/partition/steps.h"
@@ -77,7 +80,7 @@ struct DecimateArgs {
   std::string report_path;
   std::string memory;
   bool ascii = false, big_endian = false, quiet = false, no_normal = false, mpi = false;
-  std::optional<double> iso;
+  std::optional<std::string> iso;
 };
 
 // `pare decimate` and `pare partition` (which writes a chunk directory
@@ -126,7 +129,10 @@ void add_decimate_options(CLI::App* app, DecimateArgs& a, bool with_output = tru
   app->add_option("--chunk-triangles", a.job.chunk_triangles,
                   "Triangles per spatial chunk (0 = one chunk; default: one chunk under 1M triangles, "
                   "else about eight chunks of 250k-2M, capped by --memory; never from --threads)");
-  app->add_option("--iso", a.iso, "Volume inputs (.nii, .nii.gz, .nrrd, .nhdr): the isovalue of the surface to decimate");
+  app->add_option("--iso", a.iso,
+                  "Volume inputs (.nii, .nii.gz, .nrrd, .nhdr, a DICOM folder or DICOMDIR): the isovalue of the "
+                  "surface to decimate; CT in HU also takes a name: " + extract::named_iso_list());
+  app->add_option("--series", a.job.dicom_series, "DICOM folder: the SeriesInstanceUID to read (default: most slices)");
   app->add_option("--smooth", a.job.smooth_sigma_mm, "Volume inputs: Gaussian pre-smoothing, sigma in mm");
   app->add_flag("--largest", a.job.largest_component, "Volume inputs: keep the largest connected component only");
   app->add_option("--wave-triangles", a.job.wave_triangles,
@@ -158,7 +164,16 @@ void add_decimate_options(CLI::App* app, DecimateArgs& a, bool with_output = tru
 // when one is invalid.
 bool finish_options(DecimateArgs& a, int& code) {
   a.job.spec.normal_criterion = !a.no_normal;
-  a.job.iso = a.iso;
+  if (a.iso) {
+    double iso = 0;
+    std::string error;
+    if (!parse_iso_arg(*a.iso, iso, a.job.iso_name, error)) {
+      spdlog::error("{}", error);
+      code = kExitUsage;
+      return false;
+    }
+    if (a.job.iso_name.empty()) a.job.iso = iso;
+  }
   if (a.ascii) a.job.write.encoding = io::Encoding::Ascii;
   else if (a.big_endian) a.job.write.encoding = io::Encoding::BinaryBigEndian;
   if (!a.memory.empty() && !parse_size(a.memory, a.job.memory_bytes)) {
@@ -278,7 +293,8 @@ nlohmann::ordered_json chunk_table_json(const io::DracoStreamTable& t) {
   return j;
 }
 
-int run_info(const std::string& path, bool json) {
+int run_info(const std::string& path, bool json, const std::string& series) {
+  if (io::is_volume_path(path)) return run_volume_info(path, json, series);
   io::ReadInfo info;
   const std::optional<io::DracoStreamTable> table = draco_table(path);
   auto m = io::read_mesh(path, &info);
@@ -362,10 +378,11 @@ int run(int argc, char** argv) {
   partition_cmd->add_option("--out", part_dir, "The chunk directory to write (shared by the later steps)")->required();
   const StepsCommands steps(app);
 
-  std::string info_path;
+  std::string info_path, info_series;
   bool info_json = false;
-  CLI::App* info = app.add_subcommand("info", "Counts, bounds and topology of a mesh file");
-  info->add_option("file", info_path, "Mesh file")->required();
+  CLI::App* info = app.add_subcommand("info", "Counts, bounds and topology of a mesh file; grid, placement and units of a volume");
+  info->add_option("file", info_path, "Mesh file, volume, DICOM folder or DICOMDIR")->required();
+  info->add_option("--series", info_series, "DICOM folder: the SeriesInstanceUID to describe");
   info->add_flag("--json", info_json, "Print JSON");
   const CompareCommand compare(app);
   const ExtractCommand extract(app);
@@ -384,7 +401,7 @@ int run(int argc, char** argv) {
   if (decimate->parsed()) return run_decimate(dec);
   if (partition_cmd->parsed()) return run_partition(part, part_dir);
   if (steps.parsed()) return steps.run();
-  if (info->parsed()) return run_info(info_path, info_json);
+  if (info->parsed()) return run_info(info_path, info_json, info_series);
   if (compare.parsed()) return compare.run();
   if (extract.parsed()) return extract.run();
   if (demo.parsed()) return demo.run();

@@ -29,7 +29,14 @@ struct ExtractedSurface {
   double seconds_read = 0, seconds_extract = 0;
 };
 Result<ExtractedSurface> read_and_extract(const std::string& path, const extract::ExtractOptions& options,
-                                          const ProgressFn& progress = {});
+                                          const ProgressFn& progress = {}, const io::DicomReadOptions& dicom = {});
+
+// `--iso` as given: a number (the volume's scaled units) into `iso`, or a named
+// CT value (pare/extract/iso_names.h) into `name`; false with `error` for neither.
+bool parse_iso_arg(const std::string& text, double& iso, std::string& name, std::string& error);
+
+// Logs what a DICOM read found beside the series (other series, skipped files).
+void log_dicom_read(const std::string& path, const io::VolumeReadInfo& info);
 
 // Registers the `extract` subcommand on `app` at construction; after
 // app.parse(), run() executes it when parsed() says it was chosen.

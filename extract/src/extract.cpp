@@ -9,6 +9,7 @@
 // each in (j, i) order. A slab of layers [k0, k1) makes groups k0+1 .. k1 (and
 // group 0 if k0 = 0); slice k0's edges are the tail of the previous slab.
 #include "pare/extract/extract.h"
+#include "pare/extract/iso_names.h"
 
 #include <tbb/global_control.h>
 #include <tbb/info.h>
@@ -311,6 +312,14 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 Result<ExtractStats> extract_surface(const Volume& volume, const ExtractOptions& options, SurfaceSink& sink,
                                      const ProgressFn& progress, const CancelToken* cancel) {
   const auto t0 = std::chrono::steady_clock::now();
+  if (!options.iso_name.empty()) {
+    Result<double> hu = resolve_named_iso(options.iso_name, volume);
+    if (!hu) return hu.status();
+    ExtractOptions numeric = options;
+    numeric.iso = hu.value();
+    numeric.iso_name.clear();
+    return extract_surface(volume, numeric, sink, progress, cancel);
+  }
   if (!std::isfinite(options.iso)) return Status(ErrorCode::InvalidArgument, "the isovalue is not finite");
   if (!std::isfinite(options.smooth_sigma_mm) || options.smooth_sigma_mm < 0)
     return Status(ErrorCode::InvalidArgument, "the smoothing sigma must be a finite number of mm, at least 0");
@@ -358,6 +367,7 @@ Result<ExtractStats> extract_surface(const Volume& volume, const ExtractOptions&
   const std::int64_t slabs = (s.layers + s.slab - 1) / s.slab;
 
   ExtractStats st;
+  st.iso = options.iso;
   st.slabs = std::uint32_t(slabs);
   Assembler asmb(sink, slabs, progress);
   Status failed;

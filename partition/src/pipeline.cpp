@@ -94,7 +94,8 @@ namespace {
 
 extract::ExtractOptions extract_options(const DecimateJob& job) {
   extract::ExtractOptions o;
-  o.iso = *job.iso;
+  o.iso = job.iso.value_or(0.0);
+  o.iso_name = job.iso_name;
   o.smooth_sigma_mm = job.smooth_sigma_mm;
   o.largest_component = job.largest_component;
   o.threads = job.threads;
@@ -126,15 +127,22 @@ class SpoolSink final : public extract::SurfaceSink {
 
 }  // namespace
 
+static Result<Volume> read_job_volume(const DecimateJob& job) {
+  io::DicomReadOptions dicom;
+  dicom.series_uid = job.dicom_series;
+  return io::read_volume(job.input, nullptr, dicom);
+}
+
 Result<Mesh> extract_volume_mesh(const DecimateJob& job, const ProgressFn& progress, const CancelToken* cancel) {
-  Result<Volume> v = io::read_volume(job.input);
+  Result<Volume> v = read_job_volume(job);
   if (!v) return v.status();
   return extract::extract_mesh(v.value(), extract_options(job), nullptr, progress, cancel);
 }
 
 Status stream_volume(const DecimateJob& job, const io::MeshStreamSink& sink, const ProgressFn& progress,
                      const CancelToken* cancel) {
-  if (!job.iso) return Status(ErrorCode::InvalidArgument, job.input + ": a volume needs an isovalue (--iso)");
+  if (!job.iso && job.iso_name.empty())
+    return Status(ErrorCode::InvalidArgument, job.input + ": a volume needs an isovalue (--iso)");
   if (job.largest_component) {
     // Components are a property of the whole surface: in memory.
     Result<Mesh> m = extract_volume_mesh(job, progress, cancel);
@@ -144,7 +152,7 @@ Status stream_volume(const DecimateJob& job, const io::MeshStreamSink& sink, con
     if (Status s = sink.vertices(m.value()); !s) return s;
     return sink.triangles(tris);
   }
-  Result<Volume> v = io::read_volume(job.input);
+  Result<Volume> v = read_job_volume(job);
   if (!v) return v.status();
   std::FILE* f = std::tmpfile();
   if (!f) return Status(ErrorCode::IoError, "cannot make a temporary file: " + std::string(std::strerror(errno)));

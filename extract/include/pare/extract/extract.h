@@ -29,6 +29,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <string>
 
 #include "pare/core/mesh.h"
 #include "pare/core/progress.h"
@@ -39,6 +40,8 @@ namespace pare::extract {
 
 struct ExtractOptions {
   double iso = 0.0;            // in the volume's scaled units (Volume::slope/intercept applied)
+  std::string iso_name;        // when set, a named CT value (iso_names.h) that replaces `iso`;
+                               // refused (InvalidArgument) unless the volume is in HU
   double smooth_sigma_mm = 0;  // Gaussian pre-smoothing std-dev in mm (sigma / voxel step along each axis); 0 = none.
                                // Separable, truncated at 3 sigma; voxels beyond the edge count as the
                                // outside value, so smoothing never opens the surface. 3 sigma may
@@ -71,6 +74,7 @@ struct ExtractStats {
   std::uint64_t components = 0;                       // extract_mesh with largest_component: before keeping one
   std::uint64_t dropped_triangles = 0;                // removed by largest_component
   std::uint32_t slabs = 0;
+  double iso = 0;                                     // the isovalue used (iso_name resolved)
   int threads = 1;
   double seconds_smooth_and_extract = 0, seconds_components = 0;
 };

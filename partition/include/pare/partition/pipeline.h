@@ -36,6 +36,8 @@ struct DecimateJob {
   // isosurface at `iso` first (required for volumes), optionally smoothed
   // (Gaussian, mm) and reduced to its largest connected component.
   std::optional<double> iso;
+  std::string iso_name;      // instead of iso: a named CT value (pare/extract/iso_names.h), HU volumes only
+  std::string dicom_series;  // a DICOM folder's SeriesInstanceUID (empty: the series with most slices)
   double smooth_sigma_mm = 0;
   bool largest_component = false;
 };

@@ -7,7 +7,7 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
 endif()
 
 # name -> the libraries its reader lives in.
-set(_pare_fuzz_targets ply ply_stream stl obj drc draco_stream glb nifti nrrd job_options job_request)
+set(_pare_fuzz_targets ply ply_stream stl obj drc draco_stream glb nifti nrrd dicom job_options job_request)
 foreach(name IN LISTS _pare_fuzz_targets)
   add_executable(fuzz_${name} fuzz_${name}.cpp)
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)

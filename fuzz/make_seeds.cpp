@@ -237,6 +237,69 @@ void job_option_seeds(const fs::path& out) {
   write(r, "upload.txt", "?ratio=4&input_format=obj&format=pdrc");
 }
 
+// One DICOM Part 10 slice drawn element by element (PS3.10 meta group, then
+// the dataset in explicit or implicit VR little endian): a 4 x 3 int16 CT slice at z.
+std::string dicom_slice(double z, bool implicit_vr, const std::string& series = "1.2.3.4") {
+  auto el = [](std::string& out, std::uint16_t g, std::uint16_t e, const char* vr, std::string value, bool expl) {
+    if (value.size() % 2) value.push_back(std::string_view(vr) == "UI" ? '\0' : ' ');
+    auto u16 = [&](std::uint16_t v) { out.push_back(char(v & 0xff)), out.push_back(char(v >> 8)); };
+    auto u32 = [&](std::uint32_t v) { u16(std::uint16_t(v & 0xffff)), u16(std::uint16_t(v >> 16)); };
+    u16(g), u16(e);
+    const std::string_view v(vr);
+    if (expl) {
+      out.append(vr, 2);
+      if (v == "OB" || v == "OW" || v == "SQ" || v == "UN" || v == "UT") u16(0), u32(std::uint32_t(value.size()));
+      else u16(std::uint16_t(value.size()));
+    } else {
+      u32(std::uint32_t(value.size()));
+    }
+    out += value;
+  };
+  auto us = [](std::uint16_t v) { return std::string{char(v & 0xff), char(v >> 8)}; };
+  std::string meta;
+  const std::string ts = implicit_vr ? "1.2.840.10008.1.2" : "1.2.840.10008.1.2.1";
+  el(meta, 0x0002, 0x0001, "OB", std::string("\0\1", 2), true);
+  el(meta, 0x0002, 0x0002, "UI", "1.2.840.10008.5.1.4.1.1.2", true);
+  el(meta, 0x0002, 0x0003, "UI", "1.2.3.4.5." + std::to_string(int(z * 10)), true);
+  el(meta, 0x0002, 0x0010, "UI", ts, true);
+  std::string out(128, '\0');
+  out += "DICM";
+  el(out, 0x0002, 0x0000, "UL", std::string{char(meta.size() & 0xff), char(meta.size() >> 8 & 0xff), 0, 0}, true);
+  out += meta;
+  const bool x = !implicit_vr;
+  char pos[64];
+  std::snprintf(pos, sizeof pos, "-10\\20.5\\%g", z);
+  el(out, 0x0008, 0x0016, "UI", "1.2.840.10008.5.1.4.1.1.2", x);
+  el(out, 0x0008, 0x0060, "CS", "CT", x);
+  el(out, 0x0020, 0x000e, "UI", series, x);
+  el(out, 0x0020, 0x0032, "DS", pos, x);
+  el(out, 0x0020, 0x0037, "DS", "1\\0\\0\\0\\1\\0", x);
+  el(out, 0x0028, 0x0002, "US", us(1), x);
+  el(out, 0x0028, 0x0004, "CS", "MONOCHROME2", x);
+  el(out, 0x0028, 0x0010, "US", us(3), x);
+  el(out, 0x0028, 0x0011, "US", us(4), x);
+  el(out, 0x0028, 0x0030, "DS", "0.5\\0.7", x);
+  el(out, 0x0028, 0x0100, "US", us(16), x);
+  el(out, 0x0028, 0x0101, "US", us(12), x);
+  el(out, 0x0028, 0x0102, "US", us(11), x);
+  el(out, 0x0028, 0x0103, "US", us(1), x);
+  el(out, 0x0028, 0x1052, "DS", "-1024", x);
+  el(out, 0x0028, 0x1053, "DS", "1", x);
+  std::string pixels;
+  for (int n = 0; n < 12; ++n) pixels += us(std::uint16_t(n * 300 + int(z)));
+  el(out, 0x7fe0, 0x0010, "OW", pixels, x);
+  return out;
+}
+
+void dicom_seeds(const fs::path& out) {
+  const fs::path d = out / "dicom";
+  const std::string cut = "PARE-SLICE";
+  write(d, "one_slice.dcm", dicom_slice(0, false));
+  write(d, "three_slices.dcm", dicom_slice(2, false) + cut + dicom_slice(0, false) + cut + dicom_slice(1, false));
+  write(d, "implicit_two.dcm", dicom_slice(0, true) + cut + dicom_slice(1.5, true));
+  write(d, "two_series.dcm", dicom_slice(0, false) + cut + dicom_slice(1, false) + cut + dicom_slice(0, false, "9.9"));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -247,6 +310,7 @@ int main(int argc, char** argv) {
   const fs::path out = argv[1];
   mesh_seeds(out);
   volume_seeds(out);
+  dicom_seeds(out);
   job_option_seeds(out);
   return g_failures == 0 ? 0 : 1;
 }

@@ -18,7 +18,7 @@ shift || true
 build="${PARE_FUZZ_BUILD:-$PARE_ROOT/build-fuzz}"
 jobs="${PARE_FUZZ_JOBS:-1}"
 nice_level="${PARE_FUZZ_NICE:-15}"
-all_targets=(ply ply_stream stl obj drc draco_stream glb nifti nrrd job_options job_request)
+all_targets=(ply ply_stream stl obj drc draco_stream glb nifti nrrd dicom job_options job_request)
 targets=("$@")
 [ ${#targets[@]} -gt 0 ] || targets=("${all_targets[@]}")
 

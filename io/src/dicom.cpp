@@ -91,14 +91,15 @@ std::optional<std::string> get_string(const gdcm::DataSet& ds, std::uint16_t g, 
   return trimmed(std::string(bv->GetPointer(), bv->GetLength()));
 }
 
-// A US value: two bytes in the dataset's byte order.
-std::optional<unsigned> get_us(const gdcm::DataSet& ds, std::uint16_t g, std::uint16_t e, bool big_endian) {
+// A US value. note: GDCM's reader has already swapped the values of a big endian
+// dataset into host (little endian) order, so no swap here.
+std::optional<unsigned> get_us(const gdcm::DataSet& ds, std::uint16_t g, std::uint16_t e) {
   const gdcm::Tag t(g, e);
   if (!ds.FindDataElement(t)) return std::nullopt;
   const gdcm::ByteValue* bv = ds.GetDataElement(t).GetByteValue();
   if (!bv || !bv->GetPointer() || bv->GetLength() != 2) return std::nullopt;
   const auto* p = reinterpret_cast<const unsigned char*>(bv->GetPointer());
-  return big_endian ? unsigned(p[0]) << 8 | p[1] : unsigned(p[1]) << 8 | p[0];
+  return unsigned(p[1]) << 8 | p[0];
 }
 
 // A DS or IS value with exactly `n` backslash-separated numbers; nullopt if absent, false in ok if malformed.
@@ -346,7 +347,7 @@ Kind scan_header(const Source& src, Slice& s, Status& broken) {
     s.encapsulated = ts.IsEncapsulated();
     const char* tss = ts.GetString();
     s.transfer_syntax = tss ? tss : "unknown";
-    const auto rows = get_us(ds, 0x0028, 0x0010, s.big_endian), cols = get_us(ds, 0x0028, 0x0011, s.big_endian);
+    const auto rows = get_us(ds, 0x0028, 0x0010), cols = get_us(ds, 0x0028, 0x0011);
     if (!rows && !cols) return Kind::NonImage;
     s.series_uid = get_string(ds, 0x0020, 0x000e).value_or("");
     s.modality = get_string(ds, 0x0008, 0x0060).value_or("");
@@ -357,10 +358,10 @@ Kind scan_header(const Source& src, Slice& s, Status& broken) {
     };
     if (!rows || !cols || *rows == 0 || *cols == 0) fail("Rows or Columns is missing or 0");
     s.rows = rows.value_or(0), s.cols = cols.value_or(0);
-    s.bits_allocated = get_us(ds, 0x0028, 0x0100, s.big_endian).value_or(0);
-    s.bits_stored = get_us(ds, 0x0028, 0x0101, s.big_endian).value_or(s.bits_allocated);
-    s.pixel_representation = get_us(ds, 0x0028, 0x0103, s.big_endian).value_or(0);
-    s.samples = get_us(ds, 0x0028, 0x0002, s.big_endian).value_or(1);
+    s.bits_allocated = get_us(ds, 0x0028, 0x0100).value_or(0);
+    s.bits_stored = get_us(ds, 0x0028, 0x0101).value_or(s.bits_allocated);
+    s.pixel_representation = get_us(ds, 0x0028, 0x0103).value_or(0);
+    s.samples = get_us(ds, 0x0028, 0x0002).value_or(1);
     if (s.bits_allocated != 8 && s.bits_allocated != 16 && s.bits_allocated != 32)
       fail("BitsAllocated " + std::to_string(s.bits_allocated) + " is not 8, 16 or 32");
     if (s.bits_stored == 0 || s.bits_stored > s.bits_allocated)

@@ -174,6 +174,13 @@ class Walker {
     if (!seen_ts) return fail(132, "no TransferSyntaxUID in the file meta information");
     if (ts_ == "1.2.840.10008.1.2.1.99")
       return Status(ErrorCode::Unsupported, std::string(name_) + ": the deflated transfer syntax is not supported");
+    // Only syntaxes whose framing the walk knows: GDCM guesses at others.
+    static constexpr std::string_view kKnown[] = {
+        "1.2.840.10008.1.2",      "1.2.840.10008.1.2.1",    "1.2.840.10008.1.2.2",    "1.2.840.10008.1.2.5",
+        "1.2.840.10008.1.2.4.50", "1.2.840.10008.1.2.4.51", "1.2.840.10008.1.2.4.57", "1.2.840.10008.1.2.4.70",
+        "1.2.840.10008.1.2.4.80", "1.2.840.10008.1.2.4.81", "1.2.840.10008.1.2.4.90", "1.2.840.10008.1.2.4.91"};
+    if (std::find(std::begin(kKnown), std::end(kKnown), ts_) == std::end(kKnown))
+      return Status(ErrorCode::Unsupported, std::string(name_) + ": transfer syntax " + q(ts_) + " is not supported");
     explicit_ = ts_ != "1.2.840.10008.1.2";
     big_ = ts_ == "1.2.840.10008.1.2.2";
     return dataset(at, b_.size(), 0);
@@ -206,7 +213,11 @@ class Walker {
     // Item and delimiter tags never carry a VR.
     if (expl && e.group != 0xfffe) {
       e.vr[0] = b_[at], e.vr[1] = b_[at + 1];
-      if (e.vr[0] < 'A' || e.vr[0] > 'Z' || e.vr[1] < 'A' || e.vr[1] > 'Z')
+      // note: only PS3.5's VRs: GDCM reads an unknown one with its own length rule.
+      static constexpr std::string_view kVrs[] = {"AE", "AS", "AT", "CS", "DA", "DS", "DT", "FD", "FL", "IS", "LO",
+                                                  "LT", "OB", "OD", "OF", "OL", "OV", "OW", "PN", "SH", "SL", "SQ",
+                                                  "SS", "ST", "SV", "TM", "UC", "UI", "UL", "UN", "UR", "US", "UT", "UV"};
+      if (std::find(std::begin(kVrs), std::end(kVrs), std::string_view(e.vr, 2)) == std::end(kVrs))
         return fail(start, "invalid VR in element (" + hex(e.group) + "," + hex(e.element) + ")");
       static constexpr std::string_view kLong[] = {"OB", "OD", "OF", "OL", "OV", "OW", "SQ", "SV", "UC", "UN", "UR", "UT", "UV"};
       const std::string_view vr(e.vr, 2);

@@ -239,6 +239,23 @@ class Walker {
     return Status::ok();
   }
 
+  // The VR of the Image Pixel and Image Plane elements GDCM interprets, or nullptr.
+  static const char* image_vr(std::uint16_t g, std::uint16_t e) {
+    if (g == 0x0028) {
+      switch (e) {
+        case 0x0002: case 0x0006: case 0x0010: case 0x0011: case 0x0100: case 0x0101: case 0x0102: case 0x0103:
+          return "US";
+        case 0x0004: return "CS";
+        case 0x0008: return "IS";
+        case 0x0030: case 0x1050: case 0x1051: case 0x1052: case 0x1053: return "DS";
+        default: return nullptr;
+      }
+    }
+    if (g == 0x0020 && (e == 0x0032 || e == 0x0037)) return "DS";
+    if (g == 0x0018 && (e == 0x0050 || e == 0x0088)) return "DS";
+    return nullptr;
+  }
+
   static std::string hex(std::uint16_t v) {
     char b[8];
     std::snprintf(b, sizeof b, "%04x", unsigned(v));
@@ -256,6 +273,11 @@ class Walker {
         if (until_delimiter && e.element == 0xe00d) return Status::ok();
         return fail(start, "unexpected item or delimiter tag");
       }
+      // note: GDCM's image reader asserts that these carry their dictionary VR.
+      if (explicit_ && depth == 0)
+        if (const char* want = image_vr(e.group, e.element); want && std::string_view(e.vr, 2) != want)
+          return fail(start, "element (" + hex(e.group) + "," + hex(e.element) + ") has VR " +
+                                 std::string(e.vr, 2) + ", not " + want);
       const bool sq = std::string_view(e.vr, 2) == "SQ" || (!explicit_ && e.length == kUndefined);
       const bool pixels = e.group == 0x7fe0 && e.element == 0x0010 && e.length == kUndefined;
       if (pixels) {

@@ -273,6 +273,10 @@ class Walker {
         if (until_delimiter && e.element == 0xe00d) return Status::ok();
         return fail(start, "unexpected item or delimiter tag");
       }
+      // note: GDCM asserts on a RecognitionCode (retired, ACR-NEMA) that is not ACR-NEMA's.
+      if (depth == 0 && e.group == 0x0008 && e.element == 0x0010)
+        return Status(ErrorCode::Unsupported, std::string(name_) + ": byte " + std::to_string(start) +
+                                                  ": an ACR-NEMA RecognitionCode (0008,0010) is not supported");
       // note: GDCM's image reader asserts that these carry their dictionary VR.
       if (explicit_ && depth == 0)
         if (const char* want = image_vr(e.group, e.element); want && std::string_view(e.vr, 2) != want)

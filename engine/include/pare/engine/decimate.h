@@ -34,19 +34,27 @@ struct Parameters {
   int iterations = 10;                // sweeps over all vertices (fixed-threshold mode)
   bool normal_criterion = true;       // Keeve's extra test; off gives Schroeder's original algorithm
 
-  // Target mode: when target_triangles > 0 the distance thresholds start at
-  // initial_error and rise by error_increment after each sweep until the
-  // triangle count is at or below the target or max_error is passed.
-  // Both distance criteria use the current level.
+  // Target mode: when target_triangles > 0 the cheapest vertex goes first
+  // until the triangle count is at or below the target. A vertex's cost is
+  // the level (mm) at which it may go: its measured error (the largest
+  // distance of the original vertices attached to its patch to the new
+  // triangles), raised by the normal test, or the level at which a relaxed
+  // angle admits it. Past distance_to_plane, the feature angle and the aspect
+  // ratio grow in proportion to the level. The level is raised in steps,
+  // from initial_error by error_increment up to max_error, only so that
+  // several chunks can share it (Stepper); removals within and across steps
+  // are in cost order.
   std::uint64_t target_triangles = 0;
   double initial_error = 0.0;     // mm; 0 = derived: 0.0005 x bounding-box diagonal
   double error_increment = 0.0;   // mm; 0 = derived: 0.0005 x bounding-box diagonal
   double max_error = 0.0;         // mm; 0 = derived: 0.05 x bounding-box diagonal
-  // Sweeps allowed at each level before moving on (a sweep that removes nothing moves on at once).
+  // Fixed-threshold sweeps allowed at each level (a sweep that removes
+  // nothing moves on at once); target mode does not sweep.
   int sweeps_per_level = 2;
 
-  // Accumulate each removal's error on its neighbours, so the thresholds bound
-  // the error against the original surface rather than against the last sweep.
+  // Fixed-threshold mode: accumulate each removal's error on its neighbours,
+  // so the thresholds bound the error against the original surface rather
+  // than against the last sweep. Target mode measures the error instead.
   bool accumulate_error = true;
 };
 
@@ -100,8 +108,11 @@ struct Stats {
   std::vector<SweepStats> sweeps;
   double seconds_build = 0, seconds_classify = 0, seconds_decimate = 0, seconds_compact = 0;
   bool target_met = true;                   // false when max_error stopped target mode first
-  double final_threshold = 0;
-  double max_accumulated_error = 0;         // the largest error bound held by a vertex at the end
+  double final_threshold = 0;               // target mode: the highest level a removal reached
+  // Fixed-threshold mode: the largest error bound held by a vertex at the
+  // end. Target mode: the largest cost of a removal, which bounds the
+  // distance of every input vertex to the output (plus any carried error).
+  double max_accumulated_error = 0;
   std::size_t peak_engine_bytes = 0;        // the engine's own arrays at their largest
 };
 
@@ -163,8 +174,9 @@ class Stepper {
   Stepper& operator=(Stepper&&) noexcept;
 
   std::uint64_t live_triangles() const;
-  // Sweeps at `level` (up to Parameters::sweeps_per_level), stopping as soon
-  // as no more than `stop_at` triangles are left. Returns triangles removed.
+  // Removes, cheapest first, every vertex whose cost is at most `level`,
+  // stopping as soon as no more than `stop_at` triangles are left. Returns
+  // triangles removed.
   std::uint64_t run_level(double level, std::uint64_t stop_at, const CancelToken* cancel = nullptr);
   // The smallest level at which some vertex could still go: 0 when a vertex
   // awaits a fresh verdict, infinity when every vertex stays for good.

@@ -409,23 +409,43 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
 
   const double relaxed = relax(level);
   const Retri r = retri_.run(m_, fan_, min_ratio_ / relaxed);
-  if (r == Retri::Topology) {
+  // note: in target mode a fan may fill a hole that no split plane can (the
+  // split planes fail on loops with near-coincident vertices, and 70% of the
+  // vertices left on a scalp at 8.5:1 were held so).
+  const bool fans_only = target_mode_ && r != Retri::Ok && r != Retri::Blocked;
+  double fan_error = std::numeric_limits<double>::infinity();
+  if (fans_only) {
+    retri_.mutable_triangles().clear();
+    fan_error = best_fill(d, fan_error);
+    if (fan_error < std::numeric_limits<double>::infinity()) {
+      // a fan took it: on to the error test below
+    } else if (r == Retri::Topology) {
+      cost_[v] = kNever;
+      return Verdict::Topology;
+    } else {
+      cost_[v] = kNever;
+      // The level whose aspect ratio admits the best split fill there is.
+      if (min_ratio_ > 0 && retri_.run(m_, fan_, 0.0) == Retri::Ok && retri_.worst_ratio() > 0)
+        cost_[v] = float(std::max(level, angle_ref_ * min_ratio_ / retri_.worst_ratio()) * (1.0 + 1e-6));
+      return Verdict::NoSplit;
+    }
+  } else if (r == Retri::Topology || r == Retri::Blocked) {
     cost_[v] = kNever;
     return Verdict::Topology;
-  }
-  if (r != Retri::Ok) {
+  } else if (r != Retri::Ok) {
     cost_[v] = kNever;
-    // Target mode: the level whose aspect ratio admits the best fill there is.
-    if (target_mode_ && min_ratio_ > 0 && retri_.run(m_, fan_, 0.0) == Retri::Ok && retri_.worst_ratio() > 0)
-      cost_[v] = float(std::max(level, angle_ref_ * min_ratio_ / retri_.worst_ratio()) * (1.0 + 1e-6));
     return Verdict::NoSplit;
   }
 
   const auto& nt = retri_.triangles();
   double e;
   if (target_mode_) {
-    e = std::max(d, std::sqrt(attached_error2()));
-    e = best_fill(d, e);
+    if (fans_only) {
+      e = fan_error;
+    } else {
+      e = std::max(d, std::sqrt(attached_error2()));
+      e = best_fill(d, e);
+    }
     e = std::max(e * normal_weight_, carried);
   } else {
     // Schroeder's implementation: the error of the removal is how far the

@@ -25,7 +25,7 @@ Retri Retriangulator::run(const MeshState& m, const Fan& fan, double min_ratio) 
   if (fan.cls == VertexClass::Simple) {
     if (n == 3 && (m.triangle_exists(fan.loop[0], fan.loop[1], fan.loop[2]) ||
                    (m.seam_edge(fan.loop[0], fan.loop[1]) && m.seam_edge(fan.loop[1], fan.loop[2]))))
-      return Retri::Topology;  // a tetrahedron, here or possibly across a chunk seam
+      return Retri::Blocked;  // a tetrahedron, here or possibly across a chunk seam
     return fill(m, fan.loop.data(), fan.pts.data(), n, fan.normal);
   }
 
@@ -33,7 +33,7 @@ Retri Retriangulator::run(const MeshState& m, const Fan& fan, double min_ratio) 
     // note: the new boundary edge closes the polygon; if it exists already the
     // removal would collapse a hole (3.6).
     if (m.edge_exists(fan.loop.back(), fan.loop.front()) || m.seam_edge(fan.loop.back(), fan.loop.front()))
-      return Retri::Topology;
+      return Retri::Blocked;
     return fill(m, fan.loop.data(), fan.pts.data(), fan.loop.size(), fan.normal);
   }
 
@@ -43,7 +43,7 @@ Retri Retriangulator::run(const MeshState& m, const Fan& fan, double min_ratio) 
     const int f0 = fan.feature[0], f1 = fan.feature[1];
     if (f1 - f0 < 2 || int(n) - (f1 - f0) < 2) return Retri::NoSplit;  // one side is a single triangle
     const VertexIndex a = fan.loop[std::size_t(f0)], b = fan.loop[std::size_t(f1)];
-    if (m.edge_exists(a, b) || m.seam_edge(a, b)) return Retri::Topology;
+    if (m.edge_exists(a, b) || m.seam_edge(a, b)) return Retri::Blocked;
     for (int side = 0; side < 2; ++side) {
       half_.clear();
       half_pts_.clear();

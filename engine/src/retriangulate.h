@@ -14,6 +14,8 @@ enum class Retri : std::uint8_t {
   Ok,
   NoSplit,   // no split line keeps both halves on their sides within the aspect ratio
   Topology,  // the only fills would duplicate an edge or a triangle (3.6)
+  Blocked,   // every fill would: the boundary's closing edge, a crease's line
+             // or a tetrahedron's last triangle already exists (3.6)
   Fold,      // a new triangle would face against its average plane
 };
 

@@ -16,11 +16,11 @@
 
 #include "pare/io/draco_io.h"
 #include "pare/io/mesh_io.h"
-#include "pare/io/temp_files.h"
 #include "pare/metrics/topology.h"
 #include "pare/partition/pipeline.h"
 #include "pare/partition/steps.h"
 #include "progress.h"
+#include "termination.h"
 
 namespace pare::cli {
 namespace {
@@ -380,7 +380,7 @@ int run(int argc, char** argv) {
     return code == 0 ? 0 : kExitUsage;
   }
   // The daemon takes SIGTERM itself (it re-queues its running jobs).
-  if (!serve.parsed()) io::remove_temporaries_on_termination();
+  if (!serve.parsed()) remove_temporaries_on_termination();
   if (decimate->parsed()) return run_decimate(dec);
   if (partition_cmd->parsed()) return run_partition(part, part_dir);
   if (steps.parsed()) return steps.run();

@@ -8,8 +8,7 @@ add_library(pare_io STATIC
   src/mesh_stream.cpp
   src/obj.cpp
   src/ply.cpp
-  src/stl.cpp
-  src/temp_files.cpp)
+  src/stl.cpp)
 target_include_directories(pare_io PUBLIC include PRIVATE src)
 target_link_libraries(pare_io PUBLIC pare_core)
 # Volumes (NIfTI-1, NRRD) for isosurface extraction; zlib inflates .nii.gz and gzip NRRD.

@@ -23,7 +23,7 @@ pare_module_tests(engine pare_engine pare_metrics pare_io pare_testutil)
 pare_module_tests(io pare_io pare_metrics pare_testutil)
 pare_module_tests(metrics pare_metrics pare_io pare_testutil)
 pare_module_tests(partition pare_partition pare_metrics pare_io pare_testutil)
-pare_module_tests(cli pare_io pare_metrics pare_testutil)
+pare_module_tests(cli pare_termination pare_io pare_metrics pare_testutil)
 pare_module_tests(extract pare_extract pare_io pare_metrics pare_testutil)
 pare_module_tests(server pare_server pare_io pare_testutil PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 # The io tests write .nii.gz and gzip NRRD files with zlib.

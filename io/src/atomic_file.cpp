@@ -2,6 +2,7 @@
 // directory (rename is only atomic within one filesystem), fsync it so the
 // data is on disk before the name points at it, then rename(2) over the target.
 #include "atomic_file.h"
+#include "pare/core/errno_text.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -13,14 +14,6 @@
 
 namespace pare::io::detail {
 namespace {
-
-std::string errno_text(int err) {
-  // strerror is not thread-safe; strerror_r (GNU form, which _GNU_SOURCE gives us
-  // with g++) returns a pointer that may or may not be into our buffer.
-  char buf[256];
-  const char* s = strerror_r(err, buf, sizeof buf);
-  return s ? std::string(s) : std::string("errno ") + std::to_string(err);
-}
 
 }  // namespace
 

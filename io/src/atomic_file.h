@@ -8,7 +8,7 @@
 
 #include "io_common.h"
 #include "pare/core/status.h"
-#include "pare/io/temp_files.h"
+#include "pare/core/temp_files.h"
 
 namespace pare::io::detail {
 

@@ -29,6 +29,8 @@
 
 #include "atomic_file.h"
 #include "draco_internal.h"
+#include "pare/core/errno_text.h"
+#include "pare/core/kd_split.h"
 
 namespace pare::io {
 namespace {
@@ -49,22 +51,16 @@ constexpr std::size_t kTrailerTailBytes = 4 + 8 + 8;  // crc, trailer offset, en
 
 // ---- little-endian fields --------------------------------------------------
 
-template <typename T>
-void put_le(std::string& s, T v) {
-  if constexpr (std::endian::native == std::endian::big) v = detail::byteswap(v);
-  char tmp[sizeof(T)];
-  std::memcpy(tmp, &v, sizeof(T));
-  s.append(tmp, sizeof(T));
-}
+using bytes::append_le;
 
 template <typename T>
 T get_le(const std::byte* p) {
-  return detail::load_endian<T>(p, std::endian::native == std::endian::big);
+  return bytes::load_le<T>(p);
 }
 
 void put_bounds(std::string& s, const Bounds& b) {
-  for (float v : b.min) put_le(s, v);
-  for (float v : b.max) put_le(s, v);
+  for (float v : b.min) append_le(s, v);
+  for (float v : b.max) append_le(s, v);
 }
 
 Bounds get_bounds(const std::byte* p) {
@@ -86,20 +82,20 @@ std::uint32_t crc_of(const std::byte* p, std::size_t n) { return detail::crc32(p
 
 std::string encode_header(const DracoStreamHeader& h) {
   std::string s(kMagic, sizeof kMagic);
-  put_le<std::uint32_t>(s, kVersion);
-  put_le<std::uint32_t>(s, kHeaderBytes);
-  put_le<std::uint32_t>(s, static_cast<std::uint32_t>(h.grid.bits));
-  put_le<std::uint32_t>(s, static_cast<std::uint32_t>(h.compression_level));
-  for (float v : h.grid.origin) put_le(s, v);
-  put_le(s, h.grid.range);
+  append_le<std::uint32_t>(s, kVersion);
+  append_le<std::uint32_t>(s, kHeaderBytes);
+  append_le<std::uint32_t>(s, static_cast<std::uint32_t>(h.grid.bits));
+  append_le<std::uint32_t>(s, static_cast<std::uint32_t>(h.compression_level));
+  for (float v : h.grid.origin) append_le(s, v);
+  append_le(s, h.grid.range);
   Bounds b = h.bounds;
   if (b.empty) b = Bounds{};
   put_bounds(s, b);
-  put_le<std::uint64_t>(s, h.chunk_count);
-  put_le<std::uint64_t>(s, h.vertex_count);
-  put_le<std::uint64_t>(s, h.triangle_count);
-  put_le<std::uint32_t>(s, 0);  // flags, none defined yet
-  put_le<std::uint32_t>(s, crc_of(s));
+  append_le<std::uint64_t>(s, h.chunk_count);
+  append_le<std::uint64_t>(s, h.vertex_count);
+  append_le<std::uint64_t>(s, h.triangle_count);
+  append_le<std::uint32_t>(s, 0);  // flags, none defined yet
+  append_le<std::uint32_t>(s, crc_of(s));
   return s;
 }
 
@@ -175,9 +171,7 @@ class FdSink final : public detail::ByteSink {
       const ssize_t n = ::write(fd_, p, left);
       if (n < 0) {
         if (errno == EINTR) continue;
-        char buf[256];
-        const char* s = strerror_r(errno, buf, sizeof buf);
-        return Status(ErrorCode::IoError, name_ + ": write failed: " + (s ? s : "unknown error"));
+        return Status(ErrorCode::IoError, name_ + ": write failed: " + errno_text(errno));
       }
       p += n;
       left -= static_cast<std::size_t>(n);
@@ -299,13 +293,13 @@ Status DracoStreamWriter::write_encoded(const EncodedChunk& chunk) {
                              ": chunk was encoded on another quantization grid"));
   if (m.offsets.size() >= 0xFFFFFFFFu) return m.fail(Status(ErrorCode::InvalidArgument, m.name + ": too many chunks"));
   std::string rec(kChunkTag, sizeof kChunkTag);
-  put_le<std::uint32_t>(rec, static_cast<std::uint32_t>(m.offsets.size()));
-  put_le<std::uint64_t>(rec, chunk.draco.size());
-  put_le<std::uint32_t>(rec, chunk.vertices);
-  put_le<std::uint32_t>(rec, chunk.triangles);
+  append_le<std::uint32_t>(rec, static_cast<std::uint32_t>(m.offsets.size()));
+  append_le<std::uint64_t>(rec, chunk.draco.size());
+  append_le<std::uint32_t>(rec, chunk.vertices);
+  append_le<std::uint32_t>(rec, chunk.triangles);
   put_bounds(rec, chunk.bounds.empty ? Bounds{} : chunk.bounds);
-  put_le<std::uint32_t>(rec, crc_of(chunk.draco));
-  put_le<std::uint32_t>(rec, crc_of(rec));
+  append_le<std::uint32_t>(rec, crc_of(chunk.draco));
+  append_le<std::uint32_t>(rec, crc_of(rec));
   m.offsets.push_back(m.offset);
   if (Status s = m.write(rec); !s) return s;
   if (Status s = m.write(chunk.draco); !s) return s;
@@ -328,12 +322,12 @@ Status DracoStreamWriter::finish() {
                                                   std::to_string(m.triangles) + " were written"));
   const std::uint64_t trailer_offset = m.offset;
   std::string t(kTrailerTag, sizeof kTrailerTag);
-  put_le<std::uint32_t>(t, static_cast<std::uint32_t>(chunks));
-  put_le<std::uint64_t>(t, m.triangles);
-  put_le<std::uint64_t>(t, m.id_bound);
-  for (std::uint64_t o : m.offsets) put_le<std::uint64_t>(t, o);
-  put_le<std::uint32_t>(t, crc_of(t));
-  put_le<std::uint64_t>(t, trailer_offset);
+  append_le<std::uint32_t>(t, static_cast<std::uint32_t>(chunks));
+  append_le<std::uint64_t>(t, m.triangles);
+  append_le<std::uint64_t>(t, m.id_bound);
+  for (std::uint64_t o : m.offsets) append_le<std::uint64_t>(t, o);
+  append_le<std::uint32_t>(t, crc_of(t));
+  append_le<std::uint64_t>(t, trailer_offset);
   t.append(kEndMagic, sizeof kEndMagic);
   if (Status s = m.write(t); !s) return s;
   if (m.file)
@@ -481,7 +475,7 @@ Result<DracoStreamTable> read_draco_stream_table(std::span<const std::byte> byte
 
 Result<DracoStreamTable> read_draco_stream_table(const std::string& path) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return Status(ErrorCode::IoError, path + ": cannot open: " + std::strerror(errno));
+  if (fd < 0) return Status(ErrorCode::IoError, path + ": cannot open: " + errno_text(errno));
   std::string bytes;
   char buf[1 << 16];
   for (;;) {
@@ -490,7 +484,7 @@ Result<DracoStreamTable> read_draco_stream_table(const std::string& path) {
       if (errno == EINTR) continue;
       const int err = errno;
       ::close(fd);
-      return Status(ErrorCode::IoError, path + ": read failed: " + std::strerror(err));
+      return Status(ErrorCode::IoError, path + ": read failed: " + errno_text(err));
     }
     if (n == 0) break;
     bytes.append(buf, static_cast<std::size_t>(n));
@@ -564,21 +558,8 @@ void kd_split(std::vector<std::uint32_t>& tris, std::size_t b, std::size_t e, co
     leaves.emplace_back(b, e);
     return;
   }
-  float lo[3] = {INFINITY, INFINITY, INFINITY}, hi[3] = {-INFINITY, -INFINITY, -INFINITY};
-  for (std::size_t i = b; i < e; ++i)
-    for (int c = 0; c < 3; ++c) {
-      lo[c] = std::min(lo[c], centroid[3 * tris[i] + c]);
-      hi[c] = std::max(hi[c], centroid[3 * tris[i] + c]);
-    }
-  int axis = 0;
-  for (int c = 1; c < 3; ++c)
-    if (hi[c] - lo[c] > hi[axis] - lo[axis]) axis = c;
   const std::size_t mid = b + (e - b) / 2;
-  std::nth_element(tris.begin() + static_cast<std::ptrdiff_t>(b), tris.begin() + static_cast<std::ptrdiff_t>(mid),
-                   tris.begin() + static_cast<std::ptrdiff_t>(e), [&](std::uint32_t x, std::uint32_t y) {
-                     const float cx = centroid[3 * x + axis], cy = centroid[3 * y + axis];
-                     return cx < cy || (cx == cy && x < y);
-                   });
+  kd_split_longest_axis(tris, b, e, mid, centroid);
   kd_split(tris, b, mid, centroid, leaf_size, leaves);
   kd_split(tris, mid, e, centroid, leaf_size, leaves);
 }

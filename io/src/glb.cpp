@@ -114,14 +114,8 @@ void gltf_attributes(const Mesh& mesh, Mesh& g, std::vector<GltfAttribute>& meta
   }
 }
 
-void put_u32(std::string& s, std::uint32_t v) {
-  if constexpr (std::endian::native == std::endian::big) v = byteswap(v);
-  char tmp[4];
-  std::memcpy(tmp, &v, 4);
-  s.append(tmp, 4);
-}
-
-std::uint32_t get_u32(const std::byte* p) { return load_endian<std::uint32_t>(p, std::endian::native == std::endian::big); }
+void put_u32(std::string& s, std::uint32_t v) { bytes::append_le(s, v); }
+std::uint32_t get_u32(const std::byte* p) { return bytes::load_le<std::uint32_t>(p); }
 
 }  // namespace
 

@@ -21,6 +21,8 @@
 #include "pare/core/status.h"
 #include "pare/io/mesh_io.h"
 
+#include "pare/core/bytes.h"
+
 namespace pare::io::detail {
 
 using Bytes = std::span<const std::byte>;
@@ -60,36 +62,9 @@ inline void add_note(std::string& list, std::string_view note) {
 
 // ---- byte loads ----------------------------------------------------------
 
-template <typename T>
-inline T load(const std::byte* p) {
-  T v;
-  std::memcpy(&v, p, sizeof(T));
-  return v;
-}
-
-template <typename T>
-inline T byteswap(T v) {
-  static_assert(std::is_trivially_copyable_v<T>);
-  if constexpr (sizeof(T) == 1) {
-    return v;
-  } else {
-    using U = std::conditional_t<sizeof(T) == 2, std::uint16_t,
-                                 std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint64_t>>;
-    U u;
-    std::memcpy(&u, &v, sizeof(T));
-    if constexpr (sizeof(T) == 2) u = __builtin_bswap16(u);
-    if constexpr (sizeof(T) == 4) u = __builtin_bswap32(u);
-    if constexpr (sizeof(T) == 8) u = __builtin_bswap64(u);
-    std::memcpy(&v, &u, sizeof(T));
-    return v;
-  }
-}
-
-template <typename T>
-inline T load_endian(const std::byte* p, bool swap) {
-  T v = load<T>(p);
-  return swap ? byteswap(v) : v;
-}
+using bytes::byteswap;
+using bytes::load;
+using bytes::load_endian;
 
 // Reverses `size` bytes in place (size 1, 2, 4 or 8).
 inline void swap_bytes_inplace(std::byte* p, std::size_t size) {

@@ -16,6 +16,7 @@
 #include "atomic_file.h"
 #include "draco_internal.h"
 #include "io_common.h"
+#include "pare/core/errno_text.h"
 
 namespace pare::io {
 namespace detail {
@@ -66,12 +67,6 @@ namespace {
 using detail::Bytes;
 
 char lower(char c) { return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c; }
-
-std::string errno_text(int err) {
-  char buf[256];
-  const char* s = strerror_r(err, buf, sizeof buf);
-  return s ? std::string(s) : std::string("errno ") + std::to_string(err);
-}
 
 Status io_error(const std::string& path, std::string_view what, int err) {
   std::string m = path;

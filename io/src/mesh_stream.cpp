@@ -10,6 +10,7 @@
 #include <cstring>
 
 #include "io_common.h"
+#include "pare/core/errno_text.h"
 
 namespace pare::io {
 namespace {
@@ -82,13 +83,13 @@ Status stream_mesh(const std::string& path, const MeshStreamSink& sink, ReadInfo
   MappedFile file;
   bool mappable = false;
   if (!file.open(path, mappable))
-    return Status(ErrorCode::IoError, path + ": cannot open: " + std::strerror(errno));
+    return Status(ErrorCode::IoError, path + ": cannot open: " + errno_text(errno));
   if (mappable && format == Format::Unknown && detail::looks_like_ply(file.bytes())) format = Format::Ply;
   if (!mappable || format != Format::Ply) {
     Result<Mesh> m = read_mesh(path, &ri);
     if (!m) return m.status();
     if (sink.progress) sink.progress(1.0);
-    return hand_over(m.value(), sink);
+    return hand_over(m, sink);
   }
   ri = ReadInfo{};
   ri.format = Format::Ply;

@@ -8,6 +8,7 @@
 
 #include "pare/io/volume_io.h"
 #include "volume_common.h"
+#include "pare/core/errno_text.h"
 
 namespace pare::io {
 namespace detail {
@@ -24,14 +25,14 @@ Result<std::unique_ptr<FileSource>> FileSource::open(const std::string& path, st
   std::unique_ptr<FileSource> s(new FileSource());
   s->path_ = path;
   s->f_ = std::fopen(path.c_str(), "rb");
-  if (!s->f_) return Status(ErrorCode::IoError, path + ": cannot open: " + std::strerror(errno));
+  if (!s->f_) return Status(ErrorCode::IoError, path + ": cannot open: " + errno_text(errno));
   std::error_code ec;
   const auto size = std::filesystem::file_size(path, ec);
   if (ec) return Status(ErrorCode::IoError, path + ": cannot stat: " + ec.message());
   s->size_ = size;
   if (start > size) return error_in_file(path, "data starts at byte " + std::to_string(start) + " past the end");
   if (start && std::fseek(s->f_, long(start), SEEK_SET) != 0)
-    return Status(ErrorCode::IoError, path + ": cannot seek: " + std::strerror(errno));
+    return Status(ErrorCode::IoError, path + ": cannot seek: " + errno_text(errno));
   s->pos_ = start;
   return s;
 }
@@ -42,7 +43,7 @@ FileSource::~FileSource() {
 
 Status FileSource::read(std::byte* dst, std::size_t n, std::size_t* got) {
   const std::size_t k = std::fread(dst, 1, n, f_);
-  if (k < n && std::ferror(f_)) return Status(ErrorCode::IoError, path_ + ": read failed: " + std::strerror(errno));
+  if (k < n && std::ferror(f_)) return Status(ErrorCode::IoError, path_ + ": read failed: " + errno_text(errno));
   pos_ += k;
   *got = k;
   return Status::ok();

@@ -11,8 +11,25 @@
 #include <memory>
 #include <mutex>
 
+#include "pare/core/kd_split.h"
+
 namespace pare::partition {
 namespace {
+
+// Runs f(i) for i in [0, n), at most `threads` at once in `arena`; with one
+// thread, in order on the caller's (the serial switch every parallel stage has).
+template <typename F>
+void for_each_index(tbb::task_arena& arena, int threads, std::size_t n, F&& f) {
+  if (threads <= 1) {
+    for (std::size_t i = 0; i < n; ++i) f(i);
+    return;
+  }
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+      for (std::size_t i = r.begin(); i < r.end(); ++i) f(i);
+    });
+  });
+}
 
 std::uint32_t build_tree(ChunkTree& tree, std::span<const float> pos, std::vector<VertexIndex>& order,
                          std::size_t begin, std::size_t end, std::uint64_t max_vertices, bool shifted) {
@@ -23,28 +40,12 @@ std::uint32_t build_tree(ChunkTree& tree, std::span<const float> pos, std::vecto
     tree.nodes[id].chunk = tree.chunk_count++;
     return id;
   }
-  float lo[3], hi[3];
-  for (int k = 0; k < 3; ++k) lo[k] = hi[k] = pos[3 * std::size_t(order[begin]) + std::size_t(k)];
-  for (std::size_t i = begin; i < end; ++i)
-    for (int k = 0; k < 3; ++k) {
-      const float x = pos[3 * std::size_t(order[i]) + std::size_t(k)];
-      lo[k] = std::min(lo[k], x);
-      hi[k] = std::max(hi[k], x);
-    }
-  int axis = 0;
-  for (int k = 1; k < 3; ++k)
-    if (hi[k] - lo[k] > hi[axis] - lo[axis]) axis = k;
   // note: the shifted plan cuts every node at its tercile, not its median:
   // below the root, a median cut of a symmetric part tends to fall where
   // the first plan's did, a tercile cut does not.
   const std::size_t at = begin + (shifted ? count / 3 : count / 2);
-  const auto a = std::size_t(axis);
-  std::nth_element(order.begin() + std::ptrdiff_t(begin), order.begin() + std::ptrdiff_t(at),
-                   order.begin() + std::ptrdiff_t(end), [&](VertexIndex u, VertexIndex v) {
-                     const float cu = pos[3 * std::size_t(u) + a], cv = pos[3 * std::size_t(v) + a];
-                     return cu < cv || (cu == cv && u < v);
-                   });
-  const float cut = pos[3 * std::size_t(order[at]) + a];
+  const int axis = kd_split_longest_axis(order, begin, end, at, pos);
+  const float cut = pos[3 * std::size_t(order[at]) + std::size_t(axis)];
   const std::uint32_t left = build_tree(tree, pos, order, begin, at, max_vertices, shifted);
   const std::uint32_t right = build_tree(tree, pos, order, at, end, max_vertices, shifted);
   ChunkTree::Node& n = tree.nodes[id];
@@ -263,18 +264,8 @@ std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wa
   };
   threads = std::max(1, threads);
   tbb::task_arena arena(threads);
-  // Runs f(i) for every i in `which`, at most `threads` at once.
   auto for_each = [&](const std::vector<std::uint32_t>& which, auto&& f) {
-    if (threads == 1) {
-      for (std::uint32_t i : which) f(std::size_t(i));
-      return;
-    }
-    arena.execute([&] {
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, which.size(), 1),
-                        [&](const tbb::blocked_range<std::size_t>& r) {
-                          for (std::size_t k = r.begin(); k < r.end(); ++k) f(std::size_t(which[k]));
-                        });
-    });
+    for_each_index(arena, threads, which.size(), [&](std::size_t k) { f(std::size_t(which[k])); });
   };
   std::vector<std::uint32_t> all(wn);
   for (std::size_t i = 0; i < wn; ++i) all[i] = std::uint32_t(i);

@@ -23,6 +23,7 @@
 #include "store.h"
 #include "pare/metrics/compare.h"
 #include "pare/metrics/topology.h"
+#include "pare/core/errno_text.h"
 
 namespace pare::partition {
 
@@ -113,7 +114,7 @@ class SpoolSink final : public extract::SurfaceSink {
   }
   Status add_triangles(std::span<const VertexIndex> abc) override {
     if (std::fwrite(abc.data(), sizeof(VertexIndex), abc.size(), f_) != abc.size())
-      return Status(ErrorCode::IoError, "extracted surface spool: write failed: " + std::string(std::strerror(errno)));
+      return Status(ErrorCode::IoError, "extracted surface spool: write failed: " + errno_text(errno));
     triangles += abc.size() / 3;
     return Status::ok();
   }
@@ -147,7 +148,7 @@ Status stream_volume(const DecimateJob& job, const io::MeshStreamSink& sink, con
   Result<Volume> v = io::read_volume(job.input);
   if (!v) return v.status();
   std::FILE* f = std::tmpfile();
-  if (!f) return Status(ErrorCode::IoError, "cannot make a temporary file: " + std::string(std::strerror(errno)));
+  if (!f) return Status(ErrorCode::IoError, "cannot make a temporary file: " + errno_text(errno));
   struct Closer {
     std::FILE* f;
     ~Closer() { std::fclose(f); }
@@ -160,7 +161,7 @@ Status stream_volume(const DecimateJob& job, const io::MeshStreamSink& sink, con
   vertices.positions = std::move(spool.positions);
   if (Status s = sink.vertices(vertices); !s) return s;
   if (std::fflush(f) != 0 || std::fseek(f, 0, SEEK_SET) != 0)
-    return Status(ErrorCode::IoError, "extracted surface spool: " + std::string(std::strerror(errno)));
+    return Status(ErrorCode::IoError, "extracted surface spool: " + errno_text(errno));
   std::vector<VertexIndex> block(3 * std::max<std::size_t>(1, sink.block_triangles));
   for (std::uint64_t left = spool.triangles; left > 0;) {
     const std::size_t n = std::size_t(std::min<std::uint64_t>(left, block.size() / 3));

@@ -10,6 +10,8 @@
 
 #include "pare/io/mesh_io.h"
 #include "stages.h"
+#include "pare/core/bytes.h"
+#include "pare/core/errno_text.h"
 
 namespace pare::partition {
 namespace {
@@ -20,18 +22,18 @@ namespace fs = std::filesystem;
 constexpr char kChunkMagic[8] = {'P', 'A', 'R', 'E', 'C', 'H', 'K', '1'};
 constexpr char kResultMagic[8] = {'P', 'A', 'R', 'E', 'R', 'E', 'S', '1'};
 
-// Little builders for our own binary files (host byte order: the steps share
-// one cluster's machines, and the version in the manifest guards the rest).
+// Little builders for our own binary files, little-endian like every format
+// pare writes (the manifest's version guards the layout).
 class Out {
  public:
   template <typename T>
   void put(const T& v) {
-    bytes_.append(reinterpret_cast<const char*>(&v), sizeof v);
+    bytes::append_le(bytes_, v);
   }
   template <typename T>
   void put_all(const std::vector<T>& v) {
     put(std::uint64_t(v.size()));
-    bytes_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+    bytes::append_le_all(bytes_, std::span<const T>(v));
   }
   void raw(const char* p, std::size_t n) { bytes_.append(p, n); }
   const std::string& str() const { return bytes_; }
@@ -46,7 +48,7 @@ class In {
   template <typename T>
   bool get(T& v) {
     if (bytes_.size() - pos_ < sizeof v) return fail();
-    std::memcpy(&v, bytes_.data() + pos_, sizeof v);
+    v = bytes::load_le<T>(at());
     pos_ += sizeof v;
     return true;
   }
@@ -55,7 +57,7 @@ class In {
     std::uint64_t n = 0;
     if (!get(n) || n > (bytes_.size() - pos_) / sizeof(T)) return fail();
     v.resize(n);
-    std::memcpy(v.data(), bytes_.data() + pos_, n * sizeof(T));
+    bytes::load_le_all(at(), n, v.data());
     pos_ += n * sizeof(T);
     return true;
   }
@@ -71,6 +73,7 @@ class In {
   }
 
  private:
+  const std::byte* at() const { return reinterpret_cast<const std::byte*>(bytes_.data()) + pos_; }
   bool fail() { return false; }
   std::string bytes_;
   std::string name_;
@@ -79,7 +82,7 @@ class In {
 
 Result<std::string> slurp(const std::string& path) {
   std::ifstream f(path, std::ios::binary);
-  if (!f) return Status(ErrorCode::IoError, path + ": cannot open: " + std::strerror(errno));
+  if (!f) return Status(ErrorCode::IoError, path + ": cannot open: " + errno_text(errno));
   std::string s((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   if (f.bad()) return Status(ErrorCode::IoError, path + ": read failed");
   return s;
@@ -362,9 +365,9 @@ Result<std::vector<std::uint32_t>> missing_tasks(const std::string& dir) {
   Result<Manifest> mr = read_manifest(dir);
   if (!mr) return mr.status();
   std::vector<std::uint32_t> missing;
-  for (std::uint32_t t = 0; t < mr.value().tasks.size(); ++t) {
+  for (std::uint32_t t = 0; t < mr.tasks.size(); ++t) {
     std::vector<ChunkResult> r;
-    if (!read_results(dir + "/" + result_file(t), mr.value().tasks[t], mr.value().input_vertices, r))
+    if (!read_results(dir + "/" + result_file(t), mr.tasks[t], mr.input_vertices, r))
       missing.push_back(t);
   }
   return missing;

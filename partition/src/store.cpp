@@ -7,7 +7,8 @@
 #include <cerrno>
 #include <cstring>
 
-#include "pare/io/temp_files.h"
+#include "pare/core/temp_files.h"
+#include "pare/core/errno_text.h"
 
 namespace pare::partition {
 namespace {
@@ -32,12 +33,6 @@ class MemoryStore final : public TriangleStore {
   std::vector<std::vector<VertexIndex>> tris_;
 };
 
-std::string errno_text(int err) {
-  char buf[256];
-  const char* s = strerror_r(err, buf, sizeof buf);
-  return s ? std::string(s) : "errno " + std::to_string(err);
-}
-
 // One spill file; each chunk's triangles are a list of extents in it, written
 // as the chunk's buffer fills, so the number of chunks never meets the limit
 // on open files.
@@ -56,8 +51,8 @@ class DiskStore final : public TriangleStore {
     // any moment finds them (mkdtemp would pick the name only as it creates it).
     const std::string base = (parent.empty() ? std::string("/tmp") : parent) + "/pare-spill-";
     for (int attempt = 0; attempt < 100 && dir_.empty(); ++attempt) {
-      std::string d = base + io::unique_temp_suffix();
-      dir_registration_ = io::TempRegistration(d, io::TempKind::Directory);
+      std::string d = base + unique_temp_suffix();
+      dir_registration_ = TempRegistration(d, TempKind::Directory);
       if (::mkdir(d.c_str(), 0700) == 0) {
         dir_ = std::move(d);
         break;
@@ -68,7 +63,7 @@ class DiskStore final : public TriangleStore {
     }
     if (dir_.empty()) return Status(ErrorCode::IoError, base + "*: cannot find a free spill directory name");
     file_ = dir_ + "/triangles.bin";
-    file_registration_ = io::TempRegistration(file_, io::TempKind::File);
+    file_registration_ = TempRegistration(file_, TempKind::File);
     fd_ = ::open(file_.c_str(), O_RDWR | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
     if (fd_ < 0) return io_error("cannot create", errno);
     buffers_.resize(chunks);
@@ -138,7 +133,7 @@ class DiskStore final : public TriangleStore {
   }
 
   std::string dir_, file_;
-  io::TempRegistration dir_registration_, file_registration_;  // removed by a terminating signal
+  TempRegistration dir_registration_, file_registration_;  // removed by a terminating signal
   int fd_ = -1;
   std::uint64_t end_ = 0;
   std::vector<std::vector<VertexIndex>> buffers_;

@@ -60,12 +60,6 @@ std::string iso_utc(std::int64_t ms) {
   return buf;
 }
 
-std::string errno_text(int err) {
-  char buf[256];
-  const char* s = strerror_r(err, buf, sizeof buf);
-  return s ? std::string(s) : "errno " + std::to_string(err);
-}
-
 Result<std::string> checked_input_path(const std::string& path) {
   if (path.empty() || path[0] != '/')
     return Status(ErrorCode::InvalidArgument, "input '" + path + "': must be an absolute path");

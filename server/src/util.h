@@ -7,6 +7,7 @@
 #include <string>
 #include <string_view>
 
+#include "pare/core/errno_text.h"
 #include "pare/core/status.h"
 
 namespace pare::server::detail {
@@ -21,7 +22,7 @@ bool constant_time_equal(std::string_view a, std::string_view b);
 std::int64_t now_ms();                 // Unix time, milliseconds
 std::string iso_utc(std::int64_t ms);  // 2024-05-01T12:00:00.123Z
 
-std::string errno_text(int err);
+using ::pare::errno_text;  // core's thread-safe strerror
 
 // The input rule: an absolute path whose realpath is a regular file this
 // process can open for reading. Devices, FIFOs, sockets and directories are

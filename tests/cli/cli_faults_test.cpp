@@ -275,7 +275,7 @@ class SmallDisk {
     fs::create_directories(at);
     const std::string opts = "size=" + std::to_string(bytes) + ",mode=0755";
     mounted_ = ::mount("tmpfs", at.c_str(), "tmpfs", 0, opts.c_str()) == 0;
-    if (!mounted_) why_ = std::strerror(errno);
+    if (!mounted_) why_ = pare::errno_text(errno);
   }
   ~SmallDisk() {
     if (mounted_) ::umount2(at_.c_str(), MNT_DETACH);

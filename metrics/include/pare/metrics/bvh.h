@@ -13,14 +13,12 @@
 #include <memory>
 
 #include "pare/core/mesh.h"
+#include "pare/core/triangle_distance.h"
 
 namespace pare::metrics {
 
-// The closest point to p on triangle (a, b, c); returns the squared distance and
-// writes the point to `closest` (may be null). Degenerate triangles (zero area,
-// coincident vertices) are handled as the segments or point they collapse to.
-double closest_point_on_triangle(const double p[3], const double a[3], const double b[3], const double c[3],
-                                 double closest[3]);
+// The point-to-triangle distance is core's (pare/core/triangle_distance.h).
+using ::pare::closest_point_on_triangle;
 
 struct ClosestHit {
   double distance_squared = 0;

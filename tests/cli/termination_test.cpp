@@ -13,12 +13,12 @@
 #include <string>
 #include <vector>
 
-#include "io/io_test_util.h"
-#include "pare/io/temp_files.h"
+#include "termination.h"
+#include "pare/core/temp_files.h"
 
 namespace fs = std::filesystem;
-using pare::io::TempKind;
-using pare::io::TempRegistration;
+using pare::TempKind;
+using pare::TempRegistration;
 
 namespace {
 
@@ -58,7 +58,7 @@ TEST_F(TempFiles, SigtermRemovesRegisteredFilesThenTheirDirectoryAndDiesOfSigter
   const std::string spill = (dir_ / "spill").string(), inner = spill + "/triangles.bin";
   const std::string temp = (dir_ / ".out.ply.tmp-1").string(), kept = (dir_ / "out.ply").string();
   const int st = in_child([&] {
-    pare::io::remove_temporaries_on_termination();
+    pare::cli::remove_temporaries_on_termination();
     if (::mkdir(spill.c_str(), 0700) != 0 || !make_file(inner) || !make_file(temp) || !make_file(kept)) ::_exit(3);
     // Registered directory first, its file second: the handler must still
     // remove the file before the directory.
@@ -81,7 +81,7 @@ TEST_F(TempFiles, SigintAndSighupAreHandledTheSameWay) {
   for (int sig : {SIGINT, SIGHUP}) {
     const std::string temp = (dir_ / (std::to_string(sig) + ".tmp")).string();
     const int st = in_child([&] {
-      pare::io::remove_temporaries_on_termination();
+      pare::cli::remove_temporaries_on_termination();
       if (!make_file(temp)) ::_exit(3);
       TempRegistration t(temp, TempKind::File);
       ::kill(::getpid(), sig);
@@ -103,7 +103,7 @@ TEST_F(TempFiles, MovedAndReassignedRegistrationsKeepExactlyOneOwner) {
     if (ra.registered() || !moved.registered()) ::_exit(5);
     TempRegistration rb(b, TempKind::File);
     rb = std::move(moved);  // releases b, now owns a
-    const int removed = pare::io::remove_registered_temporaries();
+    const int removed = pare::remove_registered_temporaries();
     ::_exit(removed == 1 ? 0 : 6);
   });
   ASSERT_TRUE(WIFEXITED(st)) << st;
@@ -127,7 +127,7 @@ TEST_F(TempFiles, AFullTableAndOverlongPathsAreNotRegisteredAndNothingBreaks) {
     }
     TempRegistration too_long(overlong, TempKind::File);
     if (too_long.registered() || registered == 0 || registered >= int(paths.size())) ::_exit(5);
-    const int removed = pare::io::remove_registered_temporaries();
+    const int removed = pare::remove_registered_temporaries();
     ::_exit(removed == registered ? 0 : 6);
   });
   ASSERT_TRUE(WIFEXITED(st)) << st;

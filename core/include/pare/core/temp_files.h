@@ -5,13 +5,15 @@
 // spill file or half-written output behind. Files are removed before
 // directories, so a registered spill directory empties first.
 //
-// The registry is a fixed table of slots written with atomics only, so the
-// signal handler can read it without locks or allocation.
+// The registry is a fixed table of slots written with atomics only, so a
+// signal handler can read it without locks or allocation. The handler itself
+// is the program's to install (cli/termination.h): a library does not take
+// over a process's signals.
 #pragma once
 
 #include <string>
 
-namespace pare::io {
+namespace pare {
 
 enum class TempKind { File, Directory };
 
@@ -36,21 +38,14 @@ class TempRegistration {
   int slot_ = -1;
 };
 
-// Installs the handler for SIGTERM, SIGINT and SIGHUP: it removes the
-// registered temporaries, says so on stderr, and re-raises the signal with
-// its default action, so the exit status still tells the parent what
-// happened. Call once, early in main; not for processes that take these
-// signals themselves (the daemon).
-void remove_temporaries_on_termination();
-
 // "PID-RANDOM" for a temporary's name: unique among live processes, so a
 // name can be registered before the file is created (a signal between the
 // creation and the registration would otherwise leak it); creation uses
 // O_EXCL or mkdir and retries on a clash.
 std::string unique_temp_suffix();
 
-// What the handler does, callable directly; async-signal-safe. Returns the
-// number of paths removed.
+// Removes every registered path, files before directories, and names each on
+// stderr; async-signal-safe, for a signal handler. Returns the number removed.
 int remove_registered_temporaries() noexcept;
 
-}  // namespace pare::io
+}  // namespace pare

@@ -1,6 +1,5 @@
-#include "pare/io/temp_files.h"
+#include "pare/core/temp_files.h"
 
-#include <signal.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -12,7 +11,7 @@
 #include <climits>
 #include <cstring>
 
-namespace pare::io {
+namespace pare {
 namespace {
 
 // Enough for every temporary a job holds at once: one output, one spill
@@ -61,16 +60,6 @@ int remove_kind(bool directories) {
     }
   }
   return removed;
-}
-
-void on_termination(int sig) {
-  const int saved_errno = errno;
-  say(sig == SIGINT ? "\npare: interrupted (SIGINT)\n" : sig == SIGHUP ? "\npare: hung up (SIGHUP)\n" : "\npare: terminated (SIGTERM)\n");
-  remove_registered_temporaries();
-  errno = saved_errno;
-  // SA_RESETHAND restored the default action; the re-raised signal is
-  // delivered when this handler returns and ends the process with it.
-  ::raise(sig);
 }
 
 }  // namespace
@@ -133,13 +122,4 @@ int remove_registered_temporaries() noexcept {
   return files + remove_kind(true);
 }
 
-void remove_temporaries_on_termination() {
-  struct sigaction sa {};
-  sa.sa_handler = on_termination;
-  sa.sa_flags = SA_RESETHAND;
-  sigemptyset(&sa.sa_mask);
-  for (int sig : {SIGTERM, SIGINT, SIGHUP}) sigaddset(&sa.sa_mask, sig);
-  for (int sig : {SIGTERM, SIGINT, SIGHUP}) ::sigaction(sig, &sa, nullptr);
-}
-
-}  // namespace pare::io
+}  // namespace pare

@@ -262,14 +262,14 @@ class Assembler {
     const auto head = VertexIndex(next_ - prev_tail_ - prev_after_);
     for (std::uint32_t& id : o.tris) id = (id & kTailBit) ? head + (id & ~kTailBit) : base + id;
     if (!o.xyz.empty())
-      if (Status s = sink_.add_vertices(base, o.xyz); !s) return s;
+      PARE_RETURN_IF_ERROR(sink_.add_vertices(base, o.xyz));
     if (!o.tris.empty())
-      if (Status s = sink_.add_triangles(o.tris); !s) return s;
+      PARE_RETURN_IF_ERROR(sink_.add_triangles(o.tris));
     next_ += o.own;
     prev_tail_ = o.tail;
     prev_after_ = o.after_tail;
     triangles_ += o.tris.size() / 3;
-    if (Status s = sink_.slab_done(VertexIndex(next_ - o.tail - o.after_tail)); !s) return s;
+    PARE_RETURN_IF_ERROR(sink_.slab_done(VertexIndex(next_ - o.tail - o.after_tail)));
     ++done_;
     if (progress_) progress_("extract", double(done_) / double(slabs_));
     return Status::ok();

@@ -242,7 +242,7 @@ Result<std::unique_ptr<draco::Mesh>> decode_draco(Bytes bytes, std::string_view 
   if (!type.ok()) return error_in_file(where, "not a Draco mesh: " + draco_message(type.status()));
   if (type.value() != draco::TRIANGULAR_MESH)
     return error_in_file(where, "the Draco data is a point cloud, not a triangle mesh", ErrorCode::Unsupported);
-  if (Status s = check_draco_counts(bytes, where); !s) return s;
+  PARE_RETURN_IF_ERROR(check_draco_counts(bytes, where));
   draco::Decoder decoder;
   auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
   if (!decoded.ok()) return error_in_file(where, "Draco decoding failed: " + draco_message(decoded.status()));
@@ -367,7 +367,7 @@ Result<Mesh> read_drc(Bytes bytes, std::string_view name, ReadInfo& info) {
 }
 
 Status encode_drc(const Mesh& mesh, const WriteOptions& options, std::string_view name, OutBuffer& out) {
-  if (Status s = check_draco_options(options.quantization_bits, options.compression_level, name); !s) return s;
+  PARE_RETURN_IF_ERROR(check_draco_options(options.quantization_bits, options.compression_level, name));
   DracoEncodeParams params;
   params.grid = make_draco_grid(compute_bounds(mesh.positions), options.quantization_bits);
   params.compression_level = options.compression_level;

@@ -301,8 +301,8 @@ Status DracoStreamWriter::write_encoded(const EncodedChunk& chunk) {
   append_le<std::uint32_t>(rec, crc_of(chunk.draco));
   append_le<std::uint32_t>(rec, crc_of(rec));
   m.offsets.push_back(m.offset);
-  if (Status s = m.write(rec); !s) return s;
-  if (Status s = m.write(chunk.draco); !s) return s;
+  PARE_RETURN_IF_ERROR(m.write(rec));
+  PARE_RETURN_IF_ERROR(m.write(chunk.draco));
   m.triangles += chunk.triangles;
   if (chunk.vertices > 0) m.id_bound = std::max<std::uint64_t>(m.id_bound, std::uint64_t{chunk.max_global_id} + 1);
   return Status::ok();
@@ -329,7 +329,7 @@ Status DracoStreamWriter::finish() {
   append_le<std::uint32_t>(t, crc_of(t));
   append_le<std::uint64_t>(t, trailer_offset);
   t.append(kEndMagic, sizeof kEndMagic);
-  if (Status s = m.write(t); !s) return s;
+  PARE_RETURN_IF_ERROR(m.write(t));
   if (m.file)
     if (Status s = m.file->commit(); !s) return m.fail(s);
   m.finished = true;
@@ -704,7 +704,7 @@ Status write_draco_stream_for(const Mesh& mesh, const std::string& path, const W
   DracoStreamWriter writer;
   Status s = memory ? writer.open_memory(memory, o) : path == "-" ? writer.open_fd(1, o) : writer.open(path, o);
   if (!s) return s;
-  if (Status w = write_draco_stream(mesh, writer, kDefaultStreamChunkTriangles); !w) return w;
+  PARE_RETURN_IF_ERROR(write_draco_stream(mesh, writer, kDefaultStreamChunkTriangles));
   return writer.finish();
 }
 

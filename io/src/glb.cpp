@@ -122,7 +122,7 @@ std::uint32_t get_u32(const std::byte* p) { return bytes::load_le<std::uint32_t>
 bool looks_like_glb(Bytes bytes) { return bytes.size() >= 4 && get_u32(bytes.data()) == kGlbMagic; }
 
 Status encode_glb(const Mesh& mesh, const WriteOptions& options, std::string_view name, OutBuffer& out) {
-  if (Status s = check_draco_options(options.quantization_bits, options.compression_level, name); !s) return s;
+  PARE_RETURN_IF_ERROR(check_draco_options(options.quantization_bits, options.compression_level, name));
   Mesh g;
   g.positions = mesh.positions;
   g.triangles = mesh.triangles;
@@ -267,8 +267,7 @@ Status accessor_view(const Json& j, std::size_t index, Bytes bin, std::string_vi
 
 Result<Mesh> read_plain_primitive(const Json& j, const Json& prim, Bytes bin, std::string_view name) {
   AccessorView pos;
-  if (Status s = accessor_view(j, prim.at("attributes").at("POSITION").get<std::size_t>(), bin, name, pos); !s)
-    return s;
+  PARE_RETURN_IF_ERROR(accessor_view(j, prim.at("attributes").at("POSITION").get<std::size_t>(), bin, name, pos));
   if (pos.component_type != kFloat || pos.comps != 3)
     return error_in_file(name, "POSITION is not float VEC3", ErrorCode::Unsupported);
   if (pos.count >= kInvalidVertex) return error_in_file(name, "too many vertices", ErrorCode::Unsupported);
@@ -282,7 +281,7 @@ Result<Mesh> read_plain_primitive(const Json& j, const Json& prim, Bytes bin, st
   }
   if (prim.contains("indices")) {
     AccessorView idx;
-    if (Status s = accessor_view(j, prim["indices"].get<std::size_t>(), bin, name, idx); !s) return s;
+    PARE_RETURN_IF_ERROR(accessor_view(j, prim["indices"].get<std::size_t>(), bin, name, idx));
     if (idx.comps != 1 || (idx.component_type != kUByte && idx.component_type != kUShort && idx.component_type != kUInt))
       return error_in_file(name, "indices are not unsigned scalars");
     if (idx.count % 3) return error_in_file(name, "index count is not a multiple of 3");
@@ -339,7 +338,7 @@ Result<Mesh> read_draco_primitive(const Json& j, const Json& ext, Bytes bin, std
     if (!pa) return error_in_file(name, std::string("the Draco data has no attribute for ") + semantic);
     VertexAttribute a;
     a.name = semantic;
-    if (Status s = attribute_from_draco(*pa, m.vertex_count(), name, a); !s) return s;
+    PARE_RETURN_IF_ERROR(attribute_from_draco(*pa, m.vertex_count(), name, a));
     a.semantic = sem;
     a.name = sem == AttributeSemantic::Color ? "color" : sem == AttributeSemantic::Normal ? "normal" : "texcoord";
     if (sem == AttributeSemantic::TexCoord) {

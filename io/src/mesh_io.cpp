@@ -183,7 +183,7 @@ Status encode_into(const Mesh& mesh, Format format, const WriteOptions& options,
     case Format::Glb: return detail::encode_glb(mesh, options, "encode", out);
     case Format::DracoStream: {
       std::string bytes;
-      if (Status s = detail::write_draco_stream_for(mesh, "encode", options, &bytes); !s) return s;
+      PARE_RETURN_IF_ERROR(detail::write_draco_stream_for(mesh, "encode", options, &bytes));
       out.put(bytes);
       return Status::ok();
     }
@@ -247,16 +247,15 @@ Result<Mesh> read_mesh_from_memory(std::span<const std::byte> bytes, Format form
 }
 
 Result<Mesh> read_mesh(const std::string& path, ReadInfo* info) {
-  Result<FileBytes> file = read_whole_file(path);
-  if (!file) return file.status();
-  return read_mesh_from_memory(std::span<const std::byte>(file->data(), file->size()), format_from_path(path),
+  PARE_ASSIGN_OR_RETURN(FileBytes file, read_whole_file(path));
+  return read_mesh_from_memory(std::span<const std::byte>(file.data(), file.size()), format_from_path(path),
                                path, info);
 }
 
 Result<std::string> encode_mesh(const Mesh& mesh, Format format, const WriteOptions& options) {
-  if (Status s = validate_for_write(mesh); !s) return s;
+  PARE_RETURN_IF_ERROR(validate_for_write(mesh));
   detail::OutBuffer out;
-  if (Status s = encode_into(mesh, format, options, out); !s) return s;
+  PARE_RETURN_IF_ERROR(encode_into(mesh, format, options, out));
   return std::move(out.buf());
 }
 
@@ -265,23 +264,23 @@ Status write_mesh(const Mesh& mesh, const std::string& path, const WriteOptions&
   if (format == Format::Unknown)
     return Status(ErrorCode::InvalidArgument,
                   path + ": cannot tell the format from the extension (.ply, .stl, .obj, .drc, .pdrc, .glb)");
-  if (Status s = validate_for_write(mesh); !s) return s;
+  PARE_RETURN_IF_ERROR(validate_for_write(mesh));
   // The chunked stream writes record by record itself (to a file or stdout).
   if (format == Format::DracoStream) return detail::write_draco_stream_for(mesh, path, options, nullptr);
   if (format == Format::Stl && options.encoding == Encoding::BinaryBigEndian)
     return Status(ErrorCode::InvalidArgument, path + ": STL has no big-endian encoding");
   detail::AtomicFile file;
-  if (Status s = file.open(path); !s) return s;
+  PARE_RETURN_IF_ERROR(file.open(path));
   detail::OutBuffer out(&file);
-  if (Status s = encode_into(mesh, format, options, out); !s) return s;
+  PARE_RETURN_IF_ERROR(encode_into(mesh, format, options, out));
   if (!out.flush()) return out.status();
   return file.commit();
 }
 
 Status write_file_atomically(const std::string& path, std::string_view bytes) {
   detail::AtomicFile file;
-  if (Status s = file.open(path); !s) return s;
-  if (Status s = file.write(bytes); !s) return s;
+  PARE_RETURN_IF_ERROR(file.open(path));
+  PARE_RETURN_IF_ERROR(file.write(bytes));
   return file.commit();
 }
 

@@ -65,11 +65,11 @@ class MappedFile {
 Status hand_over(Mesh& mesh, const MeshStreamSink& sink) {
   std::vector<VertexIndex> tris = std::move(mesh.triangles);
   mesh.triangles = {};
-  if (Status s = sink.vertices(mesh); !s) return s;
+  PARE_RETURN_IF_ERROR(sink.vertices(mesh));
   const std::size_t block = 3 * std::max<std::size_t>(1, sink.block_triangles);
   for (std::size_t i = 0; i < tris.size(); i += block) {
     const std::size_t n = std::min(block, tris.size() - i);
-    if (Status s = sink.triangles(std::span<const VertexIndex>(tris.data() + i, n)); !s) return s;
+    PARE_RETURN_IF_ERROR(sink.triangles(std::span<const VertexIndex>(tris.data() + i, n)));
   }
   return Status::ok();
 }
@@ -86,8 +86,7 @@ Status stream_mesh(const std::string& path, const MeshStreamSink& sink, ReadInfo
     return Status(ErrorCode::IoError, path + ": cannot open: " + errno_text(errno));
   if (mappable && format == Format::Unknown && detail::looks_like_ply(file.bytes())) format = Format::Ply;
   if (!mappable || format != Format::Ply) {
-    Result<Mesh> m = read_mesh(path, &ri);
-    if (!m) return m.status();
+    PARE_ASSIGN_OR_RETURN(Mesh m, read_mesh(path, &ri));
     if (sink.progress) sink.progress(1.0);
     return hand_over(m, sink);
   }
@@ -103,8 +102,7 @@ Status stream_mesh(const std::string& path, const MeshStreamSink& sink, ReadInfo
     file.release_before(offset);
     if (sink.progress) sink.progress(double(offset) / total);
   };
-  Result<Mesh> m = detail::read_ply(file.bytes(), path, ri, &stream);
-  if (!m) return m.status();
+  PARE_ASSIGN_OR_RETURN(Mesh m, detail::read_ply(file.bytes(), path, ri, &stream));
   if (sink.progress) sink.progress(1.0);
   return Status::ok();
 }

@@ -61,7 +61,7 @@ Result<Volume> parse_nifti(ByteSource& src, std::string_view name, VolumeReadInf
   std::byte h[kHeaderBytes];
   {
     std::size_t got = 0;
-    if (Status s = src.read(h, kHeaderBytes, &got); !s) return s;
+    PARE_RETURN_IF_ERROR(src.read(h, kHeaderBytes, &got));
     if (got < 4) return error_at_byte(name, got, "file ends inside the NIfTI header (truncated)");
     const auto size_native = load_endian<std::int32_t>(h + kSizeofHdr, false);
     const auto size_swapped = load_endian<std::int32_t>(h + kSizeofHdr, true);
@@ -192,11 +192,10 @@ Result<Volume> parse_nifti(ByteSource& src, std::string_view name, VolumeReadInf
     return error_at_byte(name, kVoxOffset, "vox_offset " + std::to_string(vox_offset) + " is not a valid data offset");
   const auto data_at = std::uint64_t(vox_offset);
   if (data_at > kHeaderBytes) {
-    if (Status s = check_claim(src, data_at - kHeaderBytes, name, "the header extensions (vox_offset)"); !s) return s;
-    if (Status s = skip_bytes(src, data_at - kHeaderBytes, name, "the header extensions before vox_offset"); !s)
-      return s;
+    PARE_RETURN_IF_ERROR(check_claim(src, data_at - kHeaderBytes, name, "the header extensions (vox_offset)"));
+    PARE_RETURN_IF_ERROR(skip_bytes(src, data_at - kHeaderBytes, name, "the header extensions before vox_offset"));
   }
-  if (Status s = read_voxels(src, v, info.big_endian, name); !s) return s;
+  PARE_RETURN_IF_ERROR(read_voxels(src, v, info.big_endian, name));
   info.data_bytes = v.data.size();
   return v;
 }

@@ -26,7 +26,7 @@ class PrefixSource final : public ByteSource {
     pos_ += k;
     std::size_t more = 0;
     if (k < n)
-      if (Status s = rest_.read(dst + k, n - k, &more); !s) return s;
+      PARE_RETURN_IF_ERROR(rest_.read(dst + k, n - k, &more));
     *got = k + more;
     delivered_ += *got;
     return Status::ok();
@@ -221,7 +221,7 @@ Status skip_lines(ByteSource& src, std::int64_t lines, std::string_view name) {
   std::byte c{};
   while (lines > 0) {
     std::size_t got = 0;
-    if (Status s = src.read(&c, 1, &got); !s) return s;
+    PARE_RETURN_IF_ERROR(src.read(&c, 1, &got));
     if (got == 0) return error_at_byte(name, src.offset(), "file ends inside the lines to skip (line skip)");
     if (c == std::byte{'\n'}) --lines;
   }
@@ -237,7 +237,7 @@ Status read_ascii(ByteSource& src, Volume& v, std::string_view name) {
                              " bytes of text follow (truncated file or wrong sizes)");
   std::string text(src.bound(), '\0');
   std::size_t got = 0;
-  if (Status s = src.read(reinterpret_cast<std::byte*>(text.data()), text.size(), &got); !s) return s;
+  PARE_RETURN_IF_ERROR(src.read(reinterpret_cast<std::byte*>(text.data()), text.size(), &got));
   text.resize(got);
   v.data.resize(n * v.voxel_bytes());
   std::size_t pos = 0;
@@ -290,7 +290,7 @@ Result<Volume> parse_nrrd(ByteSource& src, std::string_view name, const std::str
     char buf[4096];
     while (end == std::string::npos) {
       std::size_t got = 0;
-      if (Status s = src.read(reinterpret_cast<std::byte*>(buf), sizeof buf, &got); !s) return s;
+      PARE_RETURN_IF_ERROR(src.read(reinterpret_cast<std::byte*>(buf), sizeof buf, &got));
       if (got == 0) break;
       const std::size_t from = head.size() > 3 ? head.size() - 3 : 0;
       head.append(buf, got);
@@ -336,7 +336,7 @@ Result<Volume> parse_nrrd(ByteSource& src, std::string_view name, const std::str
     if (line.find(":=") != std::string_view::npos) continue;  // key/value pairs carry no geometry
     const std::size_t colon = line.find(": ");
     if (colon == std::string_view::npos) return error_at_line(name, ln, "not a 'field: value' line: " + quoted(line));
-    if (Status s = parse_field(hd, line.substr(0, colon), line.substr(colon + 2), name, ln, info); !s) return s;
+    PARE_RETURN_IF_ERROR(parse_field(hd, line.substr(0, colon), line.substr(colon + 2), name, ln, info));
   }
   // note: a missing field is reported at the header's last line, the
   // latest place it could have been.
@@ -379,7 +379,7 @@ Result<Volume> parse_nrrd(ByteSource& src, std::string_view name, const std::str
     raw = prefix.get();
   }
   const std::string data_name = file ? (std::filesystem::path(header_dir) / hd.data_file).string() : std::string(name);
-  if (Status s = skip_lines(*raw, hd.line_skip, data_name); !s) return s;
+  PARE_RETURN_IF_ERROR(skip_lines(*raw, hd.line_skip, data_name));
 
   std::uint64_t bytes = 0;
   if (!checked_volume_bytes(v.dims, v.voxel_bytes(), bytes))
@@ -397,16 +397,15 @@ Result<Volume> parse_nrrd(ByteSource& src, std::string_view name, const std::str
       return error_at_byte(data_name, raw->offset(),
                            "the header claims " + std::to_string(bytes) + " bytes of data, but only " +
                                std::to_string(raw->bound()) + " are there (truncated file or wrong sizes)");
-    if (Status s = skip_bytes(*raw, raw->bound() - bytes, data_name, "the bytes before the data"); !s) return s;
+    PARE_RETURN_IF_ERROR(skip_bytes(*raw, raw->bound() - bytes, data_name, "the bytes before the data"));
   } else if (hd.byte_skip > 0) {
-    if (Status s = check_claim(*data, std::uint64_t(hd.byte_skip), data_name, "byte skip"); !s) return s;
-    if (Status s = skip_bytes(*data, std::uint64_t(hd.byte_skip), data_name, "the bytes to skip (byte skip)"); !s)
-      return s;
+    PARE_RETURN_IF_ERROR(check_claim(*data, std::uint64_t(hd.byte_skip), data_name, "byte skip"));
+    PARE_RETURN_IF_ERROR(skip_bytes(*data, std::uint64_t(hd.byte_skip), data_name, "the bytes to skip (byte skip)"));
   }
   info.big_endian = hd.big_endian;
   if (hd.encoding == Header::Encoding::Ascii) {
     if (bytes == 0) return error_at_line(name, header_lines, "the volume has no voxels");
-    if (Status s = read_ascii(*data, v, data_name); !s) return s;
+    PARE_RETURN_IF_ERROR(read_ascii(*data, v, data_name));
   } else if (Status s = read_voxels(*data, v, hd.big_endian, data_name); !s) {
     return s;
   }

@@ -131,7 +131,7 @@ class ObjReader {
         }
         line = joined;
       }
-      if (Status s = statement(line, first_line); !s) return s;
+      PARE_RETURN_IF_ERROR(statement(line, first_line));
     }
     if (lines_ignored_ > 0)
       add_note(info_.warnings, std::to_string(lines_ignored_) + " line/point (l/p) statements ignored");
@@ -189,7 +189,7 @@ class ObjReader {
     float f[8];
     std::size_t n = 0;
     if (kw == "v") {
-      if (Status s = numbers(tk, ln, f, 7, n); !s) return s;
+      PARE_RETURN_IF_ERROR(numbers(tk, ln, f, 7, n));
       if (n != 3 && n != 4 && n != 6)
         return err(ln, "'v' takes 3, 4 (x y z w) or 6 (x y z r g b) numbers, found " + std::to_string(n));
       if (!(std::isfinite(f[0]) && std::isfinite(f[1]) && std::isfinite(f[2])))
@@ -205,14 +205,14 @@ class ObjReader {
       return Status::ok();
     }
     if (kw == "vt") {
-      if (Status s = numbers(tk, ln, f, 3, n); !s) return s;
+      PARE_RETURN_IF_ERROR(numbers(tk, ln, f, 3, n));
       if (n == 0) return err(ln, "'vt' needs at least one number");
       if (n == 1) f[1] = 0.0f;
       vt_.insert(vt_.end(), f, f + 2);
       return Status::ok();
     }
     if (kw == "vn") {
-      if (Status s = numbers(tk, ln, f, 3, n); !s) return s;
+      PARE_RETURN_IF_ERROR(numbers(tk, ln, f, 3, n));
       if (n != 3) return err(ln, "'vn' takes 3 numbers, found " + std::to_string(n));
       vn_.insert(vn_.end(), f, f + 3);
       return Status::ok();
@@ -259,11 +259,11 @@ class ObjReader {
           if (pn.empty()) return err(ln, "bad face corner " + quoted(tok));
         }
       }
-      if (Status s = index(tok, pv, mesh_.vertex_count(), "vertex", ln, c.v); !s) return s;
+      PARE_RETURN_IF_ERROR(index(tok, pv, mesh_.vertex_count(), "vertex", ln, c.v));
       if (!pt.empty())
-        if (Status s = index(tok, pt, vt_.size() / 2, "texture coordinate", ln, c.t); !s) return s;
+        PARE_RETURN_IF_ERROR(index(tok, pt, vt_.size() / 2, "texture coordinate", ln, c.t));
       if (!pn.empty())
-        if (Status s = index(tok, pn, vn_.size() / 3, "normal", ln, c.n); !s) return s;
+        PARE_RETURN_IF_ERROR(index(tok, pn, vn_.size() / 3, "normal", ln, c.n));
       corners_.push_back(c);
     }
     if (corners_.empty()) return err(ln, "'f' with no vertices");

@@ -432,7 +432,7 @@ class FaceBuilder {
   Status flush(std::size_t offset) {
     if (!stream_ || !ready_) return Status::ok();
     if (!tris_.empty()) {
-      if (Status s = stream_->triangles(tris_); !s) return s;
+      PARE_RETURN_IF_ERROR(stream_->triangles(tris_));
       tris_.clear();
     }
     if (stream_->release) stream_->release(offset);
@@ -526,7 +526,7 @@ class BinaryBody {
       const Prop& p = e.props[i];
       if (p.list) {
         std::uint64_t n;
-        if (Status s = list_count(e, r, p, n); !s) return s;
+        PARE_RETURN_IF_ERROR(list_count(e, r, p, n));
         pos_ += n * scalar_size(p.type);
         continue;
       }
@@ -550,7 +550,7 @@ class BinaryBody {
       return Status::ok();
     }
     for (std::uint64_t r = 0; r < e.count; ++r)
-      if (Status s = record(e, r, nullptr, nullptr); !s) return s;
+      PARE_RETURN_IF_ERROR(record(e, r, nullptr, nullptr));
     return Status::ok();
   }
 
@@ -582,7 +582,7 @@ class BinaryBody {
     }
     for (std::uint64_t v = 0; v < e.count; ++v) {
       const std::size_t at = pos_;
-      if (Status s = record(e, v, &plan, packed.data()); !s) return s;
+      PARE_RETURN_IF_ERROR(record(e, v, &plan, packed.data()));
       if (!store.store(packed.data(), v)) return bad_coord(v, at);
     }
     return Status::ok();
@@ -598,7 +598,7 @@ class BinaryBody {
     // index when vertex_count <= 2^31, and for uint the range check covers it.
     for (std::uint64_t f = 0; f < e.count; ++f) {
       if (out.due()) [[unlikely]] {
-        if (Status s = out.poll(static_cast<std::size_t>(p - base_)); !s) return s;
+        PARE_RETURN_IF_ERROR(out.poll(static_cast<std::size_t>(p - base_)));
       }
       if (p == end) {
         pos_ = static_cast<std::size_t>(p - base_);
@@ -661,7 +661,7 @@ class BinaryBody {
     const std::size_t is = scalar_size(lp.type);
     for (std::uint64_t f = 0; f < e.count; ++f) {
       if (out.due()) [[unlikely]] {
-        if (Status s = out.poll(pos_); !s) return s;
+        PARE_RETURN_IF_ERROR(out.poll(pos_));
       }
       for (std::size_t i = 0; i < e.props.size(); ++i) {
         const Prop& p = e.props[i];
@@ -672,7 +672,7 @@ class BinaryBody {
           continue;
         }
         std::uint64_t n;
-        if (Status s = list_count(e, f, p, n); !s) return s;
+        PARE_RETURN_IF_ERROR(list_count(e, f, p, n));
         if (static_cast<int>(i) != list_prop) {
           pos_ += n * scalar_size(p.type);
           continue;
@@ -777,7 +777,7 @@ class AsciiBody {
         const Prop& p = e.props[i];
         if (p.list) {
           std::uint64_t n;
-          if (Status s = list_count(e, v, p, tk, n); !s) return s;
+          PARE_RETURN_IF_ERROR(list_count(e, v, p, tk, n));
           for (std::uint64_t k = 0; k < n; ++k) {
             std::byte tmp[8];
             if (!tk.next(tok)) return missing(e, v, p);
@@ -799,7 +799,7 @@ class AsciiBody {
     std::string_view line, tok;
     for (std::uint64_t f = 0; f < e.count; ++f) {
       if (out.due()) [[unlikely]] {
-        if (Status s = out.poll(pos_); !s) return s;
+        PARE_RETURN_IF_ERROR(out.poll(pos_));
       }
       if (!next_line(line)) return eof(e, f);
       Tokenizer tk(line);
@@ -812,7 +812,7 @@ class AsciiBody {
           continue;
         }
         std::uint64_t n;
-        if (Status s = list_count(e, f, p, tk, n); !s) return s;
+        PARE_RETURN_IF_ERROR(list_count(e, f, p, tk, n));
         const bool is_index = static_cast<int>(i) == list_prop;
         // A count can claim more items than the line holds: grow as items arrive.
         if (is_index) poly.clear();
@@ -883,7 +883,7 @@ Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info, PlyStr
       vertex_el = &e;
       if (e.count >= kInvalidVertex)
         return error_at_line(name, e.line, "more than 2^32-2 vertices are not supported");
-      if (Status s = make_vertex_plan(e, name, e.line, plan, mesh, info); !s) return s;
+      PARE_RETURN_IF_ERROR(make_vertex_plan(e, name, e.line, plan, mesh, info));
     } else if (e.name == "face") {
       face_el = &e;
       list_prop = find_index_list(e);
@@ -927,13 +927,13 @@ Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info, PlyStr
     // mesh.triangles: keep them out of the hand-over and stream them after.
     std::vector<VertexIndex> held = std::move(mesh.triangles);
     mesh.triangles = {};
-    if (Status s = stream->vertices(mesh); !s) return s;
+    PARE_RETURN_IF_ERROR(stream->vertices(mesh));
     mesh.triangles = std::move(held);
     faces.vertices_ready();
     return faces.flush(offset);
   };
   if (stream && h.elements.empty()) {
-    if (Status s = stream->vertices(mesh); !s) return s;
+    PARE_RETURN_IF_ERROR(stream->vertices(mesh));
     faces.vertices_ready();
   }
 
@@ -946,7 +946,7 @@ Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info, PlyStr
       if (!s) return s;
       if (s = after_element(&e, b.pos()); !s) return s;
     }
-    if (Status s = faces.flush(b.pos()); !s) return s;
+    PARE_RETURN_IF_ERROR(faces.flush(b.pos()));
     if (b.left() > 0) add_note(info.warnings, std::to_string(b.left()) + " bytes after the last element ignored");
   } else {
     AsciiBody a(as_text(bytes), h.body_offset, h.body_line, name);
@@ -957,7 +957,7 @@ Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info, PlyStr
       if (!s) return s;
       if (s = after_element(&e, 0); !s) return s;
     }
-    if (Status s = faces.flush(0); !s) return s;
+    PARE_RETURN_IF_ERROR(faces.flush(0));
     if (!a.at_end()) add_note(info.warnings, "text after the last element ignored");
   }
   return mesh;

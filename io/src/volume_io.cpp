@@ -79,7 +79,7 @@ Status GzipSource::read(std::byte* dst, std::size_t n, std::size_t* got) {
   while (*got < n && !s.ended) {
     if (s.z.avail_in == 0) {
       std::size_t k = 0;
-      if (Status st = in_.read(s.inbuf.data(), s.inbuf.size(), &k); !st) return st;
+      PARE_RETURN_IF_ERROR(in_.read(s.inbuf.data(), s.inbuf.size(), &k));
       if (k == 0)
         return error_at_byte(name_, produced_ + *got,
                              "gzip data ends early (truncated file): the decompressed data stops here");
@@ -95,7 +95,7 @@ Status GzipSource::read(std::byte* dst, std::size_t n, std::size_t* got) {
       // Another member may follow (concatenated gzip); trailing zeros are padding.
       if (s.z.avail_in == 0) {
         std::size_t k = 0;
-        if (Status st = in_.read(s.inbuf.data(), s.inbuf.size(), &k); !st) return st;
+        PARE_RETURN_IF_ERROR(in_.read(s.inbuf.data(), s.inbuf.size(), &k));
         s.z.next_in = reinterpret_cast<Bytef*>(s.inbuf.data());
         s.z.avail_in = static_cast<uInt>(k);
       }
@@ -118,7 +118,7 @@ Status GzipSource::read(std::byte* dst, std::size_t n, std::size_t* got) {
 Status read_exact(ByteSource& src, std::byte* dst, std::size_t n, std::string_view name, std::string_view what) {
   const std::uint64_t at = src.offset();
   std::size_t got = 0;
-  if (Status s = src.read(dst, n, &got); !s) return s;
+  PARE_RETURN_IF_ERROR(src.read(dst, n, &got));
   if (got < n)
     return error_at_byte(name, at + got,
                          "file ends early (truncated): " + std::string(what) + " needs " + std::to_string(n) +
@@ -130,7 +130,7 @@ Status skip_bytes(ByteSource& src, std::uint64_t n, std::string_view name, std::
   std::vector<std::byte> buf(std::min<std::uint64_t>(n, 1 << 16));
   while (n) {
     const std::size_t k = std::min<std::uint64_t>(n, buf.size());
-    if (Status s = read_exact(src, buf.data(), k, name, what); !s) return s;
+    PARE_RETURN_IF_ERROR(read_exact(src, buf.data(), k, name, what));
     n -= k;
   }
   return Status::ok();
@@ -173,9 +173,9 @@ Status read_voxels(ByteSource& src, Volume& v, bool file_big_endian, std::string
   if (!checked_volume_bytes(v.dims, v.voxel_bytes(), bytes))
     return error_in_file(name, "the dimensions' product overflows (hostile header)");
   if (bytes == 0) return error_in_file(name, "the volume has no voxels (a dimension is 0)");
-  if (Status s = check_claim(src, bytes, name, "the voxel data"); !s) return s;
+  PARE_RETURN_IF_ERROR(check_claim(src, bytes, name, "the voxel data"));
   v.data.resize(bytes);
-  if (Status s = read_exact(src, v.data.data(), bytes, name, "the voxel data"); !s) return s;
+  PARE_RETURN_IF_ERROR(read_exact(src, v.data.data(), bytes, name, "the voxel data"));
   if (file_big_endian != (std::endian::native == std::endian::big)) swap_volume_bytes(v);
   return Status::ok();
 }
@@ -250,7 +250,7 @@ Result<Volume> read_volume(const std::string& path, VolumeReadInfo* info) {
   // Peek at the magic, then start over: the sources are sequential.
   std::byte head[4] = {};
   std::size_t got = 0;
-  if (Status s = file.read(head, sizeof head, &got); !s) return s;
+  PARE_RETURN_IF_ERROR(file.read(head, sizeof head, &got));
   VolumeFormat format = volume_format_from_path(path);
   if (format == VolumeFormat::Unknown) format = sniff({head, got});
   inf.format = format;

@@ -351,9 +351,9 @@ Status validate_options(const CompareOptions& opt) {
 }  // namespace
 
 Result<CompareResult> compare_meshes(const Mesh& a, const Mesh& b, const CompareOptions& options) {
-  if (Status s = validate_options(options); !s) return s;
-  if (Status s = validate(a, options.name_a); !s) return s;
-  if (Status s = validate(b, options.name_b); !s) return s;
+  PARE_RETURN_IF_ERROR(validate_options(options));
+  PARE_RETURN_IF_ERROR(validate(a, options.name_a));
+  PARE_RETURN_IF_ERROR(validate(b, options.name_b));
   try {
     if (options.threads > 0) {
       tbb::task_arena arena(options.threads);

@@ -119,7 +119,7 @@ Status Partitioner::add(std::span<const VertexIndex> tris) {
   triangles_ += tris.size() / 3;
   for (ChunkId c = 0; c < batch_.size(); ++c) {
     if (batch_[c].empty()) continue;
-    if (Status s = store_.append(c, batch_[c]); !s) return s;
+    PARE_RETURN_IF_ERROR(store_.append(c, batch_[c]));
     batch_[c].clear();
   }
   return Status::ok();
@@ -194,7 +194,7 @@ engine::Input ChunkInput::input() const {
 Status make_chunk_input(const TriangleStore& store, ChunkId c, const Mesh& vertices,
                         const std::vector<std::uint8_t>& locked, const std::vector<float>& error, ChunkInput& ci) {
   std::vector<VertexIndex> tris;
-  if (Status s = store.load(c, tris); !s) return s;
+  PARE_RETURN_IF_ERROR(store.load(c, tris));
   ci.global = tris;
   std::sort(ci.global.begin(), ci.global.end());
   ci.global.erase(std::unique(ci.global.begin(), ci.global.end()), ci.global.end());
@@ -430,19 +430,19 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
   std::vector<std::uint8_t> finished;
   std::size_t emitted = 0;
   bool emitting = false;
-  Status emit_failure = Status::ok();
+  Status emit_status = Status::ok();  // the first on_final error
   auto emit_ready = [&] {
     std::unique_lock<std::mutex> lock(emit_mutex);
     if (emitting) return;  // the active emitter will see this chunk too
     emitting = true;
-    while (emit_failure) {
+    while (emit_status.is_ok()) {
       std::size_t end = emitted;
       while (end < finished.size() && finished[end]) ++end;
       if (end == emitted) break;
       lock.unlock();
       Status s = pass.on_final(std::span<const ChunkResult>(results.data() + emitted, end - emitted));
       lock.lock();
-      if (!s) emit_failure = s;
+      if (!s.is_ok()) emit_status = s;
       emitted = end;
     }
     emitting = false;
@@ -454,19 +454,19 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
     // most `threads` at once.
     results.resize(nc);
     if (pass.on_final) finished.assign(nc, 0);
-    Status failure = Status::ok();
+    Status load_status = Status::ok();  // the first chunk that could not be loaded
     auto one = [&](std::size_t c) {
       if (cancel && cancel->cancelled()) return;
       if (pass.on_final) {
         std::lock_guard<std::mutex> lock(emit_mutex);
-        if (!emit_failure) return;
+        if (!emit_status.is_ok()) return;
       }
       std::vector<ChunkInput> in(1);
       Status s = make_chunk_input(store, ChunkId(c), mesh, locked, error, in[0]);
       {
         std::lock_guard<std::mutex> lock(mutex);
-        if (!s && failure) failure = s;
-        if (!s || !failure) return;
+        if (!s.is_ok() && load_status.is_ok()) load_status = s;
+        if (!load_status.is_ok()) return;
       }
       store.drop(ChunkId(c));
       const Wave w{{ChunkId(c)}, 0, 0};
@@ -496,20 +496,12 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
         emit_ready();
       }
     };
-    if (threads == 1) {
-      for (std::size_t c = 0; c < nc; ++c) one(c);
-    } else {
-      arena.execute([&] {
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1), [&](const tbb::blocked_range<std::size_t>& r) {
-          for (std::size_t c = r.begin(); c < r.end(); ++c) one(c);
-        });
-      });
-    }
-    if (!failure) return failure;
+    for_each_index(arena, threads, nc, one);
+    PARE_RETURN_IF_ERROR(load_status);
     if (pass.on_final && !(cancel && cancel->cancelled())) {
       // A chunk that finished while another emitted is still waiting.
       emit_ready();
-      if (!emit_failure) return emit_failure;
+      PARE_RETURN_IF_ERROR(emit_status);
     }
   } else {
     for (const Wave& w : plan_waves(store, pass.target_triangles, pass.wave_triangles)) {
@@ -538,7 +530,7 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
       if (pass.on_final && !(cancel && cancel->cancelled())) {
         finished.resize(results.size(), 1);
         emit_ready();
-        if (!emit_failure) return emit_failure;
+        PARE_RETURN_IF_ERROR(emit_status);
       }
     }
   }

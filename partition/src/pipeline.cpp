@@ -128,9 +128,8 @@ class SpoolSink final : public extract::SurfaceSink {
 }  // namespace
 
 Result<Mesh> extract_volume_mesh(const DecimateJob& job, const ProgressFn& progress, const CancelToken* cancel) {
-  Result<Volume> v = io::read_volume(job.input);
-  if (!v) return v.status();
-  return extract::extract_mesh(v.value(), extract_options(job), nullptr, progress, cancel);
+  PARE_ASSIGN_OR_RETURN(Volume v, io::read_volume(job.input));
+  return extract::extract_mesh(v, extract_options(job), nullptr, progress, cancel);
 }
 
 Status stream_volume(const DecimateJob& job, const io::MeshStreamSink& sink, const ProgressFn& progress,
@@ -142,11 +141,10 @@ Status stream_volume(const DecimateJob& job, const io::MeshStreamSink& sink, con
     if (!m) return m.status();
     std::vector<VertexIndex> tris = std::move(m.value().triangles);
     m.value().triangles = {};
-    if (Status s = sink.vertices(m.value()); !s) return s;
+    PARE_RETURN_IF_ERROR(sink.vertices(m.value()));
     return sink.triangles(tris);
   }
-  Result<Volume> v = io::read_volume(job.input);
-  if (!v) return v.status();
+  PARE_ASSIGN_OR_RETURN(Volume v, io::read_volume(job.input));
   std::FILE* f = std::tmpfile();
   if (!f) return Status(ErrorCode::IoError, "cannot make a temporary file: " + errno_text(errno));
   struct Closer {
@@ -154,12 +152,11 @@ Status stream_volume(const DecimateJob& job, const io::MeshStreamSink& sink, con
     ~Closer() { std::fclose(f); }
   } closer{f};
   SpoolSink spool(f);
-  Result<extract::ExtractStats> st = extract::extract_surface(v.value(), extract_options(job), spool, progress, cancel);
-  if (!st) return st.status();
-  v.value() = Volume{};
+  PARE_RETURN_IF_ERROR(extract::extract_surface(v, extract_options(job), spool, progress, cancel));
+  v = Volume{};
   Mesh vertices;
   vertices.positions = std::move(spool.positions);
-  if (Status s = sink.vertices(vertices); !s) return s;
+  PARE_RETURN_IF_ERROR(sink.vertices(vertices));
   if (std::fflush(f) != 0 || std::fseek(f, 0, SEEK_SET) != 0)
     return Status(ErrorCode::IoError, "extracted surface spool: " + errno_text(errno));
   std::vector<VertexIndex> block(3 * std::max<std::size_t>(1, sink.block_triangles));
@@ -167,7 +164,7 @@ Status stream_volume(const DecimateJob& job, const io::MeshStreamSink& sink, con
     const std::size_t n = std::size_t(std::min<std::uint64_t>(left, block.size() / 3));
     if (std::fread(block.data(), 3 * sizeof(VertexIndex), n, f) != n)
       return Status(ErrorCode::IoError, "extracted surface spool: read failed");
-    if (Status s = sink.triangles(std::span<const VertexIndex>(block.data(), 3 * n)); !s) return s;
+    PARE_RETURN_IF_ERROR(sink.triangles(std::span<const VertexIndex>(block.data(), 3 * n)));
     left -= n;
   }
   return Status::ok();
@@ -208,11 +205,11 @@ Result<Partitioned> read_and_partition(const DecimateJob& job, bool spill, const
   };
   if (progress) sink.progress = [&](double f) { progress("read", f); };
   if (io::is_volume_path(job.input)) {
-    if (Status s = stream_volume(job, sink, progress, cancel); !s) return s;
+    PARE_RETURN_IF_ERROR(stream_volume(job, sink, progress, cancel));
   } else if (Status s = io::stream_mesh(job.input, sink, &p.read_info); !s) {
     return s;
   }
-  if (Status s = p.store->seal(); !s) return s;
+  PARE_RETURN_IF_ERROR(p.store->seal());
   p.locked = partitioner->take_shared();
   p.triangles = partitioner->triangles();
   p.seconds = since(t0);
@@ -281,7 +278,7 @@ Status finish_job(JobReport& r, const DecimateJob& job, Mesh& mesh, std::vector<
     o.quantization_bits = job.write.quantization_bits;
     o.compression_level = job.write.compression_level;
     stream.emplace();
-    if (Status s = job.output == "-" ? stream->open_fd(1, o) : stream->open(job.output, o); !s) return s;
+    PARE_RETURN_IF_ERROR(job.output == "-" ? stream->open_fd(1, o) : stream->open(job.output, o));
   }
   if (chunks1 > 1) {
     ChunkPass seam_pass;
@@ -322,7 +319,7 @@ Status finish_job(JobReport& r, const DecimateJob& job, Mesh& mesh, std::vector<
 
   if (progress) progress("write", 0);
   const auto t0 = std::chrono::steady_clock::now();
-  if (Status s = stream ? stream->finish() : io::write_mesh(mesh, job.output, job.write); !s) return s;
+  PARE_RETURN_IF_ERROR(stream ? stream->finish() : io::write_mesh(mesh, job.output, job.write));
   r.seconds_write = since(t0);  // a stream's chunks were encoded and written during the seam pass
 
   // note: an empty output has no surface to measure; the report says measured: false.
@@ -330,16 +327,14 @@ Status finish_job(JobReport& r, const DecimateJob& job, Mesh& mesh, std::vector<
     if (progress) progress("measure", 0);
     // The comparison needs the whole input surface: read it again rather than
     // hold a copy through the decimation.
-    Result<Mesh> again = io::is_volume_path(job.input) ? extract_volume_mesh(job, {}, cancel) : io::read_mesh(job.input);
-    if (!again) return again.status();
-    const Mesh& original = again.value();
+    PARE_ASSIGN_OR_RETURN(Mesh again, io::is_volume_path(job.input) ? extract_volume_mesh(job, {}, cancel) : io::read_mesh(job.input));
+    const Mesh& original = again;
     metrics::CompareOptions options;
     options.threads = r.threads;
     options.name_a = job.input;
     options.name_b = job.output;
-    Result<metrics::CompareResult> c = metrics::compare_meshes(original, mesh, options);
-    if (!c) return c.status();
-    const metrics::CompareResult& m = c.value();
+    PARE_ASSIGN_OR_RETURN(metrics::CompareResult c, metrics::compare_meshes(original, mesh, options));
+    const metrics::CompareResult& m = c;
     r.measured = true;
     r.measurement.hausdorff = m.hausdorff.symmetric;
     r.measurement.mean_distance = m.mean_distance.symmetric;
@@ -359,9 +354,8 @@ Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progres
   const auto t_start = std::chrono::steady_clock::now();
   JobReport r;
   start_report(r, job);
-  Result<Partitioned> pr = read_and_partition(job, job.memory_bytes > 0, progress, cancel);
-  if (!pr) return pr.status();
-  Partitioned& p = pr.value();
+  PARE_ASSIGN_OR_RETURN(Partitioned pr, read_and_partition(job, job.memory_bytes > 0, progress, cancel));
+  Partitioned& p = pr;
   r.read_info = p.read_info;
   r.seconds_read = p.seconds;
   r.input_triangles = p.triangles;

@@ -258,13 +258,12 @@ Status make_dirs(const std::string& dir) {
 Result<StepsSummary> partition_step(const DecimateJob& job_in, const std::string& dir, const ProgressFn& progress,
                                     const CancelToken* cancel) {
   DecimateJob job = job_in;
-  if (Status s = make_dirs(dir); !s) return s;
+  PARE_RETURN_IF_ERROR(make_dirs(dir));
   // The manifest says the directory is complete: an old one goes first.
   std::error_code ec;
   fs::remove(dir + "/manifest.json", ec);
-  Result<Partitioned> pr = read_and_partition(job, job.memory_bytes > 0, progress, cancel);
-  if (!pr) return pr.status();
-  Partitioned& p = pr.value();
+  PARE_ASSIGN_OR_RETURN(Partitioned pr, read_and_partition(job, job.memory_bytes > 0, progress, cancel));
+  Partitioned& p = pr;
   const double diagonal = compute_bounds(p.vertices.positions).diagonal();
   const engine::Parameters params = engine::resolve(job.spec, diagonal, p.triangles);
   // The unit of work handed out is a wave; by default each chunk is one.
@@ -281,12 +280,12 @@ Result<StepsSummary> partition_step(const DecimateJob& job_in, const std::string
   for (std::uint32_t c = 0; c < nc; ++c) {
     if (cancel && cancel->cancelled()) return Status(ErrorCode::Cancelled, "cancelled");
     ChunkInput ci;
-    if (Status s = make_chunk_input(*p.store, c, p.vertices, p.locked, no_error, ci); !s) return s;
+    PARE_RETURN_IF_ERROR(make_chunk_input(*p.store, c, p.vertices, p.locked, no_error, ci));
     p.store->drop(c);
-    if (Status s = write_chunk_input(dir + "/" + chunk_file(c), ci); !s) return s;
+    PARE_RETURN_IF_ERROR(write_chunk_input(dir + "/" + chunk_file(c), ci));
     if (progress) progress("partition", double(c + 1) / double(nc));
   }
-  if (Status s = io::write_mesh(p.vertices, dir + "/vertices.ply"); !s) return s;
+  PARE_RETURN_IF_ERROR(io::write_mesh(p.vertices, dir + "/vertices.ply"));
 
   const Bounds b = compute_bounds(p.vertices.positions);
   json m;
@@ -320,7 +319,7 @@ Result<StepsSummary> partition_step(const DecimateJob& job_in, const std::string
                      {"target", waves[t].target},
                      {"result", result_file(std::uint32_t(t))}});
   m["tasks"] = tasks;
-  if (Status s = io::write_file_atomically(dir + "/manifest.json", m.dump(1) + "\n"); !s) return s;
+  PARE_RETURN_IF_ERROR(io::write_file_atomically(dir + "/manifest.json", m.dump(1) + "\n"));
   StepsSummary sum;
   sum.chunks = nc;
   sum.tasks = std::uint32_t(waves.size());
@@ -330,22 +329,20 @@ Result<StepsSummary> partition_step(const DecimateJob& job_in, const std::string
 }
 
 Result<std::uint32_t> task_count(const std::string& dir) {
-  Result<Manifest> m = read_manifest(dir);
-  if (!m) return m.status();
-  return std::uint32_t(m.value().tasks.size());
+  PARE_ASSIGN_OR_RETURN(Manifest m, read_manifest(dir));
+  return std::uint32_t(m.tasks.size());
 }
 
 Status decimate_task_step(const std::string& dir, std::uint32_t task, int threads, const CancelToken* cancel) {
-  Result<Manifest> mr = read_manifest(dir);
-  if (!mr) return mr.status();
-  const Manifest& m = mr.value();
+  PARE_ASSIGN_OR_RETURN(Manifest mr, read_manifest(dir));
+  const Manifest& m = mr;
   if (task >= m.tasks.size())
     return Status(ErrorCode::InvalidArgument, dir + ": task " + std::to_string(task) + " does not exist (" +
                                                   std::to_string(m.tasks.size()) + " tasks)");
   const Wave& w = m.tasks[task];
   std::vector<ChunkInput> inputs(w.chunks.size());
   for (std::size_t i = 0; i < w.chunks.size(); ++i)
-    if (Status s = read_chunk_input(dir + "/" + chunk_file(w.chunks[i]), inputs[i]); !s) return s;
+    PARE_RETURN_IF_ERROR(read_chunk_input(dir + "/" + chunk_file(w.chunks[i]), inputs[i]));
   std::vector<ChunkResult> results = decimate_wave(inputs, w, m.params, m.diagonal, threads, {}, cancel);
   if (cancel && cancel->cancelled()) return Status(ErrorCode::Cancelled, "cancelled");
   Out o;
@@ -362,8 +359,7 @@ Status decimate_task_step(const std::string& dir, std::uint32_t task, int thread
 }
 
 Result<std::vector<std::uint32_t>> missing_tasks(const std::string& dir) {
-  Result<Manifest> mr = read_manifest(dir);
-  if (!mr) return mr.status();
+  PARE_ASSIGN_OR_RETURN(Manifest mr, read_manifest(dir));
   std::vector<std::uint32_t> missing;
   for (std::uint32_t t = 0; t < mr.tasks.size(); ++t) {
     std::vector<ChunkResult> r;
@@ -376,9 +372,8 @@ Result<std::vector<std::uint32_t>> missing_tasks(const std::string& dir) {
 Result<JobReport> stitch_step(const std::string& dir, const std::string& output, const io::WriteOptions& write,
                               int threads, bool measure, const ProgressFn& progress, const CancelToken* cancel) {
   const auto t_start = std::chrono::steady_clock::now();
-  Result<Manifest> mr = read_manifest(dir);
-  if (!mr) return mr.status();
-  Manifest& m = mr.value();
+  PARE_ASSIGN_OR_RETURN(Manifest mr, read_manifest(dir));
+  Manifest& m = mr;
   DecimateJob job = m.job;
   job.output = output;
   job.write = write;

@@ -81,7 +81,7 @@ class DiskStore final : public TriangleStore {
   }
   Status seal() override {
     for (std::uint32_t c = 0; c < buffers_.size(); ++c)
-      if (Status s = flush(c); !s) return s;
+      PARE_RETURN_IF_ERROR(flush(c));
     buffers_ = {};
     return Status::ok();
   }
@@ -147,7 +147,7 @@ std::unique_ptr<TriangleStore> memory_store(std::uint32_t chunks) { return std::
 
 Result<std::unique_ptr<TriangleStore>> disk_store(std::uint32_t chunks, const std::string& parent) {
   auto s = std::make_unique<DiskStore>();
-  if (Status st = s->open(chunks, parent); !st) return st;
+  PARE_RETURN_IF_ERROR(s->open(chunks, parent));
   return std::unique_ptr<TriangleStore>(std::move(s));
 }
 

@@ -64,7 +64,7 @@ Result<HttpReply> Client::del(const std::string& path) {
 
 Status Client::download(const std::string& path, const std::string& out_path) {
   detail::StreamingFile file;
-  if (Status s = file.open(out_path); !s) return s;
+  PARE_RETURN_IF_ERROR(file.open(out_path));
   int status = 0;
   std::string error_body;
   Status write_status;

@@ -108,7 +108,7 @@ Status serve(const ServeOptions& options) {
   fs::create_directories(spool, ec);
   if (ec) return Status(ErrorCode::IoError, spool + ": " + ec.message());
   SpoolLock lock;
-  if (Status s = lock.acquire(spool + "/daemon.lock"); !s) return s;
+  PARE_RETURN_IF_ERROR(lock.acquire(spool + "/daemon.lock"));
   set_up_logging(spool);
 
   // The signals are taken by one thread with sigwait, so every other thread
@@ -121,7 +121,7 @@ Status serve(const ServeOptions& options) {
   ::signal(SIGPIPE, SIG_IGN);
 
   detail::JobManager jobs(detail::ManagerOptions{spool, options.jobs, options.queue, options.keep_results_seconds});
-  if (Status s = jobs.start(); !s) return s;
+  PARE_RETURN_IF_ERROR(jobs.start());
 
   httplib::Server http;
   const int pool = std::max(2, options.http_threads);
@@ -148,7 +148,7 @@ Status serve(const ServeOptions& options) {
                               {"port", port},     {"spool", spool},        {"version", "0.1.0"},
                               {"started", detail::iso_utc(detail::now_ms())}};
   const std::string info_path = spool + "/daemon.json";
-  if (Status s = io::write_file_atomically(info_path, info.dump(2) + "\n"); !s) return s;
+  PARE_RETURN_IF_ERROR(io::write_file_atomically(info_path, info.dump(2) + "\n"));
   ::chmod(info_path.c_str(), 0600);
 
   std::atomic<bool> listening_done{false};

@@ -424,7 +424,7 @@ JobManager::JobManager(ManagerOptions options) : impl_(std::make_unique<Impl>())
 JobManager::~JobManager() { shutdown(); }
 
 Status JobManager::start() {
-  if (Status s = impl_->load(); !s) return s;
+  PARE_RETURN_IF_ERROR(impl_->load());
   impl_->started_ms = now_ms();
   for (int i = 0; i < impl_->opt.workers; ++i) impl_->workers.emplace_back([this, i] { impl_->worker_loop(i); });
   impl_->janitor = std::thread([this] { impl_->janitor_loop(); });

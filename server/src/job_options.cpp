@@ -271,7 +271,7 @@ Result<JobRequest> parse_job_request(std::string_view body) {
     if (!f->is_string()) return bad("'format' must be a string");
     r.format = f->get<std::string>();
     if (r.format.empty()) return bad("'format' is empty (" + output_formats_text() + ")");
-    if (Status s = check_format(r.format, "format"); !s) return s;
+    PARE_RETURN_IF_ERROR(check_format(r.format, "format"));
   }
   return r;
 }
@@ -286,7 +286,7 @@ Result<JobRequest> parse_upload_request(const OptionList& params) {
   if (!r.input_format.empty() && !is_output_format(r.input_format))
     return bad("input_format '" + r.input_format + "' is not one of " + output_formats_text());
   if (r.format.empty()) r.format = r.input_format.empty() ? "ply" : r.input_format;
-  if (Status s = check_format(r.format, "format"); !s) return s;
+  PARE_RETURN_IF_ERROR(check_format(r.format, "format"));
   Result<partition::DecimateJob> job = job_from_options(r.options);
   if (!job) return job.status();
   r.job = std::move(job).value();

@@ -56,4 +56,32 @@ class Result {
   Status status_;
 };
 
+// The Status of a Status or of a Result<T>, for the macros below.
+inline const Status& status_of(const Status& s) { return s; }
+template <typename T>
+const Status& status_of(const Result<T>& r) {
+  return r.status();
+}
+
 }  // namespace pare
+
+// Error propagation that reads forwards, as Draco's DRACO_RETURN_IF_ERROR and
+// Abseil's status macros do:
+//   PARE_RETURN_IF_ERROR(write_header(out));          // a Status or a Result
+//   PARE_ASSIGN_OR_RETURN(Mesh mesh, read_mesh(path));  // declares or assigns
+// Both return the failure from the enclosing function, which returns a Status
+// or any Result<U>.
+#define PARE_RETURN_IF_ERROR(expr)                                       \
+  do {                                                                   \
+    if (::pare::Status pare_status_ = ::pare::status_of(expr); !pare_status_) \
+      return pare_status_;                                               \
+  } while (false)
+
+#define PARE_STATUS_CONCAT_INNER_(a, b) a##b
+#define PARE_STATUS_CONCAT_(a, b) PARE_STATUS_CONCAT_INNER_(a, b)
+#define PARE_ASSIGN_OR_RETURN(lhs, expr) \
+  PARE_ASSIGN_OR_RETURN_IMPL_(PARE_STATUS_CONCAT_(pare_result_, __LINE__), lhs, expr)
+#define PARE_ASSIGN_OR_RETURN_IMPL_(result, lhs, expr) \
+  auto result = (expr);                                \
+  if (!result) return result.status();                 \
+  lhs = std::move(result).value()

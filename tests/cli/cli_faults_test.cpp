@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "common/shapes.h"
+#include "pare/core/errno_text.h"
 #include "pare/io/mesh_io.h"
 
 namespace fs = std::filesystem;

@@ -32,13 +32,15 @@ find_package(nlohmann_json CONFIG REQUIRED)
 find_package(OpenMP COMPONENTS CXX)
 find_package(ZLIB REQUIRED)
 
-# Dependencies run one way: core <- engine, io, metrics <- partition <- server, cli.
+# Dependencies run one way: core <- engine, io, metrics, extract; engine <-
+# partition; partition, io, metrics, extract <- pipeline <- server <- cli.
 add_subdirectory(core)
 add_subdirectory(engine)
 add_subdirectory(io)
 add_subdirectory(metrics)
 add_subdirectory(extract)
 add_subdirectory(partition)
+add_subdirectory(pipeline)
 add_subdirectory(server)
 add_subdirectory(cli)
 

@@ -8,10 +8,9 @@ target_link_libraries(pare_engine_bench PRIVATE pare_engine pare_io pare_metrics
 add_executable(pare_draco_bench draco_bench.cpp)
 target_link_libraries(pare_draco_bench PRIVATE pare_io pare_metrics)
 
-# Seam bands of a chunked run; re-plans the chunks, so it reaches into partition.
+# Seam bands of a chunked run; re-plans the chunks with partition's planner.
 add_executable(pare_seam_density seam_density.cpp)
 target_link_libraries(pare_seam_density PRIVATE pare_partition pare_io)
-target_include_directories(pare_seam_density PRIVATE ${PROJECT_SOURCE_DIR}/partition/src)
 
 # meshoptimizer baseline, only when the library is installed
 # (Debian: libmeshoptimizer-dev ships a CMake config; fall back to a plain search).

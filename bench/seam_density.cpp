@@ -15,7 +15,7 @@
 #include <unordered_map>
 #include <vector>
 
-#include "chunks.h"
+#include "pare/partition/chunks.h"
 #include "pare/io/mesh_io.h"
 
 using namespace pare;

@@ -17,8 +17,8 @@
 #include "pare/io/draco_io.h"
 #include "pare/io/mesh_io.h"
 #include "pare/metrics/topology.h"
-#include "pare/partition/pipeline.h"
-#include "pare/partition/steps.h"
+#include "pare/pipeline/job.h"
+#include "pare/pipeline/steps.h"
 #include "progress.h"
 #include "termination.h"
 
@@ -73,7 +73,7 @@ std::string human_bytes(std::uint64_t b) {
 }
 
 struct DecimateArgs {
-  partition::DecimateJob job;
+  pipeline::DecimateJob job;
   std::string report_path;
   std::string memory;
   bool ascii = false, big_endian = false, quiet = false, no_normal = false, mpi = false;
@@ -174,7 +174,7 @@ int run_partition(DecimateArgs& a, const std::string& dir) {
   int code = 0;
   if (!finish_options(a, code)) return code;
   ProgressLine line(a.quiet);
-  auto r = partition::partition_step(a.job, dir, [&](std::string_view st, double f) { line(st, f); });
+  auto r = pipeline::partition_step(a.job, dir, [&](std::string_view st, double f) { line(st, f); });
   line.finish();
   if (!r) {
     spdlog::error("{}", r.status().message());
@@ -195,7 +195,7 @@ int run_decimate(DecimateArgs& a) {
   int code = 0;
   if (!finish_options(a, code)) return code;
   ProgressLine line(a.quiet);
-  auto result = partition::run_decimate(
+  auto result = pipeline::run_decimate(
       a.job, [&](std::string_view st, double f) { line(st, f); }, nullptr,
       [&](const ProgressCounts& c) { line.counts(c); });
   line.finish();
@@ -203,9 +203,9 @@ int run_decimate(DecimateArgs& a) {
     spdlog::error("{}", result.status().message());
     return kExitFailure;
   }
-  const partition::JobReport& r = result.value();
+  const pipeline::JobReport& r = result.value();
   if (!a.report_path.empty()) {
-    if (Status s = io::write_file_atomically(a.report_path, partition::report_to_json(r) + "\n"); !s) {
+    if (Status s = io::write_file_atomically(a.report_path, pipeline::report_to_json(r) + "\n"); !s) {
       spdlog::error("{}", s.message());
       return kExitFailure;
     }

@@ -9,7 +9,7 @@
 #include "extract_command.h"
 #include "pare/io/mesh_io.h"
 #include "pare/metrics/topology.h"
-#include "pare/partition/pipeline.h"
+#include "pare/pipeline/job.h"
 #include "progress.h"
 
 namespace pare::cli {
@@ -89,13 +89,14 @@ int DemoCommand::run() const {
   auto progress = [&](std::string_view st, double f) { line(st, f); };
   extract::ExtractOptions options = a.options;
   options.threads = a.threads;
-  auto extracted = read_and_extract(a.volume, options, progress);
+  auto extracted = pipeline::extract_volume(a.volume, options, progress);
   if (!extracted) {
     line.finish();
     spdlog::error("{}", extracted.status().message());
     return kExitFailure;
   }
-  const ExtractedSurface& e = extracted.value();
+  const pipeline::ExtractedSurface& e = extracted.value();
+  if (!e.read_info.warnings.empty()) spdlog::warn("{}: {}", a.volume, e.read_info.warnings);
   const auto t_write = std::chrono::steady_clock::now();
   if (Status s = io::write_mesh(e.mesh, skin); !s) {
     line.finish();
@@ -105,20 +106,20 @@ int DemoCommand::run() const {
   const double seconds_write_skin = seconds_since(t_write);
   const auto topo_in = metrics::analyze_topology(e.mesh);
 
-  partition::DecimateJob job;
+  pipeline::DecimateJob job;
   job.input = skin;
   job.output = output;
   job.spec.ratio = a.ratio;
   job.threads = a.threads;
   job.measure = true;
-  auto result = partition::run_decimate(job, progress);
+  auto result = pipeline::run_decimate(job, progress);
   line.finish();
   if (!result) {
     spdlog::error("{}", result.status().message());
     return kExitFailure;
   }
-  const partition::JobReport& r = result.value();
-  if (Status s = io::write_file_atomically(report_path, partition::report_to_json(r) + "\n"); !s) {
+  const pipeline::JobReport& r = result.value();
+  if (Status s = io::write_file_atomically(report_path, pipeline::report_to_json(r) + "\n"); !s) {
     spdlog::error("{}", s.message());
     return kExitFailure;
   }
@@ -146,7 +147,7 @@ int DemoCommand::run() const {
               "(read %.2f, decimate %.2f, write %.2f, measure %.2f), total %.2f s\n",
               e.seconds_read, e.seconds_extract, seconds_write_skin, r.seconds, r.seconds_read, r.seconds_decimate,
               r.seconds_write, measure_s > 0 ? measure_s : 0.0, total);
-  std::printf("  peak memory   %.1f MiB\n", double(partition::peak_rss_bytes()) / double(1 << 20));
+  std::printf("  peak memory   %.1f MiB\n", double(pipeline::peak_rss_bytes()) / double(1 << 20));
   std::printf("  result        %s (report %s)\n", output.c_str(), report_path.c_str());
   return 0;
 }

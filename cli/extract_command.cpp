@@ -5,7 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include "pare/io/mesh_io.h"
-#include "pare/partition/pipeline.h"
+#include "pare/pipeline/job.h"
 #include "progress.h"
 
 namespace pare::cli {
@@ -13,29 +13,7 @@ namespace {
 
 constexpr int kExitFailure = 1;
 
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
 }  // namespace
-
-Result<ExtractedSurface> read_and_extract(const std::string& path, const extract::ExtractOptions& options,
-                                          const ProgressFn& progress) {
-  ExtractedSurface out;
-  const auto t0 = std::chrono::steady_clock::now();
-  auto volume = io::read_volume(path, &out.read_info);
-  if (!volume) return volume.status();
-  out.seconds_read = seconds_since(t0);
-  if (!out.read_info.warnings.empty()) spdlog::warn("{}: {}", path, out.read_info.warnings);
-  out.dims = volume->dims;
-  out.spacing = volume->spacing;
-  const auto t1 = std::chrono::steady_clock::now();
-  auto mesh = extract::extract_mesh(volume.value(), options, &out.stats, progress);
-  if (!mesh) return Status(mesh.status().code(), path + ": " + mesh.status().message());
-  out.seconds_extract = seconds_since(t1);
-  out.mesh = std::move(mesh).value();
-  return out;
-}
 
 struct ExtractCommand::Args {
   CLI::App* sub = nullptr;
@@ -78,13 +56,14 @@ int ExtractCommand::run() const {
   const Args& a = *args_;
   if (a.quiet) spdlog::set_level(spdlog::level::warn);
   ProgressLine line(a.quiet);
-  auto r = read_and_extract(a.input, a.options, [&](std::string_view st, double f) { line(st, f); });
+  auto r = pipeline::extract_volume(a.input, a.options, [&](std::string_view st, double f) { line(st, f); });
   line.finish();
   if (!r) {
     spdlog::error("{}", r.status().message());
     return kExitFailure;
   }
-  const ExtractedSurface& e = r.value();
+  const pipeline::ExtractedSurface& e = r.value();
+  if (!e.read_info.warnings.empty()) spdlog::warn("{}: {}", a.input, e.read_info.warnings);
   if (e.mesh.triangle_count() == 0)
     spdlog::warn("{}: no voxel is on both sides of iso {}: the surface is empty", a.input, a.options.iso);
   io::WriteOptions w;
@@ -102,7 +81,7 @@ int ExtractCommand::run() const {
                  e.stats.dropped_triangles);
   spdlog::info("{}: {} triangles, {} vertices; read {:.2f} s, extract {:.2f} s, write {:.2f} s, peak {:.1f} MiB",
                a.output, e.mesh.triangle_count(), e.mesh.vertex_count(), e.seconds_read, e.seconds_extract, t_write,
-               double(partition::peak_rss_bytes()) / double(1 << 20));
+               double(pipeline::peak_rss_bytes()) / double(1 << 20));
   return 0;
 }
 

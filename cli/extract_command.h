@@ -19,18 +19,6 @@ class App;
 
 namespace pare::cli {
 
-// Reads a volume and extracts its isosurface; shared by `extract` and `demo`.
-struct ExtractedSurface {
-  Mesh mesh;
-  extract::ExtractStats stats;
-  io::VolumeReadInfo read_info;
-  std::array<std::uint64_t, 3> dims{};
-  std::array<double, 3> spacing{};  // mm
-  double seconds_read = 0, seconds_extract = 0;
-};
-Result<ExtractedSurface> read_and_extract(const std::string& path, const extract::ExtractOptions& options,
-                                          const ProgressFn& progress = {});
-
 // Registers the `extract` subcommand on `app` at construction; after
 // app.parse(), run() executes it when parsed() says it was chosen.
 // Exit codes of run(): 0 success, 1 the volume could not be read or the mesh written.

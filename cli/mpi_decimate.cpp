@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "pare/io/mesh_io.h"
-#include "pare/partition/steps.h"
+#include "pare/pipeline/steps.h"
 #include "steps_command.h"
 
 namespace pare::cli {
@@ -28,12 +28,12 @@ bool agree(bool ok_here, MPI_Comm comm) {
 
 }  // namespace
 
-int run_mpi_decimate(const partition::DecimateJob& job_in, const std::string& report_path) {
+int run_mpi_decimate(const pipeline::DecimateJob& job_in, const std::string& report_path) {
   MPI_Init(nullptr, nullptr);
   int rank = 0, size = 1;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
   MPI_Comm_size(MPI_COMM_WORLD, &size);
-  partition::DecimateJob job = job_in;
+  pipeline::DecimateJob job = job_in;
   if (job.threads <= 0) job.threads = 1;
 
   // Rank 0 makes the directory and tells the others where it is.
@@ -57,7 +57,7 @@ int run_mpi_decimate(const partition::DecimateJob& job_in, const std::string& re
 
   std::uint32_t tasks = 0;
   if (rank == 0 && ok) {
-    auto s = partition::partition_step(job, dir);
+    auto s = pipeline::partition_step(job, dir);
     if (!s) {
       spdlog::error("{}", s.status().message());
       ok = false;
@@ -81,7 +81,7 @@ int run_mpi_decimate(const partition::DecimateJob& job_in, const std::string& re
     MPI_Fetch_and_op(&one, &task, MPI_UINT32_T, 0, 0, MPI_SUM, win);
     MPI_Win_unlock(0, win);
     if (task >= tasks) break;
-    if (Status s = partition::decimate_task_step(dir, task, job.threads); !s) {
+    if (Status s = pipeline::decimate_task_step(dir, task, job.threads); !s) {
       spdlog::error("rank {}: {}", rank, s.message());
       ok = false;
     }
@@ -94,13 +94,13 @@ int run_mpi_decimate(const partition::DecimateJob& job_in, const std::string& re
   int code = ok ? 0 : 1;
   if (rank == 0) {
     if (ok) {
-      auto r = partition::stitch_step(dir, job.output, job.write, job.threads, job.measure);
+      auto r = pipeline::stitch_step(dir, job.output, job.write, job.threads, job.measure);
       if (!r) {
         spdlog::error("{}", r.status().message());
         code = 1;
       } else {
         if (!report_path.empty())
-          if (Status s = io::write_file_atomically(report_path, partition::report_to_json(r.value()) + "\n"); !s) {
+          if (Status s = io::write_file_atomically(report_path, pipeline::report_to_json(r.value()) + "\n"); !s) {
             spdlog::error("{}", s.message());
             code = 1;
           }

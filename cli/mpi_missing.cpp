@@ -5,7 +5,7 @@
 
 namespace pare::cli {
 
-int run_mpi_decimate(const partition::DecimateJob&, const std::string&) {
+int run_mpi_decimate(const pipeline::DecimateJob&, const std::string&) {
   spdlog::error("--mpi: this pare was built without MPI (install libopenmpi-dev and rebuild)");
   return 2;
 }

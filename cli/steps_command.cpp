@@ -6,7 +6,7 @@
 #include <cstdio>
 
 #include "pare/io/mesh_io.h"
-#include "pare/partition/steps.h"
+#include "pare/pipeline/steps.h"
 #include "progress.h"
 
 namespace pare::cli {
@@ -49,7 +49,7 @@ int StepsCommands::run() const {
   if (a.chunk->parsed()) {
     std::vector<std::uint32_t> tasks;
     if (a.all) {
-      auto n = partition::task_count(a.dir);
+      auto n = pipeline::task_count(a.dir);
       if (!n) {
         spdlog::error("{}", n.status().message());
         return 1;
@@ -62,7 +62,7 @@ int StepsCommands::run() const {
       return 2;
     }
     for (std::uint32_t t : tasks) {
-      if (Status s = partition::decimate_task_step(a.dir, t, a.threads); !s) {
+      if (Status s = pipeline::decimate_task_step(a.dir, t, a.threads); !s) {
         spdlog::error("{}", s.message());
         return 1;
       }
@@ -73,7 +73,7 @@ int StepsCommands::run() const {
   io::WriteOptions w;
   if (a.ascii) w.encoding = io::Encoding::Ascii;
   ProgressLine line(a.quiet);
-  auto r = partition::stitch_step(a.dir, a.output, w, a.threads, a.measure,
+  auto r = pipeline::stitch_step(a.dir, a.output, w, a.threads, a.measure,
                                   [&](std::string_view st, double f) { line(st, f); });
   line.finish();
   if (!r) {
@@ -81,7 +81,7 @@ int StepsCommands::run() const {
     return 1;
   }
   if (!a.report.empty())
-    if (Status s = io::write_file_atomically(a.report, partition::report_to_json(r.value()) + "\n"); !s) {
+    if (Status s = io::write_file_atomically(a.report, pipeline::report_to_json(r.value()) + "\n"); !s) {
       spdlog::error("{}", s.message());
       return 1;
     }

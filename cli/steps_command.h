@@ -7,7 +7,7 @@
 #include <memory>
 #include <string>
 
-#include "pare/partition/pipeline.h"
+#include "pare/pipeline/job.h"
 
 namespace CLI {
 class App;
@@ -34,6 +34,6 @@ class StepsCommands {
 // --temp-dir (which every rank must see), all ranks take tasks from a shared
 // counter as they free up, rank 0 stitches. Exit code as the CLI's. In a pare
 // built without MPI it says so and fails.
-int run_mpi_decimate(const partition::DecimateJob& job, const std::string& report_path);
+int run_mpi_decimate(const pipeline::DecimateJob& job, const std::string& report_path);
 
 }  // namespace pare::cli

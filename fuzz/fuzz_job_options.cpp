@@ -30,7 +30,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     Result<double> d = server::parse_duration(options.front().first);
     if (d && (!(d.value() >= 0) || std::isnan(d.value()))) fuzz::broken("parse_duration gave a negative or NaN duration");
   }
-  Result<partition::DecimateJob> job = server::job_from_options(options);
+  Result<pipeline::DecimateJob> job = server::job_from_options(options);
   if (!job && job.status().message().empty()) fuzz::broken("a refused option list has no message");
   return 0;
 }

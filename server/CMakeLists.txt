@@ -15,5 +15,5 @@ get_target_property(_httplib_includes PkgConfig::HTTPLIB INTERFACE_INCLUDE_DIREC
 if(_httplib_includes)
   target_include_directories(pare_server SYSTEM PRIVATE ${_httplib_includes})
 endif()
-target_link_libraries(pare_server PUBLIC pare_partition pare_io pare_core
+target_link_libraries(pare_server PUBLIC pare_pipeline pare_io pare_core
                       PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json spdlog::spdlog)

@@ -23,16 +23,13 @@ pare_module_tests(engine pare_engine pare_metrics pare_io pare_testutil)
 pare_module_tests(io pare_io pare_metrics pare_testutil)
 pare_module_tests(metrics pare_metrics pare_io pare_testutil)
 pare_module_tests(partition pare_partition pare_metrics pare_io pare_testutil)
+pare_module_tests(pipeline pare_pipeline pare_metrics pare_io pare_testutil)
 pare_module_tests(cli pare_termination pare_io pare_metrics pare_testutil)
 pare_module_tests(extract pare_extract pare_io pare_metrics pare_testutil)
-pare_module_tests(server pare_server pare_io pare_testutil PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
+pare_module_tests(server pare_server pare_pipeline pare_io pare_testutil PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 # The io tests write .nii.gz and gzip NRRD files with zlib.
 if(TARGET test_io)
   target_link_libraries(test_io PRIVATE ZLIB::ZLIB)
-endif()
-# The chunk stages are internal to partition; their tests reach in.
-if(TARGET test_partition)
-  target_include_directories(test_partition PRIVATE ${PROJECT_SOURCE_DIR}/partition/src)
 endif()
 
 # The .glb in the tools a viewer uses: the Khronos glTF validator, then three.js

@@ -1,4 +1,4 @@
-#include "chunks.h"
+#include "pare/partition/chunks.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>

@@ -1,4 +1,4 @@
-#include "store.h"
+#include "pare/partition/store.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>

@@ -16,7 +16,7 @@
 #include <thread>
 #include <vector>
 
-#include "pare/partition/pipeline.h"
+#include "pare/pipeline/job.h"
 #include "pare/server/daemon.h"
 #include "util.h"
 
@@ -312,13 +312,13 @@ void JobManager::Impl::worker_loop(int index) {
 
 void JobManager::Impl::run_one(const std::shared_ptr<Job>& j) {
   Status failure;
-  partition::JobReport report;
+  pipeline::JobReport report;
   bool ok = false;
-  Result<partition::DecimateJob> built = job_from_options(j->options);
+  Result<pipeline::DecimateJob> built = job_from_options(j->options);
   if (!built) {
     failure = built.status();
   } else {
-    partition::DecimateJob dj = std::move(built.value());
+    pipeline::DecimateJob dj = std::move(built.value());
     {
       std::lock_guard lock(mu);
       j->measure = dj.measure;
@@ -337,7 +337,7 @@ void JobManager::Impl::run_one(const std::shared_ptr<Job>& j) {
         j->progress = std::max(j->progress, pct);
       };
       try {
-        Result<partition::JobReport> r = partition::run_decimate(dj, progress, &j->cancel);
+        Result<pipeline::JobReport> r = pipeline::run_decimate(dj, progress, &j->cancel);
         if (r) {
           report = std::move(r.value());
           ok = true;
@@ -359,7 +359,7 @@ void JobManager::Impl::run_one(const std::shared_ptr<Job>& j) {
       j->stage = "done";
       j->progress = 100;
       try {
-        j->report = ordered_json::parse(partition::report_to_json(report));
+        j->report = ordered_json::parse(pipeline::report_to_json(report));
       } catch (const std::exception&) {
         j->report = nullptr;
       }

@@ -1,5 +1,5 @@
 // The daemon's jobs: the durable spool, the bounded queue, the worker threads
-// that run partition::run_decimate, and the JSON views the API serves.
+// that run pipeline::run_decimate, and the JSON views the API serves.
 //
 // A submission's record is in SPOOL/jobs/ID/job.json before its id is
 // answered; every later state change is written there (atomically) as it

@@ -110,8 +110,8 @@ std::span<const std::string_view> output_formats() {
   return formats;
 }
 
-Result<partition::DecimateJob> job_from_options(const OptionList& options) {
-  partition::DecimateJob job;
+Result<pipeline::DecimateJob> job_from_options(const OptionList& options) {
+  pipeline::DecimateJob job;
   engine::ParameterSpec& s = job.spec;
   bool ascii = false, big_endian = false;
   std::set<std::string, std::less<>> seen;
@@ -264,7 +264,7 @@ Result<JobRequest> parse_job_request(std::string_view body) {
       r.options.emplace_back(key, std::move(text));
     }
   }
-  Result<partition::DecimateJob> job = job_from_options(r.options);
+  Result<pipeline::DecimateJob> job = job_from_options(r.options);
   if (!job) return job.status();
   r.job = std::move(job).value();
   if (const auto f = doc.find("format"); f != doc.end()) {
@@ -287,7 +287,7 @@ Result<JobRequest> parse_upload_request(const OptionList& params) {
     return bad("input_format '" + r.input_format + "' is not one of " + output_formats_text());
   if (r.format.empty()) r.format = r.input_format.empty() ? "ply" : r.input_format;
   PARE_RETURN_IF_ERROR(check_format(r.format, "format"));
-  Result<partition::DecimateJob> job = job_from_options(r.options);
+  Result<pipeline::DecimateJob> job = job_from_options(r.options);
   if (!job) return job.status();
   r.job = std::move(job).value();
   return r;

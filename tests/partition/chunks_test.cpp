@@ -5,7 +5,7 @@
 
 #include <set>
 
-#include "chunks.h"
+#include "pare/partition/chunks.h"
 #include "common/shapes.h"
 #include "pare/metrics/topology.h"
 

@@ -9,7 +9,7 @@
 
 #include <filesystem>
 
-#include "store.h"
+#include "pare/partition/store.h"
 
 using namespace pare;
 using namespace pare::partition;

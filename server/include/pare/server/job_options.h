@@ -3,7 +3,7 @@
 // a JSON body, a query string or `pare submit`'s command line.
 //
 // Contract: this is the one validator of job options. A job the daemon accepts
-// runs the same partition::DecimateJob the CLI would build from the same
+// runs the same pipeline::DecimateJob the CLI would build from the same
 // options, so its output bytes are the CLI's. Options that name files
 // (--output, --report) or only steer the terminal (--quiet) are refused: the
 // daemon names its results and keeps the report in the job's status.
@@ -16,7 +16,7 @@
 #include <vector>
 
 #include "pare/core/status.h"
-#include "pare/partition/pipeline.h"
+#include "pare/pipeline/job.h"
 
 namespace pare::server {
 
@@ -45,7 +45,7 @@ using OptionList = std::vector<std::pair<std::string, std::string>>;
 // Builds the job's decimation settings (everything but input and output) from
 // (name, value) pairs. Unknown names, repeated names, and values out of range
 // are an InvalidArgument whose message names the option and says what it takes.
-Result<partition::DecimateJob> job_from_options(const OptionList& options);
+Result<pipeline::DecimateJob> job_from_options(const OptionList& options);
 
 bool is_output_format(std::string_view format);
 std::string output_formats_text();  // "ply, stl, ..." for messages
@@ -57,7 +57,7 @@ struct JobRequest {
   std::string format;        // the output format; empty when not given
   std::string input_format;  // an upload's declared input format, or empty
   OptionList options;        // as sent, for the job's record
-  partition::DecimateJob job;  // what the options mean
+  pipeline::DecimateJob job;  // what the options mean
 };
 
 // A POST /jobs JSON body: {"input": PATH, "format": F, "options": {...}}.

@@ -16,8 +16,8 @@
 
 #include "common/shapes.h"
 #include "pare/io/mesh_io.h"
-#include "pare/partition/pipeline.h"
-#include "pare/partition/steps.h"
+#include "pare/pipeline/job.h"
+#include "pare/pipeline/steps.h"
 
 using namespace pare;
 namespace fs = std::filesystem;
@@ -48,8 +48,8 @@ std::string sphere(const Scratch& s) {
   return p.string();
 }
 
-partition::DecimateJob job_for(const std::string& in, const std::string& out) {
-  partition::DecimateJob job;
+pipeline::DecimateJob job_for(const std::string& in, const std::string& out) {
+  pipeline::DecimateJob job;
   job.input = in;
   job.output = out;
   job.spec.ratio = 6;
@@ -68,18 +68,18 @@ int run(const std::string& cmd) {
 TEST(Steps, PartitionDecimateStitchGiveTheInProcessBytes) {
   Scratch s;
   const std::string in = sphere(s);
-  auto whole = partition::run_decimate(job_for(in, (s.path / "whole.ply").string()));
+  auto whole = pipeline::run_decimate(job_for(in, (s.path / "whole.ply").string()));
   ASSERT_TRUE(whole) << whole.status().message();
 
   const std::string dir = (s.path / "dir").string();
-  auto sum = partition::partition_step(job_for(in, ""), dir);
+  auto sum = pipeline::partition_step(job_for(in, ""), dir);
   ASSERT_TRUE(sum) << sum.status().message();
   EXPECT_GT(sum.value().chunks, 4u);
   EXPECT_GT(sum.value().tasks, 2u);
   EXPECT_LT(sum.value().tasks, sum.value().chunks);
   // Tasks in reverse, as a scheduler might: the order must not matter.
-  for (std::uint32_t t = sum.value().tasks; t-- > 0;) ASSERT_TRUE(partition::decimate_task_step(dir, t, 2));
-  auto st = partition::stitch_step(dir, (s.path / "steps.ply").string(), {}, 1);
+  for (std::uint32_t t = sum.value().tasks; t-- > 0;) ASSERT_TRUE(pipeline::decimate_task_step(dir, t, 2));
+  auto st = pipeline::stitch_step(dir, (s.path / "steps.ply").string(), {}, 1);
   ASSERT_TRUE(st) << st.status().message();
   EXPECT_EQ(st.value().output_triangles, whole.value().output_triangles);
   EXPECT_TRUE(slurp(s.path / "whole.ply") == slurp(s.path / "steps.ply")) << "steps and in-process differ";
@@ -89,27 +89,27 @@ TEST(Steps, StitchNamesTheMissingTasksAndWritesNothing) {
   Scratch s;
   const std::string in = sphere(s);
   const std::string dir = (s.path / "dir").string();
-  auto sum = partition::partition_step(job_for(in, ""), dir);
+  auto sum = pipeline::partition_step(job_for(in, ""), dir);
   ASSERT_TRUE(sum) << sum.status().message();
   ASSERT_GE(sum.value().tasks, 3u);
   for (std::uint32_t t = 0; t < sum.value().tasks; ++t) {
     if (t != 1) {
-      ASSERT_TRUE(partition::decimate_task_step(dir, t));
+      ASSERT_TRUE(pipeline::decimate_task_step(dir, t));
     }
   }
   // A damaged result counts as missing too.
   std::ofstream(dir + "/results/2.result", std::ios::trunc) << "PARERES1 cut short";
-  auto missing = partition::missing_tasks(dir);
+  auto missing = pipeline::missing_tasks(dir);
   ASSERT_TRUE(missing);
   EXPECT_EQ(missing.value(), (std::vector<std::uint32_t>{1, 2}));
   const auto out = s.path / "out.ply";
-  auto st = partition::stitch_step(dir, out.string(), {});
+  auto st = pipeline::stitch_step(dir, out.string(), {});
   ASSERT_FALSE(st);
   EXPECT_NE(st.status().message().find("2 of " + std::to_string(sum.value().tasks) + " tasks have no result (1, 2)"),
             std::string::npos)
       << st.status().message();
   EXPECT_FALSE(fs::exists(out));
-  EXPECT_FALSE(partition::decimate_task_step(dir, sum.value().tasks)) << "a task past the end";
+  EXPECT_FALSE(pipeline::decimate_task_step(dir, sum.value().tasks)) << "a task past the end";
 }
 
 // The three steps as processes; one task is killed with SIGKILL while it

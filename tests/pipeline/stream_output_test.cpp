@@ -17,7 +17,7 @@
 #include "pare/io/draco_io.h"
 #include "pare/io/mesh_io.h"
 #include "pare/metrics/topology.h"
-#include "pare/partition/pipeline.h"
+#include "pare/pipeline/job.h"
 
 using namespace pare;
 namespace fs = std::filesystem;
@@ -65,8 +65,8 @@ class StreamOutput : public ::testing::TestWithParam<bool> {
     in_ = (dir_.path / "in.ply").string();
     ASSERT_TRUE(io::write_mesh(m, in_));
   }
-  partition::DecimateJob job(const std::string& out, int threads) const {
-    partition::DecimateJob j;
+  pipeline::DecimateJob job(const std::string& out, int threads) const {
+    pipeline::DecimateJob j;
     j.input = in_;
     j.output = (dir_.path / out).string();
     j.chunk_triangles = 20000;  // the seam pass gets several chunks
@@ -87,8 +87,8 @@ class StreamOutput : public ::testing::TestWithParam<bool> {
 TEST_P(StreamOutput, ChunksAreWrittenAsTheSeamPassFinishesThemAndWeldToThePlyOutput) {
   // Watches the stream's temporary while the seam pass reports progress.
   std::uintmax_t seen_during_pass2 = 0;
-  partition::DecimateJob j = job("out.pdrc", 2);
-  auto r = partition::run_decimate(j, {}, nullptr, [&](const ProgressCounts& c) {
+  pipeline::DecimateJob j = job("out.pdrc", 2);
+  auto r = pipeline::run_decimate(j, {}, nullptr, [&](const ProgressCounts& c) {
     if (c.pass == 2) seen_during_pass2 = std::max(seen_during_pass2, temp_size(dir_.path, ".out.pdrc.tmp-"));
   });
   ASSERT_TRUE(r) << r.status().message();
@@ -105,8 +105,8 @@ TEST_P(StreamOutput, ChunksAreWrittenAsTheSeamPassFinishesThemAndWeldToThePlyOut
 
   auto welded = io::read_mesh(j.output);
   ASSERT_TRUE(welded) << welded.status().message();
-  partition::DecimateJob jp = job("out.ply", 2);
-  auto rp = partition::run_decimate(jp);
+  pipeline::DecimateJob jp = job("out.ply", 2);
+  auto rp = pipeline::run_decimate(jp);
   ASSERT_TRUE(rp) << rp.status().message();
   auto ply = io::read_mesh(jp.output);
   ASSERT_TRUE(ply) << ply.status().message();
@@ -129,8 +129,8 @@ TEST_P(StreamOutput, ChunksAreWrittenAsTheSeamPassFinishesThemAndWeldToThePlyOut
 }
 
 TEST_P(StreamOutput, SameBytesForOneAndTwoThreads) {
-  auto r1 = partition::run_decimate(job("t1.pdrc", 1));
-  auto r2 = partition::run_decimate(job("t2.pdrc", 2));
+  auto r1 = pipeline::run_decimate(job("t1.pdrc", 1));
+  auto r2 = pipeline::run_decimate(job("t2.pdrc", 2));
   ASSERT_TRUE(r1 && r2);
   const std::string a = slurp(dir_.path / "t1.pdrc"), b = slurp(dir_.path / "t2.pdrc");
   ASSERT_GT(a.size(), 100u);

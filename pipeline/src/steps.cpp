@@ -1,4 +1,4 @@
-#include "pare/partition/steps.h"
+#include "pare/pipeline/steps.h"
 
 #include <sys/stat.h>
 
@@ -13,10 +13,15 @@
 #include "pare/core/bytes.h"
 #include "pare/core/errno_text.h"
 
-namespace pare::partition {
+namespace pare::pipeline {
 namespace {
 
 using nlohmann::json;
+using partition::ChunkId;
+using partition::ChunkInput;
+using partition::ChunkPassStats;
+using partition::ChunkResult;
+using partition::Wave;
 namespace fs = std::filesystem;
 
 constexpr char kChunkMagic[8] = {'P', 'A', 'R', 'E', 'C', 'H', 'K', '1'};
@@ -253,6 +258,52 @@ Status make_dirs(const std::string& dir) {
   return Status::ok();
 }
 
+// Every task's result, read before any work is done so that a missing one
+// is named at once.
+Result<std::vector<ChunkResult>> read_all_results(const std::string& dir, const Manifest& m) {
+  std::vector<ChunkResult> results;
+  std::vector<std::uint32_t> missing;
+  std::string first_error;
+  for (std::uint32_t t = 0; t < m.tasks.size(); ++t) {
+    std::vector<ChunkResult> part;
+    if (Status s = read_results(dir + "/" + result_file(t), m.tasks[t], m.input_vertices, part); !s) {
+      missing.push_back(t);
+      if (first_error.empty()) first_error = s.message();
+      continue;
+    }
+    for (ChunkResult& x : part) results.push_back(std::move(x));
+  }
+  if (!missing.empty()) {
+    std::string list;
+    for (std::size_t i = 0; i < missing.size() && i < 20; ++i) list += (i ? ", " : "") + std::to_string(missing[i]);
+    if (missing.size() > 20) list += ", ...";
+    return Status(ErrorCode::InvalidInput, dir + ": " + std::to_string(missing.size()) + " of " +
+                                               std::to_string(m.tasks.size()) + " tasks have no result (" + list +
+                                               "); run `pare decimate-chunk` for them (" + first_error + ")");
+  }
+  return results;
+}
+
+// The first pass as the tasks left it: their results stitched onto the
+// partition step's vertices.
+Result<FirstPass> stitch_results(const Manifest& m, const std::string& dir, std::vector<ChunkResult>& results) {
+  FirstPass first;
+  PARE_ASSIGN_OR_RETURN(first.mesh, io::read_mesh(dir + "/vertices.ply"));
+  if (first.mesh.vertex_count() != m.input_vertices)
+    return Status(ErrorCode::InvalidInput, dir + "/vertices.ply: " + std::to_string(first.mesh.vertex_count()) +
+                                               " vertices, the manifest says " + std::to_string(m.input_vertices));
+  first.mesh.triangles = {};
+  first.chunks = m.chunks;
+  first.chunk_triangles = std::uint64_t(std::max<std::int64_t>(0, m.job.chunk_triangles));
+  first.stats.chunks = m.chunks;
+  first.stats.triangles_in = m.input_triangles;
+  first.stats.locked_vertices = m.j.value("locked_vertices", std::uint64_t{0});
+  // note: stitch only reads `locked` for locked_out, which is not asked for.
+  const std::vector<std::uint8_t> no_locks;
+  partition::stitch(first.mesh, first.error, results, no_locks, first.stats, nullptr);
+  return first;
+}
+
 }  // namespace
 
 Result<StepsSummary> partition_step(const DecimateJob& job_in, const std::string& dir, const ProgressFn& progress,
@@ -272,7 +323,7 @@ Result<StepsSummary> partition_step(const DecimateJob& job_in, const std::string
     job.wave_triangles = std::int64_t(w > 0 ? w : p.chunk_triangles);
   }
   const std::uint64_t target1 = first_pass_target(params.target_triangles, p.triangles, p);
-  const std::vector<Wave> waves = plan_waves(*p.store, target1, std::uint64_t(job.wave_triangles));
+  const std::vector<Wave> waves = partition::plan_waves(*p.store, target1, std::uint64_t(job.wave_triangles));
 
   if (progress) progress("partition", 0);
   const std::uint32_t nc = p.tree.chunk_count;
@@ -280,7 +331,7 @@ Result<StepsSummary> partition_step(const DecimateJob& job_in, const std::string
   for (std::uint32_t c = 0; c < nc; ++c) {
     if (cancel && cancel->cancelled()) return Status(ErrorCode::Cancelled, "cancelled");
     ChunkInput ci;
-    PARE_RETURN_IF_ERROR(make_chunk_input(*p.store, c, p.vertices, p.locked, no_error, ci));
+    PARE_RETURN_IF_ERROR(partition::make_chunk_input(*p.store, c, p.vertices, p.locked, no_error, ci));
     p.store->drop(c);
     PARE_RETURN_IF_ERROR(write_chunk_input(dir + "/" + chunk_file(c), ci));
     if (progress) progress("partition", double(c + 1) / double(nc));
@@ -343,7 +394,7 @@ Status decimate_task_step(const std::string& dir, std::uint32_t task, int thread
   std::vector<ChunkInput> inputs(w.chunks.size());
   for (std::size_t i = 0; i < w.chunks.size(); ++i)
     PARE_RETURN_IF_ERROR(read_chunk_input(dir + "/" + chunk_file(w.chunks[i]), inputs[i]));
-  std::vector<ChunkResult> results = decimate_wave(inputs, w, m.params, m.diagonal, threads, {}, cancel);
+  std::vector<ChunkResult> results = partition::decimate_wave(inputs, w, m.params, m.diagonal, threads, {}, cancel);
   if (cancel && cancel->cancelled()) return Status(ErrorCode::Cancelled, "cancelled");
   Out o;
   o.raw(kResultMagic, 8);
@@ -372,15 +423,16 @@ Result<std::vector<std::uint32_t>> missing_tasks(const std::string& dir) {
 Result<JobReport> stitch_step(const std::string& dir, const std::string& output, const io::WriteOptions& write,
                               int threads, bool measure, const ProgressFn& progress, const CancelToken* cancel) {
   const auto t_start = std::chrono::steady_clock::now();
-  PARE_ASSIGN_OR_RETURN(Manifest mr, read_manifest(dir));
-  Manifest& m = mr;
+  PARE_ASSIGN_OR_RETURN(const Manifest m, read_manifest(dir));
   DecimateJob job = m.job;
   job.output = output;
   job.write = write;
   job.threads = threads;
   job.measure = measure;
-  JobReport r;
-  start_report(r, job);
+  const ProgressCountsFn no_counts;
+  JobRun run(job, progress, cancel, no_counts);
+  run.t_start = t_start;
+  JobReport& r = run.report;
   r.input_triangles = m.input_triangles;
   r.input_vertices = m.input_vertices;
   r.diagonal = m.diagonal;
@@ -388,49 +440,15 @@ Result<JobReport> stitch_step(const std::string& dir, const std::string& output,
   r.chunks = m.chunks;
   r.chunk_triangles = std::uint64_t(std::max<std::int64_t>(0, m.job.chunk_triangles));
 
-  // Every result first, so a missing one is named before any work is done.
-  std::vector<ChunkResult> results;
-  std::vector<std::uint32_t> missing;
-  std::string first_error;
-  for (std::uint32_t t = 0; t < m.tasks.size(); ++t) {
-    std::vector<ChunkResult> part;
-    if (Status s = read_results(dir + "/" + result_file(t), m.tasks[t], m.input_vertices, part); !s) {
-      missing.push_back(t);
-      if (first_error.empty()) first_error = s.message();
-      continue;
-    }
-    for (ChunkResult& x : part) results.push_back(std::move(x));
-  }
-  if (!missing.empty()) {
-    std::string list;
-    for (std::size_t i = 0; i < missing.size() && i < 20; ++i) list += (i ? ", " : "") + std::to_string(missing[i]);
-    if (missing.size() > 20) list += ", ...";
-    return Status(ErrorCode::InvalidInput, dir + ": " + std::to_string(missing.size()) + " of " +
-                                               std::to_string(m.tasks.size()) + " tasks have no result (" + list +
-                                               "); run `pare decimate-chunk` for them (" + first_error + ")");
-  }
-  const auto t0 = std::chrono::steady_clock::now();
-  Result<Mesh> vr = io::read_mesh(dir + "/vertices.ply");
-  if (!vr) return vr.status();
-  Mesh mesh = std::move(vr.value());
-  if (mesh.vertex_count() != m.input_vertices)
-    return Status(ErrorCode::InvalidInput, dir + "/vertices.ply: " + std::to_string(mesh.vertex_count()) +
-                                               " vertices, the manifest says " + std::to_string(m.input_vertices));
-  mesh.triangles = {};
-  r.seconds_read = since(t0);
-  ChunkPassStats first;
-  first.chunks = m.chunks;
-  first.triangles_in = m.input_triangles;
-  first.locked_vertices = m.j.value("locked_vertices", std::uint64_t{0});
-  std::vector<float> error;
-  // note: stitch only reads `locked` for locked_out, which is not asked for.
-  const std::vector<std::uint8_t> no_locks;
-  stitch(mesh, error, results, no_locks, first, nullptr);
-  if (Status s = finish_job(r, job, mesh, error, first, m.chunks, r.chunk_triangles, t0, t_start, progress, cancel,
-                            {});
-      !s)
-    return s;
-  return r;
+  PARE_ASSIGN_OR_RETURN(std::vector<ChunkResult> results, read_all_results(dir, m));
+  run.t_decimate = std::chrono::steady_clock::now();
+  PARE_ASSIGN_OR_RETURN(FirstPass first, stitch_results(m, dir, results));
+  r.seconds_read = since(run.t_decimate);
+  StreamOutput stream;
+  PARE_RETURN_IF_ERROR(seam_pass(run, first, stream));
+  PARE_RETURN_IF_ERROR(write_output(run, first.mesh, stream));
+  PARE_RETURN_IF_ERROR(measure_output(run, first.mesh));
+  return finish_report(run);
 }
 
-}  // namespace pare::partition
+}  // namespace pare::pipeline

@@ -12,7 +12,7 @@
 #include "common/shapes.h"
 #include "pare/io/mesh_io.h"
 #include "pare/metrics/topology.h"
-#include "pare/partition/pipeline.h"
+#include "pare/pipeline/job.h"
 
 using namespace pare;
 
@@ -44,12 +44,12 @@ TEST(Pipeline, DefaultChunkSizeDoesNotDependOnThreads) {
   ASSERT_TRUE(io::write_mesh(m, in.string()));
   std::string bytes[2];
   for (int t = 1; t <= 2; ++t) {
-    partition::DecimateJob job;
+    pipeline::DecimateJob job;
     job.input = in.string();
     job.output = (dir.path / ("out" + std::to_string(t) + ".ply")).string();
     job.spec.ratio = 8.5;
     job.threads = t;
-    auto r = partition::run_decimate(job);
+    auto r = pipeline::run_decimate(job);
     ASSERT_TRUE(r) << r.status().message();
     EXPECT_GT(r.value().chunks, 1u);
     EXPECT_TRUE(r.value().stats.target_met);
@@ -68,11 +68,11 @@ TEST(Pipeline, BadInputFailsWithTheFileNamedAndNoOutput) {
   TempDir dir;
   const auto in = dir.path / "broken.ply";
   std::ofstream(in) << "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000\nproperty float x\nend_header\n";
-  partition::DecimateJob job;
+  pipeline::DecimateJob job;
   job.input = in.string();
   job.output = (dir.path / "out.ply").string();
   job.spec.ratio = 2;
-  auto r = partition::run_decimate(job);
+  auto r = pipeline::run_decimate(job);
   ASSERT_FALSE(r);
   EXPECT_NE(r.status().message().find("broken.ply"), std::string::npos) << r.status().message();
   EXPECT_FALSE(std::filesystem::exists(job.output));
@@ -104,7 +104,7 @@ TEST(Pipeline, SpilledChunksGiveTheSameBytesAsChunksInMemory) {
   std::filesystem::create_directories(spill);
   std::string bytes[2];
   for (int spilled = 0; spilled < 2; ++spilled) {
-    partition::DecimateJob job;
+    pipeline::DecimateJob job;
     job.input = in;
     job.output = (dir.path / ("out" + std::to_string(spilled) + ".ply")).string();
     job.spec.ratio = 6;
@@ -113,7 +113,7 @@ TEST(Pipeline, SpilledChunksGiveTheSameBytesAsChunksInMemory) {
       job.memory_bytes = 1ull << 30;
       job.temp_dir = spill.string();
     }
-    auto r = partition::run_decimate(job);
+    auto r = pipeline::run_decimate(job);
     ASSERT_TRUE(r) << r.status().message();
     EXPECT_GT(r.value().chunks, 4u);
     bytes[spilled] = slurp(job.output);
@@ -130,14 +130,14 @@ TEST(Pipeline, ATightBudgetDecimatesInWavesWithTheSameTopology) {
   const std::string in = sphere_file(dir, 7);  // 327,680 triangles
   std::string bytes[2];
   for (int t = 1; t <= 2; ++t) {
-    partition::DecimateJob job;
+    pipeline::DecimateJob job;
     job.input = in;
     job.output = (dir.path / std::string("w").append(std::to_string(t)).append(".ply")).string();
     job.spec.ratio = 8;
     job.memory_bytes = 8u << 20;
     job.temp_dir = dir.path.string();
     job.threads = t;
-    auto r = partition::run_decimate(job);
+    auto r = pipeline::run_decimate(job);
     ASSERT_TRUE(r) << r.status().message();
     EXPECT_GE(r.value().chunks, 6u);
     EXPECT_TRUE(r.value().stats.target_met);
@@ -159,7 +159,7 @@ TEST(Pipeline, CancelStopsBetweenChunksAndLeavesNothing) {
   const std::string in = sphere_file(dir);
   const auto spill = dir.path / "spill";
   std::filesystem::create_directories(spill);
-  partition::DecimateJob job;
+  pipeline::DecimateJob job;
   job.input = in;
   job.output = (dir.path / "never.ply").string();
   job.spec.ratio = 4;
@@ -167,7 +167,7 @@ TEST(Pipeline, CancelStopsBetweenChunksAndLeavesNothing) {
   job.memory_bytes = 1ull << 30;
   job.temp_dir = spill.string();
   CancelToken cancel;
-  auto r = partition::run_decimate(
+  auto r = pipeline::run_decimate(
       job, [&](std::string_view stage, double) { if (stage == "decimate") cancel.cancel(); }, &cancel);
   ASSERT_FALSE(r);
   EXPECT_EQ(r.status().code(), ErrorCode::Cancelled);

@@ -13,7 +13,7 @@
 #include "pare/core/mesh.h"
 #include "pare/core/progress.h"
 #include "pare/engine/decimate.h"
-#include "store.h"
+#include "pare/partition/store.h"
 
 namespace pare::partition {
 

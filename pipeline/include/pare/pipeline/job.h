@@ -1,8 +1,10 @@
-// The decimation job from file to file: read, decimate, write, report. The
-// only module that knows io feeds engine. The same path serves a 10k-triangle
+// The decimation job from file to file, in named stages: read (and cut into
+// chunks), first pass, seam pass, write, measure. The CLI, the cluster steps
+// (steps.h) and the daemon all run it. The same path serves a 10k-triangle
 // test mesh and a scan too large for memory (chunked; see docs/pipeline.md).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -11,9 +13,11 @@
 #include "pare/core/progress.h"
 #include "pare/core/status.h"
 #include "pare/engine/decimate.h"
+#include "pare/extract/extract.h"
 #include "pare/io/mesh_io.h"
+#include "pare/io/volume_io.h"
 
-namespace pare::partition {
+namespace pare::pipeline {
 
 struct DecimateJob {
   std::string input;
@@ -86,7 +90,20 @@ Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progres
 
 std::string report_to_json(const JobReport& r);
 
+// A volume read and its isosurface extracted, whole: `pare extract`, `pare
+// demo`, and a volume job's --largest and --measure all take this one path.
+struct ExtractedSurface {
+  Mesh mesh;
+  extract::ExtractStats stats;
+  io::VolumeReadInfo read_info;
+  std::array<std::uint64_t, 3> dims{};
+  std::array<double, 3> spacing{};  // mm
+  double seconds_read = 0, seconds_extract = 0;
+};
+Result<ExtractedSurface> extract_volume(const std::string& path, const extract::ExtractOptions& options,
+                                        const ProgressFn& progress = {}, const CancelToken* cancel = nullptr);
+
 // Peak resident set size of this process so far (VmHWM), in bytes.
 std::uint64_t peak_rss_bytes();
 
-}  // namespace pare::partition
+}  // namespace pare::pipeline

@@ -16,9 +16,9 @@
 
 #include "pare/core/progress.h"
 #include "pare/core/status.h"
-#include "pare/partition/pipeline.h"
+#include "pare/pipeline/job.h"
 
-namespace pare::partition {
+namespace pare::pipeline {
 
 inline constexpr int kStepsFormatVersion = 1;
 
@@ -52,4 +52,4 @@ Result<JobReport> stitch_step(const std::string& dir, const std::string& output,
                               int threads = 0, bool measure = false, const ProgressFn& progress = {},
                               const CancelToken* cancel = nullptr);
 
-}  // namespace pare::partition
+}  // namespace pare::pipeline

@@ -1,0 +1,282 @@
+// run_decimate: read → first pass → seam pass → write → measure, one
+// function a stage (stages.h), over partition's chunk planning, stores,
+// waves and stitching and io's readers and writers.
+#include <tbb/task_arena.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <fstream>
+#include <optional>
+#include <thread>
+
+#include "pare/metrics/compare.h"
+#include "stages.h"
+
+namespace pare::pipeline {
+
+using partition::ChunkPass;
+using partition::ChunkPassStats;
+using partition::ChunkPlan;
+using partition::ChunkResult;
+
+double since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Chunk size: an explicit --chunk-triangles wins (0: one chunk). Otherwise a
+// mesh under a million triangles is one chunk and a larger one gets about
+// eight, 250k to 2M triangles each; a memory budget caps the chunk so that a
+// few chunks in flight (~100 engine bytes per triangle) take a quarter of it.
+// note: never from the thread count: the plan decides the output bytes, and
+// they must not change with --threads.
+std::uint64_t chunk_size(const DecimateJob& job, std::uint64_t triangles) {
+  if (job.chunk_triangles >= 0) return std::uint64_t(job.chunk_triangles);
+  constexpr std::uint64_t kOneChunkBelow = 1'000'000;
+  constexpr std::uint64_t kInFlight = 4;
+  std::uint64_t size = 0;
+  if (triangles >= kOneChunkBelow) size = std::clamp<std::uint64_t>(triangles / 8, 250'000, 2'000'000);
+  if (job.memory_bytes > 0) {
+    const std::uint64_t cap = std::max<std::uint64_t>(50'000, job.memory_bytes / 4 / kInFlight / 100);
+    if (size == 0 || size > cap) size = triangles > cap ? cap : 0;
+  }
+  return size;
+}
+
+std::string temp_dir(const DecimateJob& job) {
+  if (!job.temp_dir.empty()) return job.temp_dir;
+  const char* t = std::getenv("TMPDIR");
+  return t && *t ? std::string(t) : std::string("/tmp");
+}
+
+// Target mode under a memory budget: how many input triangles' chunks may
+// climb the schedule together. What stays in memory throughout (positions,
+// attributes, per-vertex error and locks, and the chunks' results, ~4 bytes
+// per input triangle) comes off the budget first; the engine takes about
+// 100 bytes per triangle. No budget: all chunks in one wave.
+std::uint64_t wave_size(const DecimateJob& job, const Mesh& vertices, std::uint64_t triangles,
+                        std::uint64_t chunk_tris) {
+  if (job.memory_bytes == 0 || chunk_tris == 0) return 0;
+  std::uint64_t per_vertex = 12 + 4 + 1;
+  for (const VertexAttribute& a : vertices.attributes) per_vertex += a.stride();
+  const std::uint64_t fixed = per_vertex * vertices.vertex_count() + 4 * triangles;
+  constexpr std::uint64_t kEngineBytesPerTriangle = 100;
+  const std::uint64_t room = job.memory_bytes > fixed ? (job.memory_bytes - fixed) / kEngineBytesPerTriangle : 0;
+  return std::max(room, chunk_tris);
+}
+
+std::uint64_t peak_rss_bytes() {
+  std::ifstream f("/proc/self/status");
+  std::string line;
+  while (std::getline(f, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::strtoull(line.c_str() + 6, nullptr, 10) * 1024;
+  return 0;
+}
+
+namespace {
+
+PassReport pass_report(const ChunkPassStats& s) {
+  PassReport p;
+  p.chunks = s.chunks;
+  p.locked_vertices = s.locked_vertices;
+  p.triangles_in = s.triangles_in;
+  p.triangles_out = s.triangles_out;
+  p.final_threshold = s.max_final_threshold;
+  return p;
+}
+
+Status cancelled_status() { return Status(ErrorCode::Cancelled, "cancelled"); }
+
+// Appends finished seam-pass chunks in order, each cut into the stream's
+// usual records (at most 100k triangles, encoded in parallel), with the
+// pass's input vertex indices as ids. A chunk left empty adds nothing.
+Status write_stream_chunks(const Mesh& mesh, std::span<const ChunkResult> done, io::DracoStreamWriter& writer,
+                           int threads) {
+  tbb::task_arena arena(std::max(1, threads));
+  Status status = Status::ok();
+  for (const ChunkResult& c : done) {
+    if (c.triangles.empty()) continue;
+    const Mesh chunk = sub_mesh(mesh, c.kept, c.triangles);
+    arena.execute([&] { status = io::write_draco_stream(chunk, writer, 0, c.kept); });
+    PARE_RETURN_IF_ERROR(status);
+  }
+  return status;
+}
+
+// Stage 1: read the input and cut it into chunks as it streams in.
+Result<Partitioned> read_input(JobRun& run) {
+  PARE_ASSIGN_OR_RETURN(Partitioned p, read_and_partition(run.job, run.job.memory_bytes > 0, run.progress, run.cancel));
+  JobReport& r = run.report;
+  r.read_info = p.read_info;
+  r.seconds_read = p.seconds;
+  r.input_triangles = p.triangles;
+  r.input_vertices = p.vertices.vertex_count();
+  if (run.cancelled()) return cancelled_status();
+  r.diagonal = compute_bounds(p.vertices.positions).diagonal();
+  r.parameters = engine::resolve(run.job.spec, r.diagonal, r.input_triangles);
+  return p;
+}
+
+// Stage 2: every chunk decimated with its shared vertices locked, and the
+// results stitched into one mesh.
+Result<FirstPass> first_pass(JobRun& run, Partitioned& p) {
+  JobReport& r = run.report;
+  run.t_decimate = std::chrono::steady_clock::now();
+  r.chunks = p.tree.chunk_count;
+  r.chunk_triangles = p.chunk_triangles;
+  ChunkPass pass;
+  pass.threads = r.threads;
+  pass.wave_triangles = first_pass_waves(run.job, p);
+  pass.target_triangles = first_pass_target(r.parameters.target_triangles, r.input_triangles, p);
+  const std::uint32_t chunks = p.tree.chunk_count;
+  if (run.counts)
+    pass.on_counts = [&](std::uint64_t done, std::uint64_t now) {
+      run.counts({1, done, chunks, r.input_triangles, now});
+    };
+  const ProgressFn progress = run.progress ? ProgressFn([&](std::string_view, double f) {
+    run.progress("decimate", chunks > 1 ? 0.8 * f : f);
+  })
+                                           : ProgressFn{};
+  FirstPass first;
+  first.chunks = chunks;
+  first.chunk_triangles = p.chunk_triangles;
+  first.mesh = std::move(p.vertices);
+  Result<ChunkPassStats> stats = partition::decimate_stored(first.mesh, first.error, *p.store, p.locked, r.parameters,
+                                                            r.diagonal, pass, progress, run.cancel);
+  p.store.reset();  // removes the spill files
+  p.locked = {};
+  if (!stats) return stats.status();
+  if (run.cancelled()) return cancelled_status();
+  first.stats = std::move(stats).value();
+  return first;
+}
+
+}  // namespace
+
+JobRun::JobRun(const DecimateJob& j, const ProgressFn& p, const CancelToken* c, const ProgressCountsFn& n)
+    : job(j), progress(p), cancel(c), counts(n), t_start(std::chrono::steady_clock::now()), t_decimate(t_start) {
+  report.input = job.input;
+  report.output = job.output;
+  report.threads = job.threads > 0 ? job.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+}
+
+// Stage 3: chunks cut elsewhere, so the first pass's seams lie inside them
+// and go down to the density around them (docs/pipeline.md). Its input is
+// the first pass's output, so it is held in memory.
+// A chunked Draco stream is written as the seam pass finishes each chunk
+// (docs/draco.md), so a reader can draw while the job runs; its ids are the
+// seam pass's input vertex indices, whose order the stitched mesh keeps.
+// With a one-chunk seam pass there is nothing to overlap: write_output then
+// cuts the finished mesh into the stream's usual chunks.
+Status seam_pass(JobRun& run, FirstPass& first, StreamOutput& stream) {
+  JobReport& r = run.report;
+  const DecimateJob& job = run.job;
+  Mesh& mesh = first.mesh;
+  r.stats = first.stats.engine;
+  r.passes.push_back(pass_report(first.stats));
+  const std::uint64_t target = r.parameters.target_triangles;
+  const ChunkPlan plan = first.chunks > 1 ? partition::plan_chunks(mesh, first.chunk_triangles, true) : ChunkPlan{};
+  if (plan.chunk_count > 1 && io::format_from_path(job.output) == io::Format::DracoStream) {
+    io::DracoStreamOptions o;
+    o.bounds = compute_bounds(mesh.positions);  // decimation only removes vertices
+    o.quantization_bits = job.write.quantization_bits;
+    o.compression_level = job.write.compression_level;
+    stream.emplace();
+    PARE_RETURN_IF_ERROR(job.output == "-" ? stream->open_fd(1, o) : stream->open(job.output, o));
+  }
+  if (first.chunks > 1) {
+    ChunkPass pass;
+    if (stream)
+      pass.on_final = [&](std::span<const ChunkResult> done) {
+        return write_stream_chunks(mesh, done, *stream, r.threads);
+      };
+    pass.threads = r.threads;
+    pass.target_triangles = target;
+    pass.wave_triangles = job.wave_triangles >= 0
+                              ? std::uint64_t(job.wave_triangles)
+                              : wave_size(job, mesh, mesh.triangle_count(), first.chunk_triangles);
+    if (run.counts)
+      pass.on_counts = [&](std::uint64_t done, std::uint64_t now) {
+        run.counts({2, done, plan.chunk_count, r.input_triangles, now});
+      };
+    const ProgressFn progress = run.progress ? ProgressFn([&](std::string_view, double f) {
+      run.progress("decimate", 0.8 + 0.2 * f);
+    })
+                                             : ProgressFn{};
+    Result<ChunkPassStats> result =
+        partition::decimate_chunks(mesh, first.error, plan, r.parameters, r.diagonal, pass, progress, run.cancel);
+    if (run.cancelled()) return cancelled_status();
+    PARE_ASSIGN_OR_RETURN(const ChunkPassStats second, std::move(result));
+    // Classes are counted before the first sweep, so only the first pass's
+    // count; why the survivors stayed is the last pass's to say.
+    engine::Stats later = second.engine;
+    later.initial_classes = {};
+    partition::add_stats(r.stats, later);
+    r.stats.kept = second.engine.kept;
+    r.stats.target_met = target == 0 || mesh.triangle_count() <= target;
+    r.passes.push_back(pass_report(second));
+  }
+  r.seconds_decimate = since(run.t_decimate);
+  r.output_triangles = mesh.triangle_count();
+  r.output_vertices = mesh.vertex_count();
+  r.ratio = r.output_triangles ? double(r.input_triangles) / double(r.output_triangles) : 0.0;
+  return Status::ok();
+}
+
+// Stage 4: the output file (a stream's chunks were encoded and written
+// during the seam pass; here it is finished).
+Status write_output(JobRun& run, const Mesh& mesh, StreamOutput& stream) {
+  if (run.progress) run.progress("write", 0);
+  const auto t0 = std::chrono::steady_clock::now();
+  PARE_RETURN_IF_ERROR(stream ? stream->finish() : io::write_mesh(mesh, run.job.output, run.job.write));
+  run.report.seconds_write = since(t0);
+  return Status::ok();
+}
+
+// Stage 5 (--measure): the output against the input, as `pare compare` does.
+// note: an empty output has no surface to measure; the report says measured: false.
+Status measure_output(JobRun& run, const Mesh& mesh) {
+  const DecimateJob& job = run.job;
+  if (!job.measure || mesh.triangle_count() == 0) return Status::ok();
+  if (run.progress) run.progress("measure", 0);
+  // The comparison needs the whole input surface: read it again rather than
+  // hold a copy through the decimation.
+  PARE_ASSIGN_OR_RETURN(const Mesh original, io::is_volume_path(job.input)
+                                                 ? extract_volume_mesh(job, {}, run.cancel)
+                                                 : io::read_mesh(job.input));
+  metrics::CompareOptions options;
+  options.threads = run.report.threads;
+  options.name_a = job.input;
+  options.name_b = job.output;
+  PARE_ASSIGN_OR_RETURN(const metrics::CompareResult m, metrics::compare_meshes(original, mesh, options));
+  Measurement& out = run.report.measurement;
+  run.report.measured = true;
+  out.hausdorff = m.hausdorff.symmetric;
+  out.mean_distance = m.mean_distance.symmetric;
+  out.rms_distance = m.rms_distance.symmetric;
+  out.hausdorff_percent_of_diagonal = m.hausdorff_percent.symmetric;
+  out.normal_deviation_mean_deg = m.normal_deviation_mean_deg.symmetric;
+  out.normal_deviation_p95_deg = m.normal_deviation_p95_deg.symmetric;
+  out.json = metrics::compare_to_json(m);
+  return Status::ok();
+}
+
+JobReport finish_report(JobRun& run) {
+  run.report.seconds = since(run.t_start);
+  run.report.peak_rss_bytes = peak_rss_bytes();
+  return std::move(run.report);
+}
+
+Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progress, const CancelToken* cancel,
+                               const ProgressCountsFn& counts) {
+  JobRun run(job, progress, cancel, counts);
+  PARE_ASSIGN_OR_RETURN(Partitioned input, read_input(run));
+  PARE_ASSIGN_OR_RETURN(FirstPass first, first_pass(run, input));
+  StreamOutput stream;
+  PARE_RETURN_IF_ERROR(seam_pass(run, first, stream));
+  PARE_RETURN_IF_ERROR(write_output(run, first.mesh, stream));
+  PARE_RETURN_IF_ERROR(measure_output(run, first.mesh));
+  return finish_report(run);
+}
+
+}  // namespace pare::pipeline

@@ -1,0 +1,80 @@
+// The job's report as JSON (README "Report").
+#include <nlohmann/json.hpp>
+
+#include "pare/pipeline/job.h"
+
+namespace pare::pipeline {
+
+std::string report_to_json(const JobReport& r) {
+  using nlohmann::ordered_json;
+  ordered_json j;
+  j["input"] = r.input;
+  j["output"] = r.output;
+  j["input_triangles"] = r.input_triangles;
+  j["output_triangles"] = r.output_triangles;
+  j["input_vertices"] = r.input_vertices;
+  j["output_vertices"] = r.output_vertices;
+  j["ratio"] = r.ratio;
+  j["target_met"] = r.stats.target_met;
+  j["seconds"] = r.seconds;
+  j["seconds_read"] = r.seconds_read;
+  j["seconds_decimate"] = r.seconds_decimate;
+  j["seconds_write"] = r.seconds_write;
+  j["peak_rss_bytes"] = r.peak_rss_bytes;
+  j["threads"] = r.threads;
+  j["chunks"] = r.chunks;
+  j["chunk_triangles"] = r.chunk_triangles;
+  const engine::Parameters& p = r.parameters;
+  ordered_json params;
+  params["distance_to_plane_mm"] = p.distance_to_plane;
+  params["distance_to_edge_mm"] = p.distance_to_edge;
+  params["feature_angle_deg"] = p.feature_angle;
+  params["aspect_ratio"] = p.aspect_ratio;
+  params["normal_variation_deg"] = p.normal_variation;
+  params["iterations"] = p.iterations;
+  params["normal_criterion"] = p.normal_criterion;
+  params["target_triangles"] = p.target_triangles;
+  params["initial_error_mm"] = p.initial_error;
+  params["error_increment_mm"] = p.error_increment;
+  params["max_error_mm"] = p.max_error;
+  j["parameters"] = params;
+  j["bounding_box_diagonal_mm"] = r.diagonal;
+  ordered_json classes;
+  for (int c = 0; c < engine::kVertexClassCount; ++c)
+    classes[engine::vertex_class_name(engine::VertexClass(c))] = r.stats.initial_classes[std::size_t(c)];
+  j["classes"] = classes;
+  j["rejected"] = {{"normal", r.stats.rejected_normal},
+                   {"distance", r.stats.rejected_distance},
+                   {"triangulation", r.stats.rejected_triangulation},
+                   {"topology", r.stats.rejected_topology}};
+  const auto& k = r.stats.kept;
+  j["kept_by"] = {{"locked", k.locked},         {"classification", k.classification},
+                  {"normal", k.normal},         {"distance", k.distance},
+                  {"triangulation", k.triangulation}, {"topology", k.topology}};
+  ordered_json passes = ordered_json::array();
+  for (const PassReport& p : r.passes)
+    passes.push_back({{"chunks", p.chunks},
+                      {"locked_vertices", p.locked_vertices},
+                      {"triangles_in", p.triangles_in},
+                      {"triangles_out", p.triangles_out},
+                      {"final_threshold_mm", p.final_threshold}});
+  j["passes"] = passes;
+  ordered_json sweeps = ordered_json::array();
+  for (const auto& s : r.stats.sweeps)
+    sweeps.push_back({{"threshold_mm", s.threshold}, {"removed", s.removed}, {"triangles_after", s.triangles_after}});
+  j["sweeps"] = sweeps;
+  j["final_threshold_mm"] = r.stats.final_threshold;
+  j["max_error_bound_mm"] = r.stats.max_accumulated_error;
+  j["seconds_by_phase"] = {{"build", r.stats.seconds_build},
+                           {"classify", r.stats.seconds_classify},
+                           {"decimate", r.stats.seconds_decimate},
+                           {"compact", r.stats.seconds_compact}};
+  j["engine_peak_bytes"] = r.stats.peak_engine_bytes;
+  if (r.read_info.welded_vertices) j["welded_vertices"] = r.read_info.welded_vertices;
+  if (r.measured) {
+    j["measure"] = ordered_json::parse(r.measurement.json);
+  }
+  return j.dump(2);
+}
+
+}  // namespace pare::pipeline

@@ -1,0 +1,92 @@
+// The job's stages, shared by the in-process job (run_decimate) and the
+// separate steps (partition, decimate-chunk, stitch), so both run the same
+// code and give the same bytes. Internal to pipeline.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "pare/io/draco_io.h"
+#include "pare/io/mesh_stream.h"
+#include "pare/partition/chunks.h"
+#include "pare/partition/store.h"
+#include "pare/pipeline/job.h"
+
+namespace pare::pipeline {
+
+double since(std::chrono::steady_clock::time_point t0);
+
+// Triangles per chunk for a mesh of about `triangles` (0: one chunk).
+std::uint64_t chunk_size(const DecimateJob& job, std::uint64_t triangles);
+// --temp-dir, else $TMPDIR, else /tmp.
+std::string temp_dir(const DecimateJob& job);
+// Triangles per wave under --memory (0: no budget, all chunks in one wave).
+std::uint64_t wave_size(const DecimateJob& job, const Mesh& vertices, std::uint64_t triangles,
+                        std::uint64_t chunk_tris);
+
+// A volume input's isosurface, whole (for --measure and --largest).
+Result<Mesh> extract_volume_mesh(const DecimateJob& job, const ProgressFn& progress, const CancelToken* cancel);
+// A volume input's isosurface handed to `sink` as a mesh file's would be.
+Status stream_volume(const DecimateJob& job, const io::MeshStreamSink& sink, const ProgressFn& progress,
+                     const CancelToken* cancel);
+
+// One job on its way through the stages: what it was asked, how it reports,
+// and the report it fills in.
+struct JobRun {
+  JobRun(const DecimateJob& j, const ProgressFn& p, const CancelToken* c, const ProgressCountsFn& n);
+  bool cancelled() const { return cancel && cancel->cancelled(); }
+
+  const DecimateJob& job;
+  const ProgressFn& progress;
+  const CancelToken* cancel;
+  const ProgressCountsFn& counts;
+  JobReport report;
+  std::chrono::steady_clock::time_point t_start, t_decimate;
+};
+
+// The read stage's result: the vertices in memory, each chunk's triangles in
+// `store` (spilled to disk when `spill`), and the vertices two or more chunks
+// share.
+struct Partitioned {
+  Mesh vertices;  // positions and attributes, no triangles
+  partition::ChunkTree tree;
+  std::uint64_t chunk_triangles = 0;  // 0: one chunk
+  std::unique_ptr<partition::TriangleStore> store;
+  std::vector<std::uint8_t> locked;
+  std::uint64_t triangles = 0;
+  io::ReadInfo read_info;
+  double seconds = 0;
+};
+
+Result<Partitioned> read_and_partition(const DecimateJob& job, bool spill, const ProgressFn& progress,
+                                       const CancelToken* cancel);
+// What the first pass aims at: the target plus the seams' share of the surplus.
+std::uint64_t first_pass_target(std::uint64_t target, std::uint64_t triangles, const Partitioned& p);
+// The first pass's wave size: --wave-triangles, else from --memory.
+std::uint64_t first_pass_waves(const DecimateJob& job, const Partitioned& p);
+
+// The first pass's result, stitched: the seam pass's input.
+struct FirstPass {
+  Mesh mesh;
+  std::vector<float> error;  // per vertex, mm
+  partition::ChunkPassStats stats;
+  std::uint32_t chunks = 1;           // of the first pass
+  std::uint64_t chunk_triangles = 0;  // the chunk size used (0: one chunk)
+};
+
+// A chunked Draco output written while the seam pass runs (empty: the mesh is
+// written whole by write_output).
+using StreamOutput = std::optional<io::DracoStreamWriter>;
+
+// The stages after the first pass, each one function.
+Status seam_pass(JobRun& run, FirstPass& first, StreamOutput& stream);
+Status write_output(JobRun& run, const Mesh& mesh, StreamOutput& stream);
+Status measure_output(JobRun& run, const Mesh& mesh);
+// The report's last fields (times, peak memory).
+JobReport finish_report(JobRun& run);
+
+}  // namespace pare::pipeline

@@ -6,8 +6,8 @@
 // reports whether the result is watertight with the input's Euler characteristic.
 #include <algorithm>
 #include <array>
-#include <cmath>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -74,8 +74,8 @@ int main(int argc, char** argv) {
               pare::io::make_draco_grid(bounds, 0).bits);
 
   const Case cases[] = {
-      {"ply-binary", pare::io::Format::Ply, 0},  {"drc-q11", pare::io::Format::Drc, 11},
-      {"drc-q14", pare::io::Format::Drc, 14},     {"drc-q16", pare::io::Format::Drc, 16},
+      {"ply-binary", pare::io::Format::Ply, 0},        {"drc-q11", pare::io::Format::Drc, 11},
+      {"drc-q14", pare::io::Format::Drc, 14},          {"drc-q16", pare::io::Format::Drc, 16},
       {"pdrc-q11", pare::io::Format::DracoStream, 11}, {"pdrc-q14", pare::io::Format::DracoStream, 14},
       {"pdrc-q16", pare::io::Format::DracoStream, 16}, {"glb-q14", pare::io::Format::Glb, 14},
   };
@@ -116,49 +116,50 @@ int main(int argc, char** argv) {
   // The chunked stream decoded chunk by chunk, welded two ways, at the automatic
   // bits and finer: by position, distinct vertices closer than a step merge.
   for (int bits : {0, 16, 20}) {
-  pare::io::WriteOptions o;
-  o.quantization_bits = bits;
-  auto stream = pare::io::encode_mesh(mesh, pare::io::Format::DracoStream, o);
-  if (!stream) return fail(stream.status());
-  auto reader = pare::io::DracoStreamReader::open(bytes_of(stream.value()), "stream");
-  if (!reader) return fail(reader.status());
-  std::vector<pare::io::DracoChunk> chunks;
-  for (;;) {
-    pare::io::DracoChunk c;
-    auto more = reader->next(c);
-    if (!more) return fail(more.status());
-    if (!more.value()) break;
-    chunks.push_back(std::move(c));
-  }
-  auto welded = pare::io::weld_draco_chunks(chunks, "stream");
-  if (!welded) return fail(welded.status());
-  const pare::metrics::TopologyStats by_id = pare::metrics::analyze_topology(welded.value());
-  // By position: the shared grid makes a seam vertex decode identically in every chunk.
-  pare::Mesh by_pos;
-  std::map<std::array<float, 3>, pare::VertexIndex> index;
-  for (const pare::io::DracoChunk& c : chunks) {
-    std::vector<pare::VertexIndex> local(c.mesh.vertex_count());
-    for (std::size_t p = 0; p < local.size(); ++p) {
-      const std::array<float, 3> k = {c.mesh.positions[3 * p], c.mesh.positions[3 * p + 1], c.mesh.positions[3 * p + 2]};
-      auto [it, fresh] = index.emplace(k, pare::VertexIndex(by_pos.vertex_count()));
-      if (fresh) by_pos.positions.insert(by_pos.positions.end(), k.begin(), k.end());
-      local[p] = it->second;
+    pare::io::WriteOptions o;
+    o.quantization_bits = bits;
+    auto stream = pare::io::encode_mesh(mesh, pare::io::Format::DracoStream, o);
+    if (!stream) return fail(stream.status());
+    auto reader = pare::io::DracoStreamReader::open(bytes_of(stream.value()), "stream");
+    if (!reader) return fail(reader.status());
+    std::vector<pare::io::DracoChunk> chunks;
+    for (;;) {
+      pare::io::DracoChunk c;
+      auto more = reader->next(c);
+      if (!more) return fail(more.status());
+      if (!more.value()) break;
+      chunks.push_back(std::move(c));
     }
-    for (pare::VertexIndex v : c.mesh.triangles) by_pos.triangles.push_back(local[v]);
-  }
-  const pare::metrics::TopologyStats by_position = pare::metrics::analyze_topology(by_pos);
-  std::printf("stream: %zu chunks, %zu bytes (auto bits %d)\n", chunks.size(), stream->size(),
-              reader->header().grid.bits);
-  const auto report = [&](const char* how, const pare::metrics::TopologyStats& t) {
-    std::printf("welded by %-8s: %llu vertices, %llu triangles, boundary edges %llu, non-manifold edges %llu, "
-                "Euler %lld (input %lld) -> %s\n",
-                how, (unsigned long long)t.vertices, (unsigned long long)t.triangles,
-                (unsigned long long)t.boundary_edges, (unsigned long long)t.non_manifold_edges, (long long)t.euler,
-                (long long)before.euler,
-                t.boundary_edges == before.boundary_edges && t.euler == before.euler ? "same" : "DIFFERENT");
-  };
-  report("id", by_id);
-  report("position", by_position);
+    auto welded = pare::io::weld_draco_chunks(chunks, "stream");
+    if (!welded) return fail(welded.status());
+    const pare::metrics::TopologyStats by_id = pare::metrics::analyze_topology(welded.value());
+    // By position: the shared grid makes a seam vertex decode identically in every chunk.
+    pare::Mesh by_pos;
+    std::map<std::array<float, 3>, pare::VertexIndex> index;
+    for (const pare::io::DracoChunk& c : chunks) {
+      std::vector<pare::VertexIndex> local(c.mesh.vertex_count());
+      for (std::size_t p = 0; p < local.size(); ++p) {
+        const std::array<float, 3> k = {c.mesh.positions[3 * p], c.mesh.positions[3 * p + 1],
+                                        c.mesh.positions[3 * p + 2]};
+        auto [it, fresh] = index.emplace(k, pare::VertexIndex(by_pos.vertex_count()));
+        if (fresh) by_pos.positions.insert(by_pos.positions.end(), k.begin(), k.end());
+        local[p] = it->second;
+      }
+      for (pare::VertexIndex v : c.mesh.triangles) by_pos.triangles.push_back(local[v]);
+    }
+    const pare::metrics::TopologyStats by_position = pare::metrics::analyze_topology(by_pos);
+    std::printf("stream: %zu chunks, %zu bytes (auto bits %d)\n", chunks.size(), stream->size(),
+                reader->header().grid.bits);
+    const auto report = [&](const char* how, const pare::metrics::TopologyStats& t) {
+      std::printf(
+          "welded by %-8s: %llu vertices, %llu triangles, boundary edges %llu, non-manifold edges %llu, "
+          "Euler %lld (input %lld) -> %s\n",
+          how, (unsigned long long)t.vertices, (unsigned long long)t.triangles, (unsigned long long)t.boundary_edges,
+          (unsigned long long)t.non_manifold_edges, (long long)t.euler, (long long)before.euler,
+          t.boundary_edges == before.boundary_edges && t.euler == before.euler ? "same" : "DIFFERENT");
+    };
+    report("id", by_id);
+    report("position", by_position);
   }
   return 0;
 }

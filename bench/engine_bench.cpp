@@ -99,19 +99,30 @@ Options parse(int argc, char** argv) {
       if (i + 1 >= argc) usage("missing value");
       return argv[++i];
     };
-    if (a == "-h" || a == "--help") usage(nullptr);
-    else if (a == "--ratios") o.ratios = parse_list(value());
+    if (a == "-h" || a == "--help")
+      usage(nullptr);
+    else if (a == "--ratios")
+      o.ratios = parse_list(value());
     else if (a == "--normal") {
       std::string_view v = value();
-      if (v == "both") o.normal = {true, false};
-      else if (v == "on") o.normal = {true};
-      else if (v == "off") o.normal = {false};
-      else usage("--normal wants both, on or off");
-    } else if (a == "--runs") o.runs = parse_int(value(), 1, "--runs wants a positive integer");
-    else if (a == "--warmup") o.warmup = parse_int(value(), 0, "--warmup wants an integer >= 0");
-    else if (!a.empty() && a[0] == '-') usage("unknown option");
-    else if (o.input.empty()) o.input = a;
-    else usage("one input file only");
+      if (v == "both")
+        o.normal = {true, false};
+      else if (v == "on")
+        o.normal = {true};
+      else if (v == "off")
+        o.normal = {false};
+      else
+        usage("--normal wants both, on or off");
+    } else if (a == "--runs")
+      o.runs = parse_int(value(), 1, "--runs wants a positive integer");
+    else if (a == "--warmup")
+      o.warmup = parse_int(value(), 0, "--warmup wants an integer >= 0");
+    else if (!a.empty() && a[0] == '-')
+      usage("unknown option");
+    else if (o.input.empty())
+      o.input = a;
+    else
+      usage("one input file only");
   }
   if (o.input.empty()) usage("no input file");
   return o;
@@ -228,8 +239,7 @@ int main(int argc, char** argv) {
       result.triangles = out.triangles;
       const pare::metrics::TopologyStats t = pare::metrics::analyze_topology(result);
       const bool kept = t.euler == topo_in.euler && t.boundary_loops == topo_in.boundary_loops &&
-                        t.components == topo_in.components &&
-                        t.non_manifold_edges <= topo_in.non_manifold_edges &&
+                        t.components == topo_in.components && t.non_manifold_edges <= topo_in.non_manifold_edges &&
                         t.non_manifold_vertices <= topo_in.non_manifold_vertices &&
                         t.duplicate_triangles <= topo_in.duplicate_triangles &&
                         t.degenerate_triangles <= topo_in.degenerate_triangles;
@@ -243,10 +253,9 @@ int main(int argc, char** argv) {
           "boundary_loops=%llu/%llu components=%llu/%llu non_manifold_edges=%llu/%llu "
           "non_manifold_vertices=%llu/%llu duplicates=%llu/%llu degenerates=%llu/%llu topology_kept=%s\n",
           format_ratio(ratio).c_str(), normal ? "normal" : "nonormal", u(tris_in), u(tris_out),
-          tris_out ? static_cast<double>(tris_in) / static_cast<double>(tris_out) : 0.0,
-          yes_no(out.stats.target_met), median, seconds.front(), seconds.back(),
-          cpu_median, static_cast<double>(tris_in) / median / 1e6, out.stats.final_threshold,
-          out.stats.max_accumulated_error, peak_mb, scoped ? "" : " rss_scope=process",
+          tris_out ? static_cast<double>(tris_in) / static_cast<double>(tris_out) : 0.0, yes_no(out.stats.target_met),
+          median, seconds.front(), seconds.back(), cpu_median, static_cast<double>(tris_in) / median / 1e6,
+          out.stats.final_threshold, out.stats.max_accumulated_error, peak_mb, scoped ? "" : " rss_scope=process",
           over_load / static_cast<double>(tris_in),
           static_cast<double>(out.stats.peak_engine_bytes) / static_cast<double>(tris_in),
           static_cast<long long>(topo_in.euler), static_cast<long long>(t.euler), u(topo_in.boundary_loops),

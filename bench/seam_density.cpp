@@ -15,8 +15,8 @@
 #include <unordered_map>
 #include <vector>
 
-#include "pare/partition/chunks.h"
 #include "pare/io/mesh_io.h"
+#include "pare/partition/chunks.h"
 
 using namespace pare;
 
@@ -78,8 +78,10 @@ int main(int argc, char** argv) {
   double band = 0;
   for (int i = 3; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
-    if (a == "--chunk-triangles") chunk = std::strtoull(argv[i + 1], nullptr, 10);
-    else if (a == "--band-mm") band = std::atof(argv[i + 1]);
+    if (a == "--chunk-triangles")
+      chunk = std::strtoull(argv[i + 1], nullptr, 10);
+    else if (a == "--band-mm")
+      band = std::atof(argv[i + 1]);
   }
   auto in = io::read_mesh(argv[1]);
   auto out = io::read_mesh(argv[2]);
@@ -123,8 +125,9 @@ int main(int argc, char** argv) {
   }
   const double d_band = area_band > 0 ? double(tris_band) / area_band : 0;
   const double d_else = area_else > 0 ? double(tris_else) / area_else : 0;
-  std::printf("chunks=%u seam_vertices=%zu band_mm=%.3f tris_band=%zu tris_elsewhere=%zu density_band=%.5f "
-              "density_elsewhere=%.5f ratio=%.3f\n",
-              plan.chunk_count, seam, band, tris_band, tris_else, d_band, d_else, d_else > 0 ? d_band / d_else : 0);
+  std::printf(
+      "chunks=%u seam_vertices=%zu band_mm=%.3f tris_band=%zu tris_elsewhere=%zu density_band=%.5f "
+      "density_elsewhere=%.5f ratio=%.3f\n",
+      plan.chunk_count, seam, band, tris_band, tris_else, d_band, d_else, d_else > 0 ? d_band / d_else : 0);
   return 0;
 }

@@ -1,5 +1,6 @@
 #include "client_commands.h"
 
+#include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
@@ -7,7 +8,6 @@
 #include <filesystem>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <spdlog/spdlog.h>
 #include <string>
 #include <thread>
 
@@ -36,8 +36,7 @@ bool finished(const std::string& state) { return state == "done" || state == "fa
 }  // namespace
 
 struct ClientCommands::Args {
-  CLI::App *submit = nullptr, *status = nullptr, *jobs = nullptr, *wait = nullptr, *cancel = nullptr,
-           *fetch = nullptr;
+  CLI::App *submit = nullptr, *status = nullptr, *jobs = nullptr, *wait = nullptr, *cancel = nullptr, *fetch = nullptr;
   std::string spool;
   std::string id, input, output, format;
   bool wait_flag = false, json_flag = false;
@@ -63,8 +62,10 @@ ClientCommands::ClientCommands(CLI::App& app) : args_(std::make_unique<Args>()) 
   a.submit->add_option("input", a.input, "Input mesh (.ply, .stl, .obj), read by the daemon")->required();
   for (const server::JobOptionInfo& o : server::job_options()) {
     const std::string name = "--" + std::string(o.name);
-    if (o.kind == server::OptionKind::Flag) a.submit->add_flag(name, a.flags[std::string(o.name)], std::string(o.help));
-    else a.submit->add_option(name, a.values[std::string(o.name)], std::string(o.help));
+    if (o.kind == server::OptionKind::Flag)
+      a.submit->add_flag(name, a.flags[std::string(o.name)], std::string(o.help));
+    else
+      a.submit->add_option(name, a.values[std::string(o.name)], std::string(o.help));
   }
   a.submit->add_option("--format", a.format, "Result format: ply, stl or obj (default: the input's)");
   a.submit->add_flag("--wait", a.wait_flag, "Wait until the job ends; exit 0 only if it is done");
@@ -81,7 +82,8 @@ ClientCommands::ClientCommands(CLI::App& app) : args_(std::make_unique<Args>()) 
 
   a.wait = app.add_subcommand("wait", "Wait until a job ends; exit 0 if it is done, 1 if it failed or was cancelled");
   a.wait->add_option("id", a.id, "Job id")->required();
-  a.wait->add_option("--timeout", a.timeout, "Give up after this many seconds (0 = never)")->check(CLI::NonNegativeNumber);
+  a.wait->add_option("--timeout", a.timeout, "Give up after this many seconds (0 = never)")
+      ->check(CLI::NonNegativeNumber);
   a.add_spool(a.wait);
 
   a.cancel = app.add_subcommand("cancel", "Cancel a queued or running job (a finished one is deleted with its result)");
@@ -122,7 +124,8 @@ int ClientCommands::Args::run_submit(server::Client& c) const {
     const double v = std::strtod(value.c_str(), &end);
     if (end == value.c_str() + value.size() && value.find_first_of("xXnN") == std::string::npos)
       options[name] = value.find_first_of(".eE") == std::string::npos ? json(std::stoll(value)) : json(v);
-    else options[name] = value;
+    else
+      options[name] = value;
   }
   body["options"] = options;
   Result<server::HttpReply> r = c.post_json("/jobs", body.dump());
@@ -161,7 +164,8 @@ int ClientCommands::Args::run_wait(server::Client& c, const std::string& job, bo
     if (finished(state)) {
       if (print_json) std::printf("%s\n", j.dump(2).c_str());
       if (state == "done") return 0;
-      spdlog::error("job {} {}: {}", job, state, j.value("error", json("")).is_string() ? j["error"].get<std::string>() : "");
+      spdlog::error("job {} {}: {}", job, state,
+                    j.value("error", json("")).is_string() ? j["error"].get<std::string>() : "");
       return kExitFailure;
     }
     if (timeout > 0 && std::chrono::steady_clock::now() - start > std::chrono::duration<double>(timeout)) {

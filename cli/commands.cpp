@@ -6,13 +6,13 @@
 #include "serve_command.h"
 #include "steps_command.h"
 
+#include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <optional>
 #include <nlohmann/json.hpp>
-#include <spdlog/spdlog.h>
+#include <optional>
 
 #include "pare/io/draco_io.h"
 #include "pare/io/mesh_io.h"
@@ -39,13 +39,12 @@ std::string quality_table() {
                      p.distance_to_plane, p.feature_angle, p.aspect_ratio, p.normal_variation, p.iterations,
                      level == 3 ? "   (default)" : "");
   }
-  t +=
-      "Explicit options override the level. With --ratio or --target-triangles the\n"
-      "distance thresholds rise from --initial-error by --error-increment up to\n"
-      "--max-error until the target is met; the report says whether it was.\n"
-      "Vertex decimation never creates or moves a vertex, so per-vertex attributes\n"
-      "(PLY colours and properties, OBJ texture coordinates and normals) pass through\n"
-      "to the output exactly.\n";
+  t += "Explicit options override the level. With --ratio or --target-triangles the\n"
+       "distance thresholds rise from --initial-error by --error-increment up to\n"
+       "--max-error until the target is met; the report says whether it was.\n"
+       "Vertex decimation never creates or moves a vertex, so per-vertex attributes\n"
+       "(PLY colours and properties, OBJ texture coordinates and normals) pass through\n"
+       "to the output exactly.\n";
   return t;
 }
 
@@ -56,19 +55,26 @@ bool parse_size(const std::string& s, std::uint64_t& out) {
   if (end == s.c_str() || !(v >= 0)) return false;
   double mult = 1;
   const std::string suffix(end);
-  if (suffix == "" || suffix == "B") mult = 1;
-  else if (suffix == "K" || suffix == "KiB" || suffix == "k") mult = 1024.0;
-  else if (suffix == "M" || suffix == "MiB") mult = 1024.0 * 1024;
-  else if (suffix == "G" || suffix == "GiB") mult = 1024.0 * 1024 * 1024;
-  else return false;
+  if (suffix == "" || suffix == "B")
+    mult = 1;
+  else if (suffix == "K" || suffix == "KiB" || suffix == "k")
+    mult = 1024.0;
+  else if (suffix == "M" || suffix == "MiB")
+    mult = 1024.0 * 1024;
+  else if (suffix == "G" || suffix == "GiB")
+    mult = 1024.0 * 1024 * 1024;
+  else
+    return false;
   out = std::uint64_t(v * mult);
   return true;
 }
 
 std::string human_bytes(std::uint64_t b) {
   char buf[32];
-  if (b >= (1ull << 30)) std::snprintf(buf, sizeof buf, "%.2f GiB", double(b) / double(1ull << 30));
-  else std::snprintf(buf, sizeof buf, "%.1f MiB", double(b) / double(1ull << 20));
+  if (b >= (1ull << 30))
+    std::snprintf(buf, sizeof buf, "%.2f GiB", double(b) / double(1ull << 30));
+  else
+    std::snprintf(buf, sizeof buf, "%.1f MiB", double(b) / double(1ull << 20));
   return buf;
 }
 
@@ -85,10 +91,11 @@ struct DecimateArgs {
 void add_decimate_options(CLI::App* app, DecimateArgs& a, bool with_output = true) {
   auto& s = a.job.spec;
   app->add_option("input", a.job.input, "Input mesh (.ply, .stl, .obj, .drc, .pdrc, .glb)")->required();
-  if (with_output) app->add_option("-o,--output", a.job.output,
-                  "Output mesh; format by extension (.ply, .stl, .obj, .drc Draco, .pdrc chunked Draco stream, "
-                  ".glb glTF with Draco); '-' streams the chunked Draco form to standard output")
-      ->required();
+  if (with_output)
+    app->add_option("-o,--output", a.job.output,
+                    "Output mesh; format by extension (.ply, .stl, .obj, .drc Draco, .pdrc chunked Draco stream, "
+                    ".glb glTF with Draco); '-' streams the chunked Draco form to standard output")
+        ->required();
   app->add_option("--ratio", s.ratio, "Target: input/output triangle ratio, e.g. 8.5")->check(CLI::PositiveNumber);
   app->add_option("--target-triangles", s.target_triangles, "Target: output triangle count")
       ->check(CLI::PositiveNumber);
@@ -113,12 +120,14 @@ void add_decimate_options(CLI::App* app, DecimateArgs& a, bool with_output = tru
                   "NORMAL VARIATION ANGLE in degrees: a vertex whose normal differs more from a neighbour's "
                   "stays (default: from --quality)")
       ->check(CLI::Range(0.0, 180.0));
-  app->add_option("--iterations", s.iterations, "NUMBER OF ITERATIONS: sweeps over all vertices (default: from --quality)")
+  app->add_option("--iterations", s.iterations,
+                  "NUMBER OF ITERATIONS: sweeps over all vertices (default: from --quality)")
       ->check(CLI::PositiveNumber);
   app->add_flag("--no-normal-criterion", a.no_normal, "Turn off the normal variation test (Schroeder's original)");
   app->add_flag("--relative", s.relative, "Distances are fractions of the bounding-box diagonal, not mm");
   app->add_option("--initial-error", s.initial_error, "Target mode: first threshold in mm (default 0.0005 x diagonal)");
-  app->add_option("--error-increment", s.error_increment, "Target mode: threshold step in mm (default 0.0005 x diagonal)");
+  app->add_option("--error-increment", s.error_increment,
+                  "Target mode: threshold step in mm (default 0.0005 x diagonal)");
   app->add_option("--max-error", s.max_error,
                   "Target mode: largest threshold in mm (default --distance-to-plane if given, else 0.05 x diagonal)");
   app->add_option("--threads", a.job.threads, "Worker threads (0 = all cores)")->capture_default_str();
@@ -126,7 +135,8 @@ void add_decimate_options(CLI::App* app, DecimateArgs& a, bool with_output = tru
   app->add_option("--chunk-triangles", a.job.chunk_triangles,
                   "Triangles per spatial chunk (0 = one chunk; default: one chunk under 1M triangles, "
                   "else about eight chunks of 250k-2M, capped by --memory; never from --threads)");
-  app->add_option("--iso", a.iso, "Volume inputs (.nii, .nii.gz, .nrrd, .nhdr): the isovalue of the surface to decimate");
+  app->add_option("--iso", a.iso,
+                  "Volume inputs (.nii, .nii.gz, .nrrd, .nhdr): the isovalue of the surface to decimate");
   app->add_option("--smooth", a.job.smooth_sigma_mm, "Volume inputs: Gaussian pre-smoothing, sigma in mm");
   app->add_flag("--largest", a.job.largest_component, "Volume inputs: keep the largest connected component only");
   app->add_option("--wave-triangles", a.job.wave_triangles,
@@ -159,8 +169,10 @@ void add_decimate_options(CLI::App* app, DecimateArgs& a, bool with_output = tru
 bool finish_options(DecimateArgs& a, int& code) {
   a.job.spec.normal_criterion = !a.no_normal;
   a.job.iso = a.iso;
-  if (a.ascii) a.job.write.encoding = io::Encoding::Ascii;
-  else if (a.big_endian) a.job.write.encoding = io::Encoding::BinaryBigEndian;
+  if (a.ascii)
+    a.job.write.encoding = io::Encoding::Ascii;
+  else if (a.big_endian)
+    a.job.write.encoding = io::Encoding::BinaryBigEndian;
   if (!a.memory.empty() && !parse_size(a.memory, a.job.memory_bytes)) {
     spdlog::error("--memory: '{}' is not a size (e.g. 512M, 1G)", a.memory);
     code = kExitUsage;
@@ -180,8 +192,8 @@ int run_partition(DecimateArgs& a, const std::string& dir) {
     spdlog::error("{}", r.status().message());
     return kExitFailure;
   }
-  spdlog::info("{}: {} triangles in {} chunks, {} task{} (run `pare decimate-chunk {} --chunk K` for K = 0..{})",
-               dir, r.value().triangles, r.value().chunks, r.value().tasks, r.value().tasks == 1 ? "" : "s", dir,
+  spdlog::info("{}: {} triangles in {} chunks, {} task{} (run `pare decimate-chunk {} --chunk K` for K = 0..{})", dir,
+               r.value().triangles, r.value().chunks, r.value().tasks, r.value().tasks == 1 ? "" : "s", dir,
                r.value().tasks - 1);
   return 0;
 }
@@ -218,9 +230,10 @@ int run_decimate(DecimateArgs& a) {
   if (!r.stats.target_met) {
     // Say what held the rest back, so the user knows which criterion to relax.
     const auto& k = r.stats.kept;
-    spdlog::warn("target not met: stopped at a {:.4g} mm threshold; vertices kept by the normal test {}, "
-                 "triangulation (aspect ratio, folds) {}, class (complex, corner) {}, distance {}, topology {}",
-                 r.stats.final_threshold, k.normal, k.triangulation, k.classification, k.distance, k.topology);
+    spdlog::warn(
+        "target not met: stopped at a {:.4g} mm threshold; vertices kept by the normal test {}, "
+        "triangulation (aspect ratio, folds) {}, class (complex, corner) {}, distance {}, topology {}",
+        r.stats.final_threshold, k.normal, k.triangulation, k.classification, k.distance, k.topology);
   }
   if (r.measured)
     spdlog::info("error: Hausdorff {:.4g} mm ({:.3g}% of diagonal), mean {:.4g} mm, normals {:.2f} deg mean",
@@ -346,7 +359,8 @@ int run_info(const std::string& path, bool json) {
 }  // namespace
 
 int run(int argc, char** argv) {
-  CLI::App app{"pare: parallel, out-of-core mesh decimation (Schroeder vertex decimation with Keeve's normal criterion)"};
+  CLI::App app{
+      "pare: parallel, out-of-core mesh decimation (Schroeder vertex decimation with Keeve's normal criterion)"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "pare 0.1.0");
 

@@ -1,9 +1,9 @@
 #include "compare_command.h"
 
+#include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
-#include <spdlog/spdlog.h>
 #include <optional>
 #include <string>
 #include <thread>

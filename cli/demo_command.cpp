@@ -1,10 +1,10 @@
 #include "demo_command.h"
 
+#include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <spdlog/spdlog.h>
 
 #include "extract_command.h"
 #include "pare/io/mesh_io.h"
@@ -71,8 +71,9 @@ int DemoCommand::run() const {
   const auto t_start = std::chrono::steady_clock::now();
   if (a.quiet) spdlog::set_level(spdlog::level::warn);
   if (!std::filesystem::exists(a.volume)) {
-    spdlog::error("{}: not found{}", a.volume,
-                  a.volume == kDefaultVolume ? " (Debian's mricron-data installs it: apt-get install mricron-data)" : "");
+    spdlog::error(
+        "{}: not found{}", a.volume,
+        a.volume == kDefaultVolume ? " (Debian's mricron-data installs it: apt-get install mricron-data)" : "");
     return kExitFailure;
   }
   std::error_code ec;
@@ -143,10 +144,11 @@ int DemoCommand::run() const {
     std::printf("  error         Hausdorff %.3f mm (%.3f%% of the diagonal), mean %.4f mm, RMS %.4f mm\n",
                 r.measurement.hausdorff, r.measurement.hausdorff_percent_of_diagonal, r.measurement.mean_distance,
                 r.measurement.rms_distance);
-  std::printf("  time          read volume %.2f s, extract %.2f s, write skin %.2f s, decimate job %.2f s "
-              "(read %.2f, decimate %.2f, write %.2f, measure %.2f), total %.2f s\n",
-              e.seconds_read, e.seconds_extract, seconds_write_skin, r.seconds, r.seconds_read, r.seconds_decimate,
-              r.seconds_write, measure_s > 0 ? measure_s : 0.0, total);
+  std::printf(
+      "  time          read volume %.2f s, extract %.2f s, write skin %.2f s, decimate job %.2f s "
+      "(read %.2f, decimate %.2f, write %.2f, measure %.2f), total %.2f s\n",
+      e.seconds_read, e.seconds_extract, seconds_write_skin, r.seconds, r.seconds_read, r.seconds_decimate,
+      r.seconds_write, measure_s > 0 ? measure_s : 0.0, total);
   std::printf("  peak memory   %.1f MiB\n", double(pipeline::peak_rss_bytes()) / double(1 << 20));
   std::printf("  result        %s (report %s)\n", output.c_str(), report_path.c_str());
   return 0;

@@ -1,8 +1,8 @@
 #include "extract_command.h"
 
+#include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 #include <chrono>
-#include <spdlog/spdlog.h>
 
 #include "pare/io/mesh_io.h"
 #include "pare/pipeline/job.h"
@@ -25,13 +25,15 @@ struct ExtractCommand::Args {
 ExtractCommand::ExtractCommand(CLI::App& app) : args_(std::make_unique<Args>()) {
   Args& a = *args_;
   a.options.threads = 0;
-  a.sub = app.add_subcommand("extract", "Isosurface of a CT/MRI volume: pare extract head.nii.gz --iso 300 -o skull.ply");
+  a.sub =
+      app.add_subcommand("extract", "Isosurface of a CT/MRI volume: pare extract head.nii.gz --iso 300 -o skull.ply");
   CLI::App* s = a.sub;
   s->add_option("input", a.input, "Volume (.nii, .nii.gz, .nrrd, .nhdr)")->required();
   s->add_option("--iso", a.options.iso, "Isovalue in the volume's units (after scl_slope/scl_inter); inside is >= iso")
       ->required();
   s->add_option("-o,--output", a.output, "Output mesh; format by extension (.ply, .stl, .obj)")->required();
-  s->add_flag("--largest", a.options.largest_component, "Keep only the largest connected component (drops noise specks)");
+  s->add_flag("--largest", a.options.largest_component,
+              "Keep only the largest connected component (drops noise specks)");
   s->add_option("--smooth", a.options.smooth_sigma_mm, "Gaussian pre-smoothing std-dev in mm (0 = none)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();

@@ -54,8 +54,10 @@ class ProgressLine {
  private:
   static std::string millions(std::uint64_t n) {
     char b[32];
-    if (n >= 1'000'000) std::snprintf(b, sizeof b, "%.2fM", double(n) / 1e6);
-    else std::snprintf(b, sizeof b, "%.0fk", double(n) / 1e3);
+    if (n >= 1'000'000)
+      std::snprintf(b, sizeof b, "%.2fM", double(n) / 1e6);
+    else
+      std::snprintf(b, sizeof b, "%.0fk", double(n) / 1e3);
     return b;
   }
   std::string detail() const {

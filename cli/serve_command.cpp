@@ -1,7 +1,7 @@
 #include "serve_command.h"
 
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 #include <string>
 
 #include "pare/server/daemon.h"
@@ -28,8 +28,9 @@ ServeCommand::ServeCommand(CLI::App& app) : args_(std::make_unique<Args>()) {
   s->add_option("--queue", a.options.queue, "Jobs waiting beyond the running ones; more get HTTP 503")
       ->check(CLI::Range(0, 1000000))
       ->capture_default_str();
-  s->add_option("--keep-results", a.keep, "Delete finished jobs and their results this long after they end "
-                                          "(e.g. 90s, 15m, 12h, 7d; 0 or forever = keep)")
+  s->add_option("--keep-results", a.keep,
+                "Delete finished jobs and their results this long after they end "
+                "(e.g. 90s, 15m, 12h, 7d; 0 or forever = keep)")
       ->capture_default_str();
   s->add_option("--max-upload", a.max_upload, "Largest mesh accepted as a request body (e.g. 512M, 4G)")
       ->capture_default_str();
@@ -55,7 +56,11 @@ int ServeCommand::run() const {
   double n = 0;
   char unit = 0;
   const int got = std::sscanf(a.max_upload.c_str(), "%lf%c", &n, &unit);
-  const double mult = got == 1 ? 1 : unit == 'K' || unit == 'k' ? 1024.0 : unit == 'M' ? 1048576.0 : unit == 'G' ? 1073741824.0 : 0;
+  const double mult = got == 1                     ? 1
+                      : unit == 'K' || unit == 'k' ? 1024.0
+                      : unit == 'M'                ? 1048576.0
+                      : unit == 'G'                ? 1073741824.0
+                                                   : 0;
   if (got < 1 || !(n > 0) || mult == 0) {
     spdlog::error("--max-upload: '{}' is not a size (e.g. 512M, 4G)", a.max_upload);
     return 2;

@@ -1,7 +1,7 @@
 #include "steps_command.h"
 
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include <cstdio>
 
@@ -74,7 +74,7 @@ int StepsCommands::run() const {
   if (a.ascii) w.encoding = io::Encoding::Ascii;
   ProgressLine line(a.quiet);
   auto r = pipeline::stitch_step(a.dir, a.output, w, a.threads, a.measure,
-                                  [&](std::string_view st, double f) { line(st, f); });
+                                 [&](std::string_view st, double f) { line(st, f); });
   line.finish();
   if (!r) {
     spdlog::error("{}", r.status().message());
@@ -85,8 +85,8 @@ int StepsCommands::run() const {
       spdlog::error("{}", s.message());
       return 1;
     }
-  spdlog::info("{}: {} -> {} triangles (ratio {:.2f})", a.output, r.value().input_triangles,
-               r.value().output_triangles, r.value().ratio);
+  spdlog::info("{}: {} -> {} triangles (ratio {:.2f})", a.output, r.value().input_triangles, r.value().output_triangles,
+               r.value().ratio);
   return 0;
 }
 

@@ -14,8 +14,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const auto bytes = fuzz::bytes_of(data, size);
 
   Result<Mesh> whole = io::read_mesh_from_memory(bytes, io::Format::DracoStream, fuzz::kName);
-  if (whole) fuzz::check_mesh(whole.value());
-  else fuzz::check_error(whole.status());
+  if (whole)
+    fuzz::check_mesh(whole.value());
+  else
+    fuzz::check_error(whole.status());
 
   Result<io::DracoStreamReader> reader = io::DracoStreamReader::open(bytes, std::string(fuzz::kName));
   if (!reader) {

@@ -10,7 +10,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   using namespace pare;
   io::ReadInfo info;
   Result<Mesh> m = io::read_mesh_from_memory(fuzz::bytes_of(data, size), io::Format::Glb, fuzz::kName, &info);
-  if (m) fuzz::check_mesh(m.value());
-  else fuzz::check_error(m.status());
+  if (m)
+    fuzz::check_mesh(m.value());
+  else
+    fuzz::check_error(m.status());
   return 0;
 }

@@ -22,13 +22,16 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (end == std::string_view::npos) end = text.size();
     const std::string_view line = text.substr(pos, end - pos);
     const std::size_t eq = line.find('=');
-    if (eq == std::string_view::npos) options.emplace_back(std::string(line), "");
-    else options.emplace_back(std::string(line.substr(0, eq)), std::string(line.substr(eq + 1)));
+    if (eq == std::string_view::npos)
+      options.emplace_back(std::string(line), "");
+    else
+      options.emplace_back(std::string(line.substr(0, eq)), std::string(line.substr(eq + 1)));
     pos = end + 1;
   }
   if (!options.empty()) {
     Result<double> d = server::parse_duration(options.front().first);
-    if (d && (!(d.value() >= 0) || std::isnan(d.value()))) fuzz::broken("parse_duration gave a negative or NaN duration");
+    if (d && (!(d.value() >= 0) || std::isnan(d.value())))
+      fuzz::broken("parse_duration gave a negative or NaN duration");
   }
   Result<pipeline::DecimateJob> job = server::job_from_options(options);
   if (!job && job.status().message().empty()) fuzz::broken("a refused option list has no message");

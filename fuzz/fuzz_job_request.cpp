@@ -24,7 +24,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       if (end == std::string_view::npos) end = body.size();
       const std::string_view kv = body.substr(pos, end - pos);
       const std::size_t eq = kv.find('=');
-      params.emplace_back(std::string(kv.substr(0, eq)), eq == std::string_view::npos ? "" : std::string(kv.substr(eq + 1)));
+      params.emplace_back(std::string(kv.substr(0, eq)),
+                          eq == std::string_view::npos ? "" : std::string(kv.substr(eq + 1)));
       pos = end + 1;
     }
     Result<server::JobRequest> u = server::parse_upload_request(params);

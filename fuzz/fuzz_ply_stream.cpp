@@ -43,7 +43,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   };
   // note: offset 0 releases nothing (the ASCII parser passes it).
   stream.release = [&](std::size_t offset) {
-    if (offset > size || (offset != 0 && offset < released)) fuzz::broken("the released offset went back or past the end");
+    if (offset > size || (offset != 0 && offset < released))
+      fuzz::broken("the released offset went back or past the end");
     released = std::max(released, offset);
   };
   io::ReadInfo info, in_core_info;
@@ -56,6 +57,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   if (!got_vertices) fuzz::broken("a successful stream never handed over its vertices");
   if (streamed != in_core.value().triangles) fuzz::broken("the streamed triangles differ from the in-core read");
-  if (vertices.positions != in_core.value().positions) fuzz::broken("the streamed vertices differ from the in-core read");
+  if (vertices.positions != in_core.value().positions)
+    fuzz::broken("the streamed vertices differ from the in-core read");
   return 0;
 }

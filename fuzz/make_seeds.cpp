@@ -55,7 +55,8 @@ Mesh tetrahedron() {
 Mesh grid(int n) {
   Mesh m;
   for (int y = 0; y <= n; ++y)
-    for (int x = 0; x <= n; ++x) m.positions.insert(m.positions.end(), {float(x), float(y), float((x * y) % 3) * 0.25f});
+    for (int x = 0; x <= n; ++x)
+      m.positions.insert(m.positions.end(), {float(x), float(y), float((x * y) % 3) * 0.25f});
   for (int y = 0; y < n; ++y)
     for (int x = 0; x < n; ++x) {
       const VertexIndex a = VertexIndex(y * (n + 1) + x), b = a + 1, c = a + VertexIndex(n + 1), d = c + 1;
@@ -87,8 +88,10 @@ Mesh with_attributes(Mesh m) {
     nrm.insert(nrm.end(), {0.f, 0.f, 1.f});
     uv.insert(uv.end(), {float(i) / float(n), 0.5f});
   }
-  m.attributes.push_back(attribute("color", AttributeSemantic::Color, ScalarType::UInt8, 3, {"red", "green", "blue"}, rgb));
-  m.attributes.push_back(attribute("normal", AttributeSemantic::Normal, ScalarType::Float32, 3, {"nx", "ny", "nz"}, nrm));
+  m.attributes.push_back(
+      attribute("color", AttributeSemantic::Color, ScalarType::UInt8, 3, {"red", "green", "blue"}, rgb));
+  m.attributes.push_back(
+      attribute("normal", AttributeSemantic::Normal, ScalarType::Float32, 3, {"nx", "ny", "nz"}, nrm));
   m.attributes.push_back(attribute("texcoord", AttributeSemantic::TexCoord, ScalarType::Float32, 2, {"u", "v"}, uv));
   return m;
 }
@@ -174,7 +177,7 @@ std::string nifti(bool big, std::int16_t datatype, std::int16_t bitpix, int form
   const float pix[4] = {1, 0.5f, 0.75f, 2};
   for (int i = 0; i < 4; ++i) put<float>(h, 76 + 4 * std::size_t(i), pix[i], big);
   put<float>(h, 108, 352.0f, big);
-  put<float>(h, 112, 2.0f, big);  // scl_slope
+  put<float>(h, 112, 2.0f, big);   // scl_slope
   put<float>(h, 116, -1.0f, big);  // scl_inter
   h[123] = 2;                      // xyzt_units: mm
   if (form == 1) {
@@ -195,8 +198,8 @@ std::string nifti(bool big, std::int16_t datatype, std::int16_t bitpix, int form
 }
 
 std::string nrrd(std::string_view type, std::string_view encoding, std::string_view extra, std::string_view data) {
-  std::string s = "NRRD0004\n# a comment\ntype: " + std::string(type) + "\ndimension: 3\nsizes: 3 2 2\nencoding: " +
-                  std::string(encoding) + "\n" + std::string(extra) + "\n";
+  std::string s = "NRRD0004\n# a comment\ntype: " + std::string(type) +
+                  "\ndimension: 3\nsizes: 3 2 2\nencoding: " + std::string(encoding) + "\n" + std::string(extra) + "\n";
   return s + std::string(data);
 }
 
@@ -210,14 +213,16 @@ void volume_seeds(const fs::path& out) {
   const fs::path r = out / "nrrd";
   std::string raw12(12, '\0');
   for (int i = 0; i < 12; ++i) raw12[std::size_t(i)] = char(i * 20);
-  write(r, "u8_raw.nrrd",
-        nrrd("uint8", "raw", "space: left-posterior-superior\nspace directions: (1,0,0) (0,1,0) (0,0,2)\nspace origin: (0,0,0)",
-             raw12));
+  write(
+      r, "u8_raw.nrrd",
+      nrrd("uint8", "raw",
+           "space: left-posterior-superior\nspace directions: (1,0,0) (0,1,0) (0,0,2)\nspace origin: (0,0,0)", raw12));
   std::string s16(24, '\0');
   for (int i = 0; i < 24; ++i) s16[std::size_t(i)] = char(i * 7);
   write(r, "short_big_spacings.nrrd", nrrd("short", "raw", "endian: big\nspacings: 1 1 1.5\nbyte skip: 0", s16));
-  write(r, "float_ascii.nrrd", nrrd("float", "ascii", "space: RAS\nspace directions: (1,0,0) (0,1,0) (0,0,1)",
-                                    "0 1 2 3 4 5\n6 7 8 9 10 11.5\n"));
+  write(r, "float_ascii.nrrd",
+        nrrd("float", "ascii", "space: RAS\nspace directions: (1,0,0) (0,1,0) (0,0,1)",
+             "0 1 2 3 4 5\n6 7 8 9 10 11.5\n"));
   write(r, "u8_gzip.nrrd", nrrd("unsigned char", "gzip", "spacings: 1 1 1", gzip(raw12)));
 }
 
@@ -229,7 +234,8 @@ void job_option_seeds(const fs::path& out) {
   write(j, "memory.txt", "0\nmemory=64M\nchunk-triangles=1000\nthreads=1\nmax-error=0.5\ninitial-error=0.01");
   // Bodies of POST /jobs, and upload queries (a leading '?').
   const fs::path r = out / "job_request";
-  write(r, "full.json", R"({"input": "/data/skull.ply", "format": "drc", "options": {"ratio": 8.5, "relative": true}})");
+  write(r, "full.json",
+        R"({"input": "/data/skull.ply", "format": "drc", "options": {"ratio": 8.5, "relative": true}})");
   write(r, "minimal.json", R"({"input": "/a.stl"})");
   write(r, "options.json",
         R"({"input": "/a.obj", "options": {"target-triangles": 1000, "quality": "4", "memory": "64M", "threads": 1}})");

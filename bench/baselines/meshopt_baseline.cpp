@@ -22,8 +22,8 @@
 //   max_s=... cpu_s=... mtris_per_s=... error_rel=... error_mm=... rss_before_mb=...
 //   peak_rss_mb=... call_peak_rss_mb=...
 
-#include <meshoptimizer.h>
 #include <malloc.h>
+#include <meshoptimizer.h>
 #include <sys/resource.h>
 #include <time.h>
 #include <unistd.h>
@@ -103,18 +103,27 @@ int main(int argc, char** argv) {
       if (i + 1 >= argc) usage("missing value");
       return argv[++i];
     };
-    if (a == "-h" || a == "--help") usage(nullptr);
-    else if (a == "--ratio") ratio = number(value(), "--ratio wants a number");
+    if (a == "-h" || a == "--help")
+      usage(nullptr);
+    else if (a == "--ratio")
+      ratio = number(value(), "--ratio wants a number");
     else if (a == "--target-error") {
       error_text = value();
       target_error = error_text == "max" ? FLT_MAX : static_cast<float>(number(error_text.c_str(), "--target-error"));
-    } else if (a == "--sloppy") sloppy = true;
-    else if (a == "--lock-border") options |= meshopt_SimplifyLockBorder;
-    else if (a == "--runs") runs = static_cast<int>(number(value(), "--runs wants a number"));
-    else if (a == "-o" || a == "--output") output = value();
-    else if (!a.empty() && a[0] == '-') usage("unknown option");
-    else if (input.empty()) input = a;
-    else usage("one input file only");
+    } else if (a == "--sloppy")
+      sloppy = true;
+    else if (a == "--lock-border")
+      options |= meshopt_SimplifyLockBorder;
+    else if (a == "--runs")
+      runs = static_cast<int>(number(value(), "--runs wants a number"));
+    else if (a == "-o" || a == "--output")
+      output = value();
+    else if (!a.empty() && a[0] == '-')
+      usage("unknown option");
+    else if (input.empty())
+      input = a;
+    else
+      usage("one input file only");
   }
   if (input.empty() || !(ratio >= 1.0) || runs < 1) usage("IN.ply, --ratio >= 1 and --runs >= 1 are required");
 
@@ -142,13 +151,12 @@ int main(int argc, char** argv) {
     const double c0 = cpu_seconds();
     const auto t0 = std::chrono::steady_clock::now();
     if (sloppy)
-      out_count = meshopt_simplifySloppy(dest.data(), mesh.triangles.data(), index_count, mesh.positions.data(),
-                                         vertex_count, 3 * sizeof(float), target_index_count, target_error,
-                                         &result_error);
+      out_count =
+          meshopt_simplifySloppy(dest.data(), mesh.triangles.data(), index_count, mesh.positions.data(), vertex_count,
+                                 3 * sizeof(float), target_index_count, target_error, &result_error);
     else
-      out_count = meshopt_simplify(dest.data(), mesh.triangles.data(), index_count, mesh.positions.data(),
-                                   vertex_count, 3 * sizeof(float), target_index_count, target_error, options,
-                                   &result_error);
+      out_count = meshopt_simplify(dest.data(), mesh.triangles.data(), index_count, mesh.positions.data(), vertex_count,
+                                   3 * sizeof(float), target_index_count, target_error, options, &result_error);
     const auto t1 = std::chrono::steady_clock::now();
     cpu.push_back(cpu_seconds() - c0);
     seconds.push_back(std::chrono::duration<double>(t1 - t0).count());
@@ -194,7 +202,6 @@ int main(int argc, char** argv) {
       setting.c_str(), tris_in, tris_out, target_index_count / 3,
       tris_out ? static_cast<double>(tris_in) / static_cast<double>(tris_out) : 0.0, median, seconds.front(),
       seconds.back(), cpu_median, static_cast<double>(tris_in) / median / 1e6, result_error,
-      static_cast<double>(result_error) * scale, rss_before_mb, peak_mb,
-      call_peak_text);
+      static_cast<double>(result_error) * scale, rss_before_mb, peak_mb, call_peak_text);
   return 0;
 }

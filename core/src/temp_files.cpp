@@ -3,13 +3,13 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <chrono>
+#include <climits>
 #include <cstdint>
 #include <cstdio>
-#include <random>
-#include <cerrno>
-#include <climits>
 #include <cstring>
+#include <random>
 
 namespace pare {
 namespace {

@@ -162,8 +162,10 @@ CubeTable build() {
         if (inside(a) != inside(b)) cross[n] = edge_of(a, b), exit[n] = inside(a), ++n;
       }
       if (n == 2) {
-        if (exit[0]) next[cross[0]] = cross[1];
-        else next[cross[1]] = cross[0];
+        if (exit[0])
+          next[cross[0]] = cross[1];
+        else
+          next[cross[1]] = cross[0];
       } else if (n == 4) {
         // note: joined inside corners: an exit runs to the following entry (cutting
         // off the outside corner between them); separated: to the preceding one.

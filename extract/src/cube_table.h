@@ -26,7 +26,7 @@ struct CellCase {
   std::uint8_t triangles = 0;
   std::uint8_t centers = 0;
   std::array<std::uint16_t, kMaxCellCenters> center_edges{};  // bit e: crossing e belongs to that centre's loop
-  std::array<std::uint8_t, 3 * kMaxCellTriangles> edges{};   // outward winding
+  std::array<std::uint8_t, 3 * kMaxCellTriangles> edges{};    // outward winding
 };
 
 struct CubeTable {
@@ -34,11 +34,11 @@ struct CubeTable {
   // ambiguous (inside corners on one diagonal, outside on the other) and its
   // inside corners are connected across the face; bits of unambiguous faces are 0.
   std::array<CellCase, 256 * 64> cases;
-  std::array<std::uint8_t, 256> ambiguous_faces;      // per case: bit f when face f is ambiguous
-  std::array<std::array<std::uint8_t, 4>, 6> face_corners;  // canonical order
+  std::array<std::uint8_t, 256> ambiguous_faces;             // per case: bit f when face f is ambiguous
+  std::array<std::array<std::uint8_t, 4>, 6> face_corners;   // canonical order
   std::array<std::array<std::uint8_t, 2>, 12> edge_corners;  // lower corner first
-  bool all_manifold = true;  // every loop was triangulated with cell-private edges only
-  int centered_cases = 0;    // entries that needed a centre vertex
+  bool all_manifold = true;                                  // every loop was triangulated with cell-private edges only
+  int centered_cases = 0;                                    // entries that needed a centre vertex
 };
 
 const CubeTable& cube_table();

@@ -45,8 +45,8 @@ constexpr std::int64_t kMaxKernelRadius = 64;
 struct SlabOutput {
   std::vector<float> xyz;
   std::vector<std::uint32_t> tris;
-  std::uint32_t own = 0;   // vertices made by this slab
-  std::uint32_t tail = 0;  // of which the last slice's x and y edges (the next slab's head)
+  std::uint32_t own = 0;         // vertices made by this slab
+  std::uint32_t tail = 0;        // of which the last slice's x and y edges (the next slab's head)
   std::uint32_t after_tail = 0;  // and the last layer's centre vertices, numbered after them
   bool overflow = false;
 };
@@ -146,7 +146,8 @@ class SlabWorker {
     for (std::int64_t j = 0; j < ny; ++j)
       for (std::int64_t i = 0; i + 1 < nx; ++i) {
         const std::size_t at = std::size_t(j * nx + i);
-        if (in[at] != in[at + 1]) xid_[b][at] = add_vertex(double(i) + crossing(v[at], v[at + 1]), double(j), double(k));
+        if (in[at] != in[at + 1])
+          xid_[b][at] = add_vertex(double(i) + crossing(v[at], v[at + 1]), double(j), double(k));
       }
     for (std::int64_t j = 0; j + 1 < ny; ++j)
       for (std::int64_t i = 0; i < nx; ++i) {
@@ -202,8 +203,8 @@ class SlabWorker {
         const std::size_t a = std::size_t(j * nx + i);
         const std::size_t c[8] = {a, a + 1, a + std::size_t(nx), a + std::size_t(nx) + 1,
                                   a, a + 1, a + std::size_t(nx), a + std::size_t(nx) + 1};
-        const int cs = in0[c[0]] | in0[c[1]] << 1 | in0[c[2]] << 2 | in0[c[3]] << 3 | in1[c[4]] << 4 |
-                       in1[c[5]] << 5 | in1[c[6]] << 6 | in1[c[7]] << 7;
+        const int cs = in0[c[0]] | in0[c[1]] << 1 | in0[c[2]] << 2 | in0[c[3]] << 3 | in1[c[4]] << 4 | in1[c[5]] << 5 |
+                       in1[c[6]] << 6 | in1[c[7]] << 7;
         if (cs == 0 || cs == 255) continue;
         int joined_faces = 0;
         if (const int amb = table.ambiguous_faces[std::size_t(cs)]) {
@@ -261,10 +262,8 @@ class Assembler {
     const auto base = VertexIndex(next_);
     const auto head = VertexIndex(next_ - prev_tail_ - prev_after_);
     for (std::uint32_t& id : o.tris) id = (id & kTailBit) ? head + (id & ~kTailBit) : base + id;
-    if (!o.xyz.empty())
-      PARE_RETURN_IF_ERROR(sink_.add_vertices(base, o.xyz));
-    if (!o.tris.empty())
-      PARE_RETURN_IF_ERROR(sink_.add_triangles(o.tris));
+    if (!o.xyz.empty()) PARE_RETURN_IF_ERROR(sink_.add_vertices(base, o.xyz));
+    if (!o.tris.empty()) PARE_RETURN_IF_ERROR(sink_.add_triangles(o.tris));
     next_ += o.own;
     prev_tail_ = o.tail;
     prev_after_ = o.after_tail;
@@ -328,8 +327,9 @@ Result<ExtractStats> extract_surface(const Volume& volume, const ExtractOptions&
   for (int a = 0; a < 3; ++a) {
     // The step along each voxel axis from the affine itself, which is what places the vertices.
     const auto& m = volume.affine;
-    const double step = std::sqrt(m[std::size_t(a)] * m[std::size_t(a)] + m[std::size_t(4 + a)] * m[std::size_t(4 + a)] +
-                                  m[std::size_t(8 + a)] * m[std::size_t(8 + a)]);
+    const double step =
+        std::sqrt(m[std::size_t(a)] * m[std::size_t(a)] + m[std::size_t(4 + a)] * m[std::size_t(4 + a)] +
+                  m[std::size_t(8 + a)] * m[std::size_t(8 + a)]);
     if (!(step > 0) || !std::isfinite(step))
       return Status(ErrorCode::InvalidArgument, "the volume's affine has a zero or non-finite axis");
     s.sigma_vox[a] = options.smooth_sigma_mm / step;
@@ -378,27 +378,23 @@ Result<ExtractStats> extract_surface(const Volume& volume, const ExtractOptions&
       std::int64_t next = 0;
       tbb::parallel_pipeline(
           std::size_t(2 * threads),
-          tbb::make_filter<void, std::int64_t>(tbb::filter_mode::serial_in_order,
-                                               [&](tbb::flow_control& fc) -> std::int64_t {
-                                                 if (cancel && cancel->cancelled()) cancelled = true;
-                                                 if (next >= slabs || stop.load() || cancelled) {
-                                                   fc.stop();
-                                                   return 0;
-                                                 }
-                                                 return next++;
-                                               }) &
-              tbb::make_filter<std::int64_t, SlabOutput>(
-                  tbb::filter_mode::parallel,
-                  [&](std::int64_t b) {
-                    return SlabWorker(s, b * s.slab, std::min(s.layers, (b + 1) * s.slab)).run();
-                  }) &
-              tbb::make_filter<SlabOutput, void>(tbb::filter_mode::serial_in_order, [&](SlabOutput o) {
-                if (stop.load()) return;
-                if (Status r = asmb.take(o); !r) {
-                  failed = r;
-                  stop.store(true);
-                }
-              }));
+          tbb::make_filter<void,
+                           std::int64_t>(tbb::filter_mode::serial_in_order, [&](tbb::flow_control& fc) -> std::int64_t {
+            if (cancel && cancel->cancelled()) cancelled = true;
+            if (next >= slabs || stop.load() || cancelled) {
+              fc.stop();
+              return 0;
+            }
+            return next++;
+          }) & tbb::make_filter<std::int64_t, SlabOutput>(tbb::filter_mode::parallel, [&](std::int64_t b) {
+            return SlabWorker(s, b * s.slab, std::min(s.layers, (b + 1) * s.slab)).run();
+          }) & tbb::make_filter<SlabOutput, void>(tbb::filter_mode::serial_in_order, [&](SlabOutput o) {
+            if (stop.load()) return;
+            if (Status r = asmb.take(o); !r) {
+              failed = r;
+              stop.store(true);
+            }
+          }));
     });
     if (cancelled) return Status(ErrorCode::Cancelled, "extraction cancelled");
   }

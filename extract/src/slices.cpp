@@ -70,7 +70,8 @@ void SliceSource::raw_slice(std::int64_t k, float* out) const {
       case ScalarType::Float64: convert_row<double>(src, nx, s, c, dst); break;
     }
     // note: a NaN or infinite voxel (float scans have them) reads as outside, not as a hole.
-    if (volume_.type == ScalarType::Float32 || volume_.type == ScalarType::Float64 || !std::isfinite(s) || !std::isfinite(c))
+    if (volume_.type == ScalarType::Float32 || volume_.type == ScalarType::Float64 || !std::isfinite(s) ||
+        !std::isfinite(c))
       for (std::int64_t i = 0; i < nx; ++i)
         if (!std::isfinite(dst[i])) dst[i] = grid_.outside;
   }

@@ -13,9 +13,7 @@
 #include <cstring>
 
 namespace pare::io::detail {
-namespace {
-
-}  // namespace
+namespace {}  // namespace
 
 AtomicFile::~AtomicFile() {
   if (!committed_) abort();
@@ -38,8 +36,8 @@ Status AtomicFile::open(const std::string& path) {
     return Status(ErrorCode::InvalidArgument, path + ": output path names a directory");
 
   for (int attempt = 0; attempt < 100; ++attempt) {
-    std::string tmp = (slash == std::string::npos ? std::string() : path.substr(0, slash + 1)) + "." + base +
-                      ".tmp-" + unique_temp_suffix();
+    std::string tmp = (slash == std::string::npos ? std::string() : path.substr(0, slash + 1)) + "." + base + ".tmp-" +
+                      unique_temp_suffix();
     // Registered before it exists, so no signal can fall between the two.
     registration_ = TempRegistration(tmp, TempKind::File);
     const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);

@@ -63,7 +63,7 @@ draco::GeometryAttribute::Type draco_semantic(const VertexAttribute& a) {
     // else called a normal goes in as generic data.
     case AttributeSemantic::Normal:
       return a.components == 3 && a.type == ScalarType::Float32 ? draco::GeometryAttribute::NORMAL
-                                                               : draco::GeometryAttribute::GENERIC;
+                                                                : draco::GeometryAttribute::GENERIC;
     case AttributeSemantic::TexCoord: return draco::GeometryAttribute::TEX_COORD;
     case AttributeSemantic::Generic: break;
   }
@@ -162,8 +162,10 @@ Result<std::string> encode_draco(const Mesh& mesh, const DracoEncodeParams& para
   const std::size_t n = mesh.vertex_count();
   const std::size_t f = mesh.triangle_count();
   if (!params.global_ids.empty() && params.global_ids.size() != n)
-    return error_in_file(name, "global vertex ids: " + std::to_string(params.global_ids.size()) + " for " +
-                                   std::to_string(n) + " vertices", ErrorCode::InvalidArgument);
+    return error_in_file(
+        name,
+        "global vertex ids: " + std::to_string(params.global_ids.size()) + " for " + std::to_string(n) + " vertices",
+        ErrorCode::InvalidArgument);
   // Outside the grid Draco's quantizer would wrap silently; half a step of slack is exact rounding.
   if (f == 0)
     return error_in_file(name, "Draco cannot store a mesh without triangles (the chunked stream can)",
@@ -179,8 +181,8 @@ Result<std::string> encode_draco(const Mesh& mesh, const DracoEncodeParams& para
 
   draco::Mesh dm;
   dm.set_num_points(static_cast<draco::PointIndex::ValueType>(n));
-  const int pos_id = add_attribute(dm, draco::GeometryAttribute::POSITION, draco::DT_FLOAT32, 3, false,
-                                   mesh.positions.data(), n);
+  const int pos_id =
+      add_attribute(dm, draco::GeometryAttribute::POSITION, draco::DT_FLOAT32, 3, false, mesh.positions.data(), n);
   if (pos_id < 0) return error_in_file(name, "Draco refused the position attribute", ErrorCode::Internal);
   std::vector<int> ids;
   for (const VertexAttribute& a : mesh.attributes) {
@@ -196,8 +198,8 @@ Result<std::string> encode_draco(const Mesh& mesh, const DracoEncodeParams& para
     if (as_int32) dt = draco::DT_INT32;
     // note: 8- and 16-bit unsigned colours are normalised (0..255 means 0..1),
     // as glTF and every viewer read them.
-    const bool normalized = a.semantic == AttributeSemantic::Color &&
-                            (a.type == ScalarType::UInt8 || a.type == ScalarType::UInt16);
+    const bool normalized =
+        a.semantic == AttributeSemantic::Color && (a.type == ScalarType::UInt8 || a.type == ScalarType::UInt16);
     const int id = add_attribute(dm, draco_semantic(a), dt, a.components, normalized, a.data.data(), n);
     if (id < 0) return error_in_file(name, "Draco refused attribute '" + a.name + "'", ErrorCode::Internal);
     if (params.metadata) add_name_metadata(dm, id, a.name, a.component_names, as_int32);
@@ -250,7 +252,7 @@ Result<std::unique_ptr<draco::Mesh>> decode_draco(Bytes bytes, std::string_view 
 }
 
 Status attribute_from_draco(const draco::PointAttribute& pa, std::size_t n, std::string_view where,
-                           VertexAttribute& a) {
+                            VertexAttribute& a) {
   if (!scalar_type(pa.data_type(), a.type) || pa.num_components() == 0)
     return error_in_file(where, "Draco attribute '" + a.name + "' has an unsupported type", ErrorCode::Unsupported);
   a.components = pa.num_components();
@@ -300,8 +302,8 @@ Result<Mesh> from_draco(const draco::Mesh& dm, std::string_view where, std::vect
     for (int c = 0; c < 3; ++c) {
       const std::uint32_t v = face[c].value();
       if (v >= n)
-        return error_in_file(where, "Draco face " + std::to_string(t) + " uses vertex " + std::to_string(v) +
-                                        " of " + std::to_string(n));
+        return error_in_file(where, "Draco face " + std::to_string(t) + " uses vertex " + std::to_string(v) + " of " +
+                                        std::to_string(n));
       mesh.triangles[3 * t + c] = v;
     }
   }
@@ -396,8 +398,7 @@ DracoGrid make_draco_grid(const Bounds& bounds, int bits) {
     for (int c = 0; c < 3; ++c) g.origin[c] = bounds.min[c];
   const double side = bounds.empty ? 0.0 : bounds.longest_side();
   // note: rounded up so origin + range still reaches the far corner in float.
-  const float range =
-      std::nextafter(static_cast<float>(side * (1 + 1e-7)), std::numeric_limits<float>::infinity());
+  const float range = std::nextafter(static_cast<float>(side * (1 + 1e-7)), std::numeric_limits<float>::infinity());
   g.range = side > 0 && std::isfinite(range) ? range : 1.0f;
   g.bits = bits != 0 ? bits : quantization_bits_for_error(bounds, kAutoQuantizationErrorFraction * bounds.diagonal());
   return g;

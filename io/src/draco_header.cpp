@@ -85,8 +85,7 @@ bool skip_metadata(Reader& r) {
 Status check_draco_counts(Bytes bytes, std::string_view where) {
   Reader r(bytes);
   std::uint64_t major, minor, type, method, flags_lo, flags_hi;
-  if (!r.skip(5) || !r.u8(major) || !r.u8(minor) || !r.u8(type) || !r.u8(method) || !r.u8(flags_lo) ||
-      !r.u8(flags_hi))
+  if (!r.skip(5) || !r.u8(major) || !r.u8(minor) || !r.u8(type) || !r.u8(method) || !r.u8(flags_lo) || !r.u8(flags_hi))
     return Status::ok();  // Draco refuses a short header itself, before allocating
   const unsigned version = unsigned(major << 8 | minor);
   if (version > 0x0202 || type != 1) return Status::ok();  // refused by Draco, or a point cloud (refused by us)

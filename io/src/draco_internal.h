@@ -52,8 +52,7 @@ Status check_draco_counts(Bytes bytes, std::string_view where);
 // given (and is an error when missing); it is never a Mesh attribute.
 // One Draco attribute's values for points 0..n-1 into a.type, a.components and
 // a.data (a.name is used in messages). Unsupported: no matching ScalarType.
-Status attribute_from_draco(const draco::PointAttribute& pa, std::size_t n, std::string_view where,
-                           VertexAttribute& a);
+Status attribute_from_draco(const draco::PointAttribute& pa, std::size_t n, std::string_view where, VertexAttribute& a);
 
 // Attributes of a type pare has no ScalarType for are skipped and named in `dropped`.
 Result<Mesh> from_draco(const draco::Mesh& dm, std::string_view where, std::vector<VertexIndex>* ids,

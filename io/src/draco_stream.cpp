@@ -46,7 +46,7 @@ constexpr char kEndMagic[8] = {'P', 'D', 'R', 'C', '-', 'E', 'N', 'D'};
 constexpr std::uint32_t kVersion = 1;
 constexpr std::size_t kHeaderBytes = 96;
 constexpr std::size_t kRecordHeaderBytes = 56;
-constexpr std::size_t kTrailerFixedBytes = 24;  // before the offsets
+constexpr std::size_t kTrailerFixedBytes = 24;        // before the offsets
 constexpr std::size_t kTrailerTailBytes = 4 + 8 + 8;  // crc, trailer offset, end magic
 
 // ---- little-endian fields --------------------------------------------------
@@ -111,9 +111,9 @@ Status stream_error(std::string_view name, std::uint32_t chunk, std::uint64_t of
 
 Result<DracoStreamHeader> parse_header(Bytes bytes, std::string_view name) {
   if (bytes.size() < kHeaderBytes)
-    return detail::error_at_byte(name, bytes.size(),
-                                 "truncated header: " + std::to_string(bytes.size()) + " of " +
-                                     std::to_string(kHeaderBytes) + " bytes");
+    return detail::error_at_byte(
+        name, bytes.size(),
+        "truncated header: " + std::to_string(bytes.size()) + " of " + std::to_string(kHeaderBytes) + " bytes");
   if (std::memcmp(bytes.data(), kMagic, sizeof kMagic) != 0)
     return detail::error_at_byte(name, 0, "not a pare Draco stream (bad magic)");
   const std::byte* p = bytes.data();
@@ -130,7 +130,8 @@ Result<DracoStreamHeader> parse_header(Bytes bytes, std::string_view name) {
   const std::uint32_t level = get_le<std::uint32_t>(p + 20);
   if (bits < 1 || bits > std::uint32_t(kMaxQuantizationBits))
     return detail::error_at_byte(name, 16, "quantization bits " + std::to_string(bits) + " out of range");
-  if (level > 10) return detail::error_at_byte(name, 20, "compression level " + std::to_string(level) + " out of range");
+  if (level > 10)
+    return detail::error_at_byte(name, 20, "compression level " + std::to_string(level) + " out of range");
   h.grid.bits = static_cast<int>(bits);
   h.compression_level = static_cast<int>(level);
   for (int c = 0; c < 3; ++c) h.grid.origin[c] = get_le<float>(p + 24 + 4 * c);
@@ -288,9 +289,9 @@ Status DracoStreamWriter::write_encoded(const EncodedChunk& chunk) {
   if (!m.status.is_ok()) return m.status;
   if (!m.open || m.finished) return Status(ErrorCode::InvalidArgument, m.name + ": stream writer is not open");
   if (!same_grid(chunk.grid, m.header.grid))
-    return m.fail(Status(ErrorCode::InvalidArgument,
-                         where(m.name, static_cast<std::uint32_t>(m.offsets.size()), m.offset) +
-                             ": chunk was encoded on another quantization grid"));
+    return m.fail(
+        Status(ErrorCode::InvalidArgument, where(m.name, static_cast<std::uint32_t>(m.offsets.size()), m.offset) +
+                                               ": chunk was encoded on another quantization grid"));
   if (m.offsets.size() >= 0xFFFFFFFFu) return m.fail(Status(ErrorCode::InvalidArgument, m.name + ": too many chunks"));
   std::string rec(kChunkTag, sizeof kChunkTag);
   append_le<std::uint32_t>(rec, static_cast<std::uint32_t>(m.offsets.size()));
@@ -317,9 +318,8 @@ Status DracoStreamWriter::finish() {
     return m.fail(Status(ErrorCode::Internal, m.name + ": header declared " + std::to_string(m.header.chunk_count) +
                                                   " chunks, " + std::to_string(chunks) + " were written"));
   if (m.header.triangle_count != kUnknownCount && m.header.triangle_count != m.triangles)
-    return m.fail(Status(ErrorCode::Internal, m.name + ": header declared " +
-                                                  std::to_string(m.header.triangle_count) + " triangles, " +
-                                                  std::to_string(m.triangles) + " were written"));
+    return m.fail(Status(ErrorCode::Internal, m.name + ": header declared " + std::to_string(m.header.triangle_count) +
+                                                  " triangles, " + std::to_string(m.triangles) + " were written"));
   const std::uint64_t trailer_offset = m.offset;
   std::string t(kTrailerTag, sizeof kTrailerTag);
   append_le<std::uint32_t>(t, static_cast<std::uint32_t>(chunks));
@@ -420,9 +420,9 @@ Result<bool> DracoStreamReader::next(DracoChunk& out, bool decode) {
     ++next_index_;
     return true;
   }
-  if (std::memcmp(p, kTrailerTag, 4) != 0) return fail("expected a chunk record or the trailer, found " +
-                                                       detail::quoted(std::string_view(
-                                                           reinterpret_cast<const char*>(p), 4)));
+  if (std::memcmp(p, kTrailerTag, 4) != 0)
+    return fail("expected a chunk record or the trailer, found " +
+                detail::quoted(std::string_view(reinterpret_cast<const char*>(p), 4)));
   // The trailer: totals and offsets must agree with the records just read.
   if (left < kTrailerFixedBytes + kTrailerTailBytes) return fail("truncated trailer");
   const std::uint32_t chunks = get_le<std::uint32_t>(p + 4);
@@ -592,7 +592,8 @@ Status write_draco_stream(const Mesh& mesh, DracoStreamWriter& writer, std::size
     for (int c = 0; c < 3; ++c)
       centroid[3 * t + c] = (mesh.positions[3 * std::size_t{mesh.triangles[3 * t]} + c] +
                              mesh.positions[3 * std::size_t{mesh.triangles[3 * t + 1]} + c] +
-                             mesh.positions[3 * std::size_t{mesh.triangles[3 * t + 2]} + c]) / 3.0f;
+                             mesh.positions[3 * std::size_t{mesh.triangles[3 * t + 2]} + c]) /
+                            3.0f;
   std::vector<std::uint32_t> tris(f);
   std::iota(tris.begin(), tris.end(), 0u);
   std::vector<std::pair<std::size_t, std::size_t>> leaves;
@@ -610,32 +611,29 @@ Status write_draco_stream(const Mesh& mesh, DracoStreamWriter& writer, std::size
   // k-d order whatever the thread count, while only a few chunks are in flight.
   const std::size_t tokens = 2 * static_cast<std::size_t>(std::max(1, tbb::this_task_arena::max_concurrency()));
   tbb::parallel_pipeline(
-      tokens,
-      tbb::make_filter<void, Job*>(tbb::filter_mode::serial_in_order,
-                                   [&](tbb::flow_control& fc) -> Job* {
-                                     if (next_leaf == leaves.size() || !status.is_ok()) {
-                                       fc.stop();
-                                       return nullptr;
-                                     }
-                                     return new Job{next_leaf++};
-                                   }) &
-          tbb::make_filter<Job*, Job*>(tbb::filter_mode::parallel,
-                                       [&](Job* job) {
-                                         Mesh chunk;
-                                         std::vector<VertexIndex> ids;
-                                         const auto [b, e] = leaves[job->leaf];
-                                         cut_chunk(mesh, tris.data() + b, e - b, chunk, ids);
-                                         if (!global_ids.empty())
-                                           for (VertexIndex& id : ids) id = global_ids[id];
-                                         job->result = encode_draco_chunk(chunk, ids, grid, level);
-                                         return job;
-                                       }) &
-          tbb::make_filter<Job*, void>(tbb::filter_mode::serial_in_order, [&](Job* job) {
-            std::unique_ptr<Job> owned(job);
-            if (!status.is_ok()) return;
-            if (!job->result) status = job->result.status();
-            else status = writer.write_encoded(job->result.value());
-          }));
+      tokens, tbb::make_filter<void, Job*>(tbb::filter_mode::serial_in_order, [&](tbb::flow_control& fc) -> Job* {
+                if (next_leaf == leaves.size() || !status.is_ok()) {
+                  fc.stop();
+                  return nullptr;
+                }
+                return new Job{next_leaf++};
+              }) & tbb::make_filter<Job*, Job*>(tbb::filter_mode::parallel, [&](Job* job) {
+                Mesh chunk;
+                std::vector<VertexIndex> ids;
+                const auto [b, e] = leaves[job->leaf];
+                cut_chunk(mesh, tris.data() + b, e - b, chunk, ids);
+                if (!global_ids.empty())
+                  for (VertexIndex& id : ids) id = global_ids[id];
+                job->result = encode_draco_chunk(chunk, ids, grid, level);
+                return job;
+              }) & tbb::make_filter<Job*, void>(tbb::filter_mode::serial_in_order, [&](Job* job) {
+                std::unique_ptr<Job> owned(job);
+                if (!status.is_ok()) return;
+                if (!job->result)
+                  status = job->result.status();
+                else
+                  status = writer.write_encoded(job->result.value());
+              }));
   return status;
 }
 
@@ -669,8 +667,9 @@ Result<Mesh> read_draco_stream(Bytes bytes, std::string_view name, ReadInfo& inf
   if (!mesh) return mesh;
   const DracoStreamHeader& h = reader->header();
   if (h.vertex_count != kUnknownCount && h.vertex_count != mesh->vertex_count())
-    return error_at_byte(name, 72, "the header declared " + std::to_string(h.vertex_count) +
-                                       " vertices, the chunks weld to " + std::to_string(mesh->vertex_count()));
+    return error_at_byte(name, 72,
+                         "the header declared " + std::to_string(h.vertex_count) + " vertices, the chunks weld to " +
+                             std::to_string(mesh->vertex_count()));
   return mesh;
 }
 

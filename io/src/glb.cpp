@@ -24,7 +24,7 @@
 namespace pare::io::detail {
 namespace {
 
-constexpr std::uint32_t kGlbMagic = 0x46546C67;  // "glTF"
+constexpr std::uint32_t kGlbMagic = 0x46546C67;   // "glTF"
 constexpr std::uint32_t kJsonChunk = 0x4E4F534A;  // "JSON"
 constexpr std::uint32_t kBinChunk = 0x004E4942;   // "BIN\0"
 constexpr int kFloat = 5126, kUByte = 5121, kUShort = 5123, kUInt = 5125;
@@ -282,7 +282,8 @@ Result<Mesh> read_plain_primitive(const Json& j, const Json& prim, Bytes bin, st
   if (prim.contains("indices")) {
     AccessorView idx;
     PARE_RETURN_IF_ERROR(accessor_view(j, prim["indices"].get<std::size_t>(), bin, name, idx));
-    if (idx.comps != 1 || (idx.component_type != kUByte && idx.component_type != kUShort && idx.component_type != kUInt))
+    if (idx.comps != 1 ||
+        (idx.component_type != kUByte && idx.component_type != kUShort && idx.component_type != kUInt))
       return error_in_file(name, "indices are not unsigned scalars");
     if (idx.count % 3) return error_in_file(name, "index count is not a multiple of 3");
     m.triangles.resize(idx.count);
@@ -305,7 +306,8 @@ Result<Mesh> read_plain_primitive(const Json& j, const Json& prim, Bytes bin, st
 }
 
 // `bin_at`: the BIN data's offset in the file, for messages.
-Result<Mesh> read_draco_primitive(const Json& j, const Json& ext, Bytes bin, std::size_t bin_at, std::string_view name) {
+Result<Mesh> read_draco_primitive(const Json& j, const Json& ext, Bytes bin, std::size_t bin_at,
+                                  std::string_view name) {
   // The JSON is checked before the (possibly slow) Draco decode, not after.
   if (!ext.is_object() || !ext.contains("attributes") || !ext["attributes"].is_object())
     return error_at_byte(name, 20, "in the JSON chunk: the Draco extension has no \"attributes\" object");
@@ -316,8 +318,8 @@ Result<Mesh> read_draco_primitive(const Json& j, const Json& ext, Bytes bin, std
   const std::size_t off = bv.value("byteOffset", std::size_t{0});
   const std::size_t len = bv.at("byteLength").get<std::size_t>();
   if (off > bin.size() || len > bin.size() - off)
-    return error_at_byte(name, bin_at + std::min(off, bin.size()), "the Draco buffer view (" + std::to_string(len) +
-                                                                       " bytes) lies outside the BIN chunk");
+    return error_at_byte(name, bin_at + std::min(off, bin.size()),
+                         "the Draco buffer view (" + std::to_string(len) + " bytes) lies outside the BIN chunk");
   // Offsets in messages count from the start of the file: 12-byte header,
   // the JSON chunk, then the BIN chunk's own 8-byte header.
   auto dm = decode_draco(bin.subspan(off, len), std::string(name) + ": Draco buffer view " + std::to_string(bv_index));
@@ -330,8 +332,9 @@ Result<Mesh> read_draco_primitive(const Json& j, const Json& ext, Bytes bin, std
   m.positions = std::move(full->positions);
   m.triangles = std::move(full->triangles);
   const Json& attrs = ext.at("attributes");
-  static constexpr std::pair<const char*, AttributeSemantic> kSlots[] = {
-      {"COLOR_0", AttributeSemantic::Color}, {"TEXCOORD_0", AttributeSemantic::TexCoord}, {"NORMAL", AttributeSemantic::Normal}};
+  static constexpr std::pair<const char*, AttributeSemantic> kSlots[] = {{"COLOR_0", AttributeSemantic::Color},
+                                                                         {"TEXCOORD_0", AttributeSemantic::TexCoord},
+                                                                         {"NORMAL", AttributeSemantic::Normal}};
   for (const auto& [semantic, sem] : kSlots) {
     if (!attrs.contains(semantic)) continue;
     const draco::PointAttribute* pa = dm.value()->GetAttributeByUniqueId(attrs[semantic].get<std::uint32_t>());
@@ -360,8 +363,9 @@ Result<Mesh> read_glb(Bytes bytes, std::string_view name, ReadInfo& info) {
     return error_at_byte(name, 4, "unsupported glTF version " + std::to_string(get_u32(bytes.data() + 4)));
   const std::uint32_t length = get_u32(bytes.data() + 8);
   if (length > bytes.size())
-    return error_at_byte(name, 8, "GLB says " + std::to_string(length) + " bytes, the file has " +
-                                      std::to_string(bytes.size()) + " (truncated)");
+    return error_at_byte(
+        name, 8,
+        "GLB says " + std::to_string(length) + " bytes, the file has " + std::to_string(bytes.size()) + " (truncated)");
   if (length < 20) return error_at_byte(name, 8, "GLB says " + std::to_string(length) + " bytes, less than its header");
   if (length < bytes.size()) add_note(info.warnings, std::to_string(bytes.size() - length) + " bytes after the GLB");
   bytes = bytes.first(length);
@@ -375,7 +379,8 @@ Result<Mesh> read_glb(Bytes bytes, std::string_view name, ReadInfo& info) {
   if (at + 8 <= bytes.size()) {
     const std::uint32_t bin_len = get_u32(bytes.data() + at);
     if (get_u32(bytes.data() + at + 4) == kBinChunk) {
-      if (bin_len > bytes.size() - at - 8) return error_at_byte(name, at, "the BIN chunk runs past the file (truncated)");
+      if (bin_len > bytes.size() - at - 8)
+        return error_at_byte(name, at, "the BIN chunk runs past the file (truncated)");
       bin = bytes.subspan(at + 8, bin_len);
       bin_at = at + 8;
     }

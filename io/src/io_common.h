@@ -43,8 +43,7 @@ inline Status error_at_line(std::string_view file, std::size_t line, std::string
   return Status(ErrorCode::InvalidInput, std::move(m));
 }
 
-inline Status error_in_file(std::string_view file, std::string_view what,
-                            ErrorCode code = ErrorCode::InvalidInput) {
+inline Status error_in_file(std::string_view file, std::string_view what, ErrorCode code = ErrorCode::InvalidInput) {
   std::string m(file);
   m.append(": ").append(what);
   return Status(code, std::move(m));
@@ -189,9 +188,7 @@ class LineReader {
   std::size_t line_no_ = 0;
 };
 
-inline std::string_view as_text(Bytes b) {
-  return {reinterpret_cast<const char*>(b.data()), b.size()};
-}
+inline std::string_view as_text(Bytes b) { return {reinterpret_cast<const char*>(b.data()), b.size()}; }
 
 // ---- output --------------------------------------------------------------
 

@@ -157,9 +157,8 @@ Status validate_for_write(const Mesh& mesh) {
                     "mesh: vertex " + std::to_string(i / 3) + " has a non-finite coordinate");
   for (std::size_t i = 0; i < mesh.triangles.size(); ++i)
     if (mesh.triangles[i] >= n)
-      return Status(ErrorCode::InvalidArgument, "mesh: triangle " + std::to_string(i / 3) +
-                                                    " uses vertex " + std::to_string(mesh.triangles[i]) +
-                                                    " of " + std::to_string(n));
+      return Status(ErrorCode::InvalidArgument, "mesh: triangle " + std::to_string(i / 3) + " uses vertex " +
+                                                    std::to_string(mesh.triangles[i]) + " of " + std::to_string(n));
   for (const VertexAttribute& a : mesh.attributes) {
     if (a.components == 0 || scalar_size(a.type) == 0)
       return Status(ErrorCode::InvalidArgument, "mesh: attribute '" + a.name + "' has no components");
@@ -248,8 +247,8 @@ Result<Mesh> read_mesh_from_memory(std::span<const std::byte> bytes, Format form
 
 Result<Mesh> read_mesh(const std::string& path, ReadInfo* info) {
   PARE_ASSIGN_OR_RETURN(FileBytes file, read_whole_file(path));
-  return read_mesh_from_memory(std::span<const std::byte>(file.data(), file.size()), format_from_path(path),
-                               path, info);
+  return read_mesh_from_memory(std::span<const std::byte>(file.data(), file.size()), format_from_path(path), path,
+                               info);
 }
 
 Result<std::string> encode_mesh(const Mesh& mesh, Format format, const WriteOptions& options) {

@@ -82,8 +82,7 @@ Status stream_mesh(const std::string& path, const MeshStreamSink& sink, ReadInfo
   Format format = format_from_path(path);
   MappedFile file;
   bool mappable = false;
-  if (!file.open(path, mappable))
-    return Status(ErrorCode::IoError, path + ": cannot open: " + errno_text(errno));
+  if (!file.open(path, mappable)) return Status(ErrorCode::IoError, path + ": cannot open: " + errno_text(errno));
   if (mappable && format == Format::Unknown && detail::looks_like_ply(file.bytes())) format = Format::Ply;
   if (!mappable || format != Format::Ply) {
     PARE_ASSIGN_OR_RETURN(Mesh m, read_mesh(path, &ri));

@@ -35,7 +35,7 @@ struct DatatypeEntry {
   ScalarType type;
 };
 constexpr DatatypeEntry kDatatypes[] = {
-    {2, ScalarType::UInt8},    {4, ScalarType::Int16},  {8, ScalarType::Int32},  {16, ScalarType::Float32},
+    {2, ScalarType::UInt8},    {4, ScalarType::Int16},  {8, ScalarType::Int32},    {16, ScalarType::Float32},
     {64, ScalarType::Float64}, {256, ScalarType::Int8}, {512, ScalarType::UInt16}, {768, ScalarType::UInt32},
 };
 
@@ -71,8 +71,7 @@ Result<Volume> parse_nifti(ByteSource& src, std::string_view name, VolumeReadInf
     if (size_native != 348 && size_swapped != 348)
       return error_at_byte(name, kSizeofHdr,
                            "not a NIfTI-1 file: sizeof_hdr is " + std::to_string(size_native) + ", not 348");
-    if (got < kHeaderBytes)
-      return error_at_byte(name, got, "file ends inside the 348-byte NIfTI header (truncated)");
+    if (got < kHeaderBytes) return error_at_byte(name, got, "file ends inside the 348-byte NIfTI header (truncated)");
   }
   const bool swap = load_endian<std::int32_t>(h + kSizeofHdr, false) != 348;
   info.big_endian = (std::endian::native == std::endian::big) != swap;
@@ -84,8 +83,9 @@ Result<Volume> parse_nifti(ByteSource& src, std::string_view name, VolumeReadInf
     return with_code(error_at_byte(name, kMagic, "a NIfTI .hdr/.img pair: only single-file .nii is supported"),
                      ErrorCode::Unsupported);
   if (std::memcmp(magic, "n+1\0", 4) != 0)
-    return error_at_byte(name, kMagic, "bad magic " + quoted(std::string_view(magic, 4)) +
-                                           " (expected \"n+1\"; Analyze 7.5 files are not supported)");
+    return error_at_byte(
+        name, kMagic,
+        "bad magic " + quoted(std::string_view(magic, 4)) + " (expected \"n+1\"; Analyze 7.5 files are not supported)");
 
   // Dimensions: dim[0] is the rank; the first volume of a 4-D+ file is read.
   const int rank = i16(kDim);
@@ -98,8 +98,10 @@ Result<Volume> parse_nifti(ByteSource& src, std::string_view name, VolumeReadInf
     if (n < 1)
       return error_at_byte(name, kDim + 2 * std::size_t(d),
                            "dim[" + std::to_string(d) + "] is " + std::to_string(n) + ", must be at least 1");
-    if (d <= 3) v.dims[std::size_t(d - 1)] = std::uint64_t(n);
-    else extra *= std::uint64_t(n);
+    if (d <= 3)
+      v.dims[std::size_t(d - 1)] = std::uint64_t(n);
+    else
+      extra *= std::uint64_t(n);
   }
   if (extra > 1)
     add_note(info.warnings, "the file holds " + std::to_string(extra) + " volumes (dim[0] = " + std::to_string(rank) +
@@ -167,9 +169,10 @@ Result<Volume> parse_nifti(ByteSource& src, std::string_view name, VolumeReadInf
     }
     const double q0 = std::sqrt(aa);
     const double qfac = pix[0] < 0 ? -1.0 : 1.0;  // pixdim[0] 0 means 1, as the standard says
-    const double R[9] = {q0 * q0 + b * b - c * c - d * d, 2 * (b * c - q0 * d),           2 * (b * d + q0 * c),
-                         2 * (b * c + q0 * d),           q0 * q0 + c * c - b * b - d * d, 2 * (c * d - q0 * b),
-                         2 * (b * d - q0 * c),           2 * (c * d + q0 * b),           q0 * q0 + d * d - c * c - b * b};
+    const double R[9] = {
+        q0 * q0 + b * b - c * c - d * d, 2 * (b * c - q0 * d), 2 * (b * d + q0 * c), 2 * (b * c + q0 * d),
+        q0 * q0 + c * c - b * b - d * d, 2 * (c * d - q0 * b), 2 * (b * d - q0 * c), 2 * (c * d + q0 * b),
+        q0 * q0 + d * d - c * c - b * b};
     const double scale[3] = {pix[1], pix[2], pix[3] * qfac};
     for (int r = 0; r < 3; ++r)
       for (int col = 0; col < 3; ++col) a[std::size_t(4 * r + col)] = R[3 * r + col] * scale[col] * unit;

@@ -25,8 +25,7 @@ class PrefixSource final : public ByteSource {
     if (k) std::memcpy(dst, prefix_.data() + pos_, k);
     pos_ += k;
     std::size_t more = 0;
-    if (k < n)
-      PARE_RETURN_IF_ERROR(rest_.read(dst + k, n - k, &more));
+    if (k < n) PARE_RETURN_IF_ERROR(rest_.read(dst + k, n - k, &more));
     *got = k + more;
     delivered_ += *got;
     return Status::ok();
@@ -63,20 +62,34 @@ bool parse_type(std::string_view t, ScalarType& out, bool& too_wide) {
     ScalarType type;
   };
   static const Entry kTypes[] = {
-      {"signed char", ScalarType::Int8},          {"int8", ScalarType::Int8},
-      {"int8_t", ScalarType::Int8},               {"uchar", ScalarType::UInt8},
-      {"unsigned char", ScalarType::UInt8},       {"uint8", ScalarType::UInt8},
-      {"uint8_t", ScalarType::UInt8},             {"short", ScalarType::Int16},
-      {"short int", ScalarType::Int16},           {"signed short", ScalarType::Int16},
-      {"signed short int", ScalarType::Int16},    {"int16", ScalarType::Int16},
-      {"int16_t", ScalarType::Int16},             {"ushort", ScalarType::UInt16},
-      {"unsigned short", ScalarType::UInt16},     {"unsigned short int", ScalarType::UInt16},
-      {"uint16", ScalarType::UInt16},             {"uint16_t", ScalarType::UInt16},
-      {"int", ScalarType::Int32},                 {"signed int", ScalarType::Int32},
-      {"int32", ScalarType::Int32},               {"int32_t", ScalarType::Int32},
-      {"uint", ScalarType::UInt32},               {"unsigned int", ScalarType::UInt32},
-      {"uint32", ScalarType::UInt32},             {"uint32_t", ScalarType::UInt32},
-      {"float", ScalarType::Float32},             {"double", ScalarType::Float64},
+      {"signed char", ScalarType::Int8},
+      {"int8", ScalarType::Int8},
+      {"int8_t", ScalarType::Int8},
+      {"uchar", ScalarType::UInt8},
+      {"unsigned char", ScalarType::UInt8},
+      {"uint8", ScalarType::UInt8},
+      {"uint8_t", ScalarType::UInt8},
+      {"short", ScalarType::Int16},
+      {"short int", ScalarType::Int16},
+      {"signed short", ScalarType::Int16},
+      {"signed short int", ScalarType::Int16},
+      {"int16", ScalarType::Int16},
+      {"int16_t", ScalarType::Int16},
+      {"ushort", ScalarType::UInt16},
+      {"unsigned short", ScalarType::UInt16},
+      {"unsigned short int", ScalarType::UInt16},
+      {"uint16", ScalarType::UInt16},
+      {"uint16_t", ScalarType::UInt16},
+      {"int", ScalarType::Int32},
+      {"signed int", ScalarType::Int32},
+      {"int32", ScalarType::Int32},
+      {"int32_t", ScalarType::Int32},
+      {"uint", ScalarType::UInt32},
+      {"unsigned int", ScalarType::UInt32},
+      {"uint32", ScalarType::UInt32},
+      {"uint32_t", ScalarType::UInt32},
+      {"float", ScalarType::Float32},
+      {"double", ScalarType::Float64},
   };
   for (const auto& e : kTypes)
     if (s == e.name) {
@@ -156,24 +169,37 @@ Status parse_field(Header& hd, std::string_view key, std::string_view value, std
     hd.sizes_line = ln;
   } else if (k == "encoding") {
     const std::string e = lower_str(trim(value));
-    if (e == "raw") hd.encoding = Header::Encoding::Raw;
-    else if (e == "gzip" || e == "gz") hd.encoding = Header::Encoding::Gzip;
-    else if (e == "ascii" || e == "text" || e == "txt") hd.encoding = Header::Encoding::Ascii;
-    else if (e == "bzip2" || e == "bz2" || e == "hex") return unsupported("encoding " + quoted(value) + " is not supported");
-    else return bad("unknown encoding " + quoted(value));
+    if (e == "raw")
+      hd.encoding = Header::Encoding::Raw;
+    else if (e == "gzip" || e == "gz")
+      hd.encoding = Header::Encoding::Gzip;
+    else if (e == "ascii" || e == "text" || e == "txt")
+      hd.encoding = Header::Encoding::Ascii;
+    else if (e == "bzip2" || e == "bz2" || e == "hex")
+      return unsupported("encoding " + quoted(value) + " is not supported");
+    else
+      return bad("unknown encoding " + quoted(value));
   } else if (k == "endian") {
     const std::string e = lower_str(trim(value));
-    if (e == "little") hd.big_endian = false;
-    else if (e == "big") hd.big_endian = true;
-    else return bad("endian must be little or big, not " + quoted(value));
+    if (e == "little")
+      hd.big_endian = false;
+    else if (e == "big")
+      hd.big_endian = true;
+    else
+      return bad("endian must be little or big, not " + quoted(value));
     hd.has_endian = true;
   } else if (k == "space") {
     const std::string s = lower_str(trim(value));
-    if (s == "right-anterior-superior" || s == "ras") hd.world_sign[0] = 1, hd.world_sign[1] = 1;
-    else if (s == "left-posterior-superior" || s == "lps" || s == "scanner-xyz") hd.world_sign[0] = -1, hd.world_sign[1] = -1;
-    else if (s == "left-anterior-superior" || s == "las") hd.world_sign[0] = -1, hd.world_sign[1] = 1;
-    else if (s == "3d-right-handed" || s == "3d-left-handed") add_note(info.warnings, "space " + std::string(s) + " taken as RAS");
-    else return unsupported("space " + quoted(value) + " is not supported (RAS, LPS, LAS, scanner-xyz, 3D-right-handed)");
+    if (s == "right-anterior-superior" || s == "ras")
+      hd.world_sign[0] = 1, hd.world_sign[1] = 1;
+    else if (s == "left-posterior-superior" || s == "lps" || s == "scanner-xyz")
+      hd.world_sign[0] = -1, hd.world_sign[1] = -1;
+    else if (s == "left-anterior-superior" || s == "las")
+      hd.world_sign[0] = -1, hd.world_sign[1] = 1;
+    else if (s == "3d-right-handed" || s == "3d-left-handed")
+      add_note(info.warnings, "space " + std::string(s) + " taken as RAS");
+    else
+      return unsupported("space " + quoted(value) + " is not supported (RAS, LPS, LAS, scanner-xyz, 3D-right-handed)");
   } else if (k == "space dimension") {
     std::int64_t d = 0;
     if (!parse_int(trim(value), d) || d != 3) return unsupported("space dimension must be 3");
@@ -181,7 +207,8 @@ Status parse_field(Header& hd, std::string_view key, std::string_view value, std
     std::string_view rest = value;
     for (int a = 0; a < 3; ++a) {
       if (trim(rest).substr(0, 4) == "none") return unsupported("a non-spatial axis (space directions 'none')");
-      if (!parse_vector(rest, hd.dirs[a])) return bad("bad space directions " + quoted(value) + " (three (x,y,z) vectors)");
+      if (!parse_vector(rest, hd.dirs[a]))
+        return bad("bad space directions " + quoted(value) + " (three (x,y,z) vectors)");
     }
     if (!trim(rest).empty()) return bad("more than three space directions");
     hd.has_dirs = true;
@@ -196,8 +223,10 @@ Status parse_field(Header& hd, std::string_view key, std::string_view value, std
     while (t.next(tok)) {
       if (n >= 3) return bad("more than three spacings");
       double s = 0;
-      if (lower_str(tok) == "nan") s = 1;
-      else if (!parse_float(tok, s) || !std::isfinite(s) || s == 0) return bad("bad spacing " + quoted(tok));
+      if (lower_str(tok) == "nan")
+        s = 1;
+      else if (!parse_float(tok, s) || !std::isfinite(s) || s == 0)
+        return bad("bad spacing " + quoted(tok));
       hd.spacings[n++] = std::fabs(s);
     }
     if (n != 3) return bad("spacings needs three numbers");
@@ -246,7 +275,8 @@ Status read_ascii(ByteSource& src, Volume& v, std::string_view name) {
     const std::size_t b = pos;
     while (pos < text.size() && !(is_space(text[pos]) || text[pos] == '\n' || text[pos] == ',')) ++pos;
     if (b == pos)
-      return error_at_byte(name, b, "text data ends after " + std::to_string(i) + " of " + std::to_string(n) + " values");
+      return error_at_byte(name, b,
+                           "text data ends after " + std::to_string(i) + " of " + std::to_string(n) + " values");
     double x = 0;
     if (!parse_float(std::string_view(text).substr(b, pos - b), x) || !std::isfinite(x))
       return error_at_byte(name, b, "bad number " + quoted(std::string_view(text).substr(b, pos - b)));
@@ -273,8 +303,8 @@ Status read_ascii(ByteSource& src, Volume& v, std::string_view name) {
       case ScalarType::Float64: store(double{}); break;
     }
     if (!fits)
-      return error_at_byte(name, b, "value " + quoted(std::string_view(text).substr(b, pos - b)) +
-                                        " does not fit the header's type");
+      return error_at_byte(
+          name, b, "value " + quoted(std::string_view(text).substr(b, pos - b)) + " does not fit the header's type");
   }
   return Status::ok();
 }
@@ -308,8 +338,7 @@ Result<Volume> parse_nrrd(ByteSource& src, std::string_view name, const std::str
         return error_at_byte(name, kMaxHeaderBytes, "no end of the NRRD header in the first 1 MiB");
     }
   }
-  if (head.substr(0, 4) != "NRRD")
-    return error_at_byte(name, 0, "not an NRRD file (no \"NRRD\" magic)");
+  if (head.substr(0, 4) != "NRRD") return error_at_byte(name, 0, "not an NRRD file (no \"NRRD\" magic)");
   const bool attached_end = end != std::string::npos;
   std::vector<std::byte> leftover;
   if (attached_end) {
@@ -374,7 +403,8 @@ Result<Volume> parse_nrrd(ByteSource& src, std::string_view name, const std::str
     file = std::move(opened.value());
     raw = file.get();
   } else {
-    if (!attached_end) return error_at_line(name, header_lines, "the header has no blank line before the data and no 'data file'");
+    if (!attached_end)
+      return error_at_line(name, header_lines, "the header has no blank line before the data and no 'data file'");
     prefix = std::make_unique<PrefixSource>(std::move(leftover), src, data_start);
     raw = prefix.get();
   }

@@ -29,10 +29,10 @@ constexpr std::uint32_t kNone = 0xFFFFFFFFu;
 
 bool ignored_keyword(std::string_view k) {
   static constexpr std::string_view kIgnored[] = {
-      "g",     "o",     "s",    "usemtl", "mtllib", "l",        "p",        "vp",     "cstype",
-      "deg",   "bmat",  "step", "curv",   "curv2",  "surf",     "parm",     "trim",   "hole",
-      "scrv",  "sp",    "end",  "con",    "mg",     "bevel",    "c_interp", "d_interp", "lod",
-      "maplib", "usemap", "shadow_obj", "trace_obj", "ctech", "stech", "call", "csh"};
+      "g",      "o",      "s",          "usemtl",    "mtllib", "l",     "p",        "vp",       "cstype",
+      "deg",    "bmat",   "step",       "curv",      "curv2",  "surf",  "parm",     "trim",     "hole",
+      "scrv",   "sp",     "end",        "con",       "mg",     "bevel", "c_interp", "d_interp", "lod",
+      "maplib", "usemap", "shadow_obj", "trace_obj", "ctech",  "stech", "call",     "csh"};
   return std::find(std::begin(kIgnored), std::end(kIgnored), k) != std::end(kIgnored);
 }
 
@@ -57,15 +57,13 @@ class Tracker {
     const std::uint32_t u = of_pos_[v];
     if (u == kNone) {
       of_pos_[v] = t;
-    } else if (u != t &&
-               std::memcmp(&values[comps_ * u], &values[comps_ * t], comps_ * sizeof(float)) != 0) {
+    } else if (u != t && std::memcmp(&values[comps_ * u], &values[comps_ * t], comps_ * sizeof(float)) != 0) {
       stop("vertex " + std::to_string(v + 1) + " uses more than one " + what_);
     }
   }
 
   // The attribute, or nothing (with a note) when the file's values cannot be one per position.
-  void finish(Mesh& mesh, const std::vector<float>& values, AttributeSemantic sem, const char* name,
-              ReadInfo& info) {
+  void finish(Mesh& mesh, const std::vector<float>& values, AttributeSemantic sem, const char* name, ReadInfo& info) {
     if (values.empty()) return;
     if (!active_) {
       add_note(info.dropped_attributes, std::string(what_) + " dropped: " + why_);
@@ -219,8 +217,10 @@ class ObjReader {
     }
     if (kw == "f") return face(tk, ln);
     if (ignored_keyword(kw)) {
-      if (kw == "l" || kw == "p") ++lines_ignored_;
-      else if (kw.size() > 2 && kw != "usemtl" && kw != "mtllib") ++freeform_ignored_;
+      if (kw == "l" || kw == "p")
+        ++lines_ignored_;
+      else if (kw.size() > 2 && kw != "usemtl" && kw != "mtllib")
+        ++freeform_ignored_;
       return Status::ok();
     }
     if (static_cast<unsigned char>(kw[0]) >= 0x80 || kw[0] == '\0')
@@ -260,10 +260,8 @@ class ObjReader {
         }
       }
       PARE_RETURN_IF_ERROR(index(tok, pv, mesh_.vertex_count(), "vertex", ln, c.v));
-      if (!pt.empty())
-        PARE_RETURN_IF_ERROR(index(tok, pt, vt_.size() / 2, "texture coordinate", ln, c.t));
-      if (!pn.empty())
-        PARE_RETURN_IF_ERROR(index(tok, pn, vn_.size() / 3, "normal", ln, c.n));
+      if (!pt.empty()) PARE_RETURN_IF_ERROR(index(tok, pt, vt_.size() / 2, "texture coordinate", ln, c.t));
+      if (!pn.empty()) PARE_RETURN_IF_ERROR(index(tok, pn, vn_.size() / 3, "normal", ln, c.n));
       corners_.push_back(c);
     }
     if (corners_.empty()) return err(ln, "'f' with no vertices");
@@ -343,8 +341,10 @@ Status encode_obj(const Mesh& mesh, OutBuffer& out) {
     if (color)
       for (std::uint32_t c = 0; c < 3; ++c) {
         out.put(' ');
-        if (color->type == ScalarType::Float64) out.put_double(attribute_value(*color, v, c));
-        else out.put_float(color_value(*color, v, c));
+        if (color->type == ScalarType::Float64)
+          out.put_double(attribute_value(*color, v, c));
+        else
+          out.put_float(color_value(*color, v, c));
       }
     out.put('\n');
     if (!out.flush_if_full()) return out.status();

@@ -30,15 +30,15 @@ enum class PlyFormat { Ascii, BinaryLittle, BinaryBig };
 struct Prop {
   std::string name;
   bool list = false;
-  ScalarType type = ScalarType::Float32;        // value type; for a list the item type
-  ScalarType count_type = ScalarType::UInt8;    // list only
+  ScalarType type = ScalarType::Float32;      // value type; for a list the item type
+  ScalarType count_type = ScalarType::UInt8;  // list only
 };
 
 struct Element {
   std::string name;
   std::uint64_t count = 0;
   std::vector<Prop> props;
-  std::size_t line = 0;          // header line, for messages
+  std::size_t line = 0;  // header line, for messages
   bool has_list = false;
   std::size_t scalar_bytes = 0;  // the packed size of the scalar properties
   std::size_t min_binary = 0;    // a record's smallest binary size (lists empty)
@@ -119,12 +119,36 @@ bool parse_ascii_scalar(std::string_view tok, ScalarType type, std::byte* dst) {
   std::int64_t v;
   if (!parse_int(tok, v) || v < type_min(type) || v > type_max(type)) return false;
   switch (type) {
-    case ScalarType::Int8: { const auto x = static_cast<std::int8_t>(v); std::memcpy(dst, &x, 1); break; }
-    case ScalarType::UInt8: { const auto x = static_cast<std::uint8_t>(v); std::memcpy(dst, &x, 1); break; }
-    case ScalarType::Int16: { const auto x = static_cast<std::int16_t>(v); std::memcpy(dst, &x, 2); break; }
-    case ScalarType::UInt16: { const auto x = static_cast<std::uint16_t>(v); std::memcpy(dst, &x, 2); break; }
-    case ScalarType::Int32: { const auto x = static_cast<std::int32_t>(v); std::memcpy(dst, &x, 4); break; }
-    case ScalarType::UInt32: { const auto x = static_cast<std::uint32_t>(v); std::memcpy(dst, &x, 4); break; }
+    case ScalarType::Int8: {
+      const auto x = static_cast<std::int8_t>(v);
+      std::memcpy(dst, &x, 1);
+      break;
+    }
+    case ScalarType::UInt8: {
+      const auto x = static_cast<std::uint8_t>(v);
+      std::memcpy(dst, &x, 1);
+      break;
+    }
+    case ScalarType::Int16: {
+      const auto x = static_cast<std::int16_t>(v);
+      std::memcpy(dst, &x, 2);
+      break;
+    }
+    case ScalarType::UInt16: {
+      const auto x = static_cast<std::uint16_t>(v);
+      std::memcpy(dst, &x, 2);
+      break;
+    }
+    case ScalarType::Int32: {
+      const auto x = static_cast<std::int32_t>(v);
+      std::memcpy(dst, &x, 4);
+      break;
+    }
+    case ScalarType::UInt32: {
+      const auto x = static_cast<std::uint32_t>(v);
+      std::memcpy(dst, &x, 4);
+      break;
+    }
     default: return false;
   }
   return true;
@@ -158,10 +182,14 @@ Result<Header> parse_header(Bytes bytes, std::string_view name, ReadInfo& info) 
       if (have_format) return error_at_line(name, ln, "second 'format' line");
       if (!tk.next(f) || !tk.next(ver) || !tk.rest().empty())
         return error_at_line(name, ln, "expected 'format <ascii|binary_little_endian|binary_big_endian> 1.0'");
-      if (f == "ascii") h.format = PlyFormat::Ascii;
-      else if (f == "binary_little_endian") h.format = PlyFormat::BinaryLittle;
-      else if (f == "binary_big_endian") h.format = PlyFormat::BinaryBig;
-      else return error_at_line(name, ln, "unknown PLY format " + quoted(f));
+      if (f == "ascii")
+        h.format = PlyFormat::Ascii;
+      else if (f == "binary_little_endian")
+        h.format = PlyFormat::BinaryLittle;
+      else if (f == "binary_big_endian")
+        h.format = PlyFormat::BinaryBig;
+      else
+        return error_at_line(name, ln, "unknown PLY format " + quoted(f));
       if (ver != "1.0") return error_at_line(name, ln, "unsupported PLY version " + quoted(ver));
       have_format = true;
       continue;
@@ -278,8 +306,8 @@ struct VertexPlan {
   std::vector<std::size_t> dst_stride;
 };
 
-Status make_vertex_plan(const Element& e, std::string_view name, std::size_t header_line, VertexPlan& plan,
-                        Mesh& mesh, ReadInfo& info) {
+Status make_vertex_plan(const Element& e, std::string_view name, std::size_t header_line, VertexPlan& plan, Mesh& mesh,
+                        ReadInfo& info) {
   plan.slot.assign(e.props.size(), 0);
   int xyz[3] = {-1, -1, -1};
   std::vector<int> scalar_index;  // props eligible as attributes
@@ -291,15 +319,18 @@ Status make_vertex_plan(const Element& e, std::string_view name, std::size_t hea
     }
     plan.slot[i] = plan.packed;
     plan.packed += scalar_size(p.type);
-    if (p.name == "x") xyz[0] = static_cast<int>(i);
-    else if (p.name == "y") xyz[1] = static_cast<int>(i);
-    else if (p.name == "z") xyz[2] = static_cast<int>(i);
-    else scalar_index.push_back(static_cast<int>(i));
+    if (p.name == "x")
+      xyz[0] = static_cast<int>(i);
+    else if (p.name == "y")
+      xyz[1] = static_cast<int>(i);
+    else if (p.name == "z")
+      xyz[2] = static_cast<int>(i);
+    else
+      scalar_index.push_back(static_cast<int>(i));
   }
   for (int k = 0; k < 3; ++k) {
     if (xyz[k] < 0)
-      return error_at_line(name, header_line, std::string("vertex element has no scalar property '") +
-                                                  "xyz"[k] + "'");
+      return error_at_line(name, header_line, std::string("vertex element has no scalar property '") + "xyz"[k] + "'");
     plan.off[k] = plan.slot[xyz[k]];
     plan.type[k] = e.props[xyz[k]].type;
   }
@@ -367,8 +398,8 @@ Status make_vertex_plan(const Element& e, std::string_view name, std::size_t hea
     const auto a = static_cast<std::uint32_t>(mesh.attributes.size());
     const std::size_t s = scalar_size(p.attr.type);
     for (std::size_t c = 0; c < p.props.size(); ++c)
-      plan.copies.push_back({plan.slot[p.props[c]], a, static_cast<std::uint32_t>(c * s),
-                             static_cast<std::uint32_t>(s)});
+      plan.copies.push_back(
+          {plan.slot[p.props[c]], a, static_cast<std::uint32_t>(c * s), static_cast<std::uint32_t>(s)});
     mesh.attributes.push_back(std::move(p.attr));
   }
   return Status::ok();
@@ -442,8 +473,8 @@ class FaceBuilder {
   // True every min(block, kPollEvery) faces: when poll() is due.
   bool due() {
     if (--countdown_ != 0) return false;
-    countdown_ = stream_ ? std::min<std::uint64_t>(kPollEvery, std::max<std::size_t>(1, stream_->block_triangles))
-                         : kPollEvery;
+    countdown_ =
+        stream_ ? std::min<std::uint64_t>(kPollEvery, std::max<std::size_t>(1, stream_->block_triangles)) : kPollEvery;
     return true;
   }
 
@@ -499,8 +530,8 @@ class BinaryBody {
   const std::byte* here() const { return base_ + pos_; }
 
   Status truncated(const Element& e, std::uint64_t record) const {
-    return error_at_byte(name_, size_, "file ends inside " + e.name + " " + std::to_string(record) + " of " +
-                                           std::to_string(e.count));
+    return error_at_byte(
+        name_, size_, "file ends inside " + e.name + " " + std::to_string(record) + " of " + std::to_string(e.count));
   }
 
   // Reads a list count at the cursor, checks that its items fit, and advances past the count.
@@ -512,8 +543,8 @@ class BinaryBody {
     if (swap_) swap_bytes_inplace(tmp, cs);
     const std::int64_t v = scalar_as_int(tmp, p.count_type);
     if (v < 0)
-      return error_at_byte(name_, pos_, e.name + " " + std::to_string(record) + ": negative list count " +
-                                            std::to_string(v));
+      return error_at_byte(name_, pos_,
+                           e.name + " " + std::to_string(record) + ": negative list count " + std::to_string(v));
     pos_ += cs;
     n = static_cast<std::uint64_t>(v);
     if (n > left() / scalar_size(p.type)) return truncated(e, record);
@@ -549,8 +580,7 @@ class BinaryBody {
       pos_ += e.count * e.scalar_bytes;
       return Status::ok();
     }
-    for (std::uint64_t r = 0; r < e.count; ++r)
-      PARE_RETURN_IF_ERROR(record(e, r, nullptr, nullptr));
+    for (std::uint64_t r = 0; r < e.count; ++r) PARE_RETURN_IF_ERROR(record(e, r, nullptr, nullptr));
     return Status::ok();
   }
 
@@ -655,8 +685,7 @@ class BinaryBody {
       return swap_ ? faces_fast<true>(e, is_signed, vertex_count, out)
                    : faces_fast<false>(e, is_signed, vertex_count, out);
     }
-    if (!is_integer_type(lp.type))
-      return error_at_line(name_, 0, "");  // unreachable: checked by the caller
+    if (!is_integer_type(lp.type)) return error_at_line(name_, 0, "");  // unreachable: checked by the caller
     std::vector<VertexIndex> poly;
     const std::size_t is = scalar_size(lp.type);
     for (std::uint64_t f = 0; f < e.count; ++f) {
@@ -733,15 +762,15 @@ class AsciiBody {
 
   Status err(std::string_view what) const { return error_at_line(name_, line_no_, what); }
   Status eof(const Element& e, std::uint64_t r) const {
-    return error_at_line(name_, line_no_, "file ends before " + e.name + " " + std::to_string(r) + " of " +
-                                              std::to_string(e.count));
+    return error_at_line(name_, line_no_,
+                         "file ends before " + e.name + " " + std::to_string(r) + " of " + std::to_string(e.count));
   }
   Status missing(const Element& e, std::uint64_t r, const Prop& p) const {
     return err(e.name + " " + std::to_string(r) + ": missing value for " + quoted(p.name));
   }
   Status bad(const Element& e, std::uint64_t r, const Prop& p, std::string_view tok) const {
-    return err(e.name + " " + std::to_string(r) + ": bad " + type_name(p.type) + " value " + quoted(tok) +
-               " for " + quoted(p.name));
+    return err(e.name + " " + std::to_string(r) + ": bad " + type_name(p.type) + " value " + quoted(tok) + " for " +
+               quoted(p.name));
   }
   Status extra(const Element& e, std::uint64_t r, std::string_view tok) const {
     return err(e.name + " " + std::to_string(r) + ": unexpected extra value " + quoted(tok));
@@ -881,8 +910,7 @@ Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info, PlyStr
   for (const Element& e : h.elements) {
     if (e.name == "vertex") {
       vertex_el = &e;
-      if (e.count >= kInvalidVertex)
-        return error_at_line(name, e.line, "more than 2^32-2 vertices are not supported");
+      if (e.count >= kInvalidVertex) return error_at_line(name, e.line, "more than 2^32-2 vertices are not supported");
       PARE_RETURN_IF_ERROR(make_vertex_plan(e, name, e.line, plan, mesh, info));
     } else if (e.name == "face") {
       face_el = &e;
@@ -895,8 +923,7 @@ Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info, PlyStr
         if (static_cast<int>(i) != list_prop)
           add_note(info.dropped_attributes, "face property " + quoted(e.props[i].name) + " skipped");
     } else {
-      add_note(info.dropped_attributes,
-               "element " + quoted(e.name) + " (" + std::to_string(e.count) + ") skipped");
+      add_note(info.dropped_attributes, "element " + quoted(e.name) + " (" + std::to_string(e.count) + ") skipped");
     }
   }
   const std::uint64_t vertex_count = vertex_el ? vertex_el->count : 0;
@@ -911,8 +938,7 @@ Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info, PlyStr
   if (face_el) {
     // Reserve what the bytes can hold as triangles, not what the header claims:
     // a file of empty faces must not reserve 12 bytes per claimed face.
-    const std::uint64_t tri_bytes =
-        binary ? face_el->min_binary + 3 * scalar_size(face_el->props[list_prop].type) : 8;
+    const std::uint64_t tri_bytes = binary ? face_el->min_binary + 3 * scalar_size(face_el->props[list_prop].type) : 8;
     std::uint64_t room_for = std::min<std::uint64_t>(face_el->count, body / tri_bytes);
     // A stream holds one block at a time (plus a polygon's fan beyond it).
     if (stream) room_for = std::min<std::uint64_t>(room_for, stream->block_triangles + 256);
@@ -981,12 +1007,16 @@ std::vector<std::string> component_names(const VertexAttribute& a) {
   static const char* kTex[] = {"u", "v", "w"};
   std::vector<std::string> out;
   for (std::uint32_t c = 0; c < a.components; ++c) {
-    if (a.semantic == AttributeSemantic::Color && c < 4) out.emplace_back(kColor[c]);
-    else if (a.semantic == AttributeSemantic::Normal && c < 3) out.emplace_back(kNormal[c]);
-    else if (a.semantic == AttributeSemantic::TexCoord && c < 3) out.emplace_back(kTex[c]);
-    else if (a.components == 1 && !a.name.empty()) out.push_back(a.name);
-    else out.push_back((a.name.empty() ? std::string(semantic_attr_name(a.semantic)) : a.name) + "_" +
-                       std::to_string(c));
+    if (a.semantic == AttributeSemantic::Color && c < 4)
+      out.emplace_back(kColor[c]);
+    else if (a.semantic == AttributeSemantic::Normal && c < 3)
+      out.emplace_back(kNormal[c]);
+    else if (a.semantic == AttributeSemantic::TexCoord && c < 3)
+      out.emplace_back(kTex[c]);
+    else if (a.components == 1 && !a.name.empty())
+      out.push_back(a.name);
+    else
+      out.push_back((a.name.empty() ? std::string(semantic_attr_name(a.semantic)) : a.name) + "_" + std::to_string(c));
   }
   return out;
 }

@@ -47,8 +47,8 @@ class Welder {
   }
 
   VertexIndex vertex(const std::uint32_t key[3]) {
-    std::uint64_t h = (std::uint64_t{key[0]} * 0x9E3779B97F4A7C15ull) ^ (std::uint64_t{key[1]} * 0xC2B2AE3D27D4EB4Full) ^
-                      (std::uint64_t{key[2]} * 0x165667B19E3779F9ull);
+    std::uint64_t h = (std::uint64_t{key[0]} * 0x9E3779B97F4A7C15ull) ^
+                      (std::uint64_t{key[1]} * 0xC2B2AE3D27D4EB4Full) ^ (std::uint64_t{key[2]} * 0x165667B19E3779F9ull);
     h ^= h >> 29;
     std::size_t i = static_cast<std::size_t>(h) & mask_;
     for (;;) {
@@ -83,7 +83,9 @@ class TriangleSink {
     Welder::canonical(c0, k[0]);
     Welder::canonical(c1, k[1]);
     Welder::canonical(c2, k[2]);
-    auto same = [](const std::uint32_t* a, const std::uint32_t* b) { return a[0] == b[0] && a[1] == b[1] && a[2] == b[2]; };
+    auto same = [](const std::uint32_t* a, const std::uint32_t* b) {
+      return a[0] == b[0] && a[1] == b[1] && a[2] == b[2];
+    };
     if (same(k[0], k[1]) || same(k[1], k[2]) || same(k[0], k[2])) {
       ++info_.dropped_degenerate_faces;
       return;
@@ -118,8 +120,7 @@ bool is_binary(Bytes b) {
 }
 
 Result<Mesh> read_binary(Bytes b, std::string_view name, ReadInfo& info) {
-  if (b.size() < 84)
-    return error_at_byte(name, b.size(), "binary STL shorter than its 84-byte header");
+  if (b.size() < 84) return error_at_byte(name, b.size(), "binary STL shorter than its 84-byte header");
   const std::uint64_t n = binary_count(b);
   const std::uint64_t expect = 84 + 50 * n;
   if (b.size() != expect) {

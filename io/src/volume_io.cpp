@@ -6,9 +6,9 @@
 #include <filesystem>
 #include <limits>
 
+#include "pare/core/errno_text.h"
 #include "pare/io/volume_io.h"
 #include "volume_common.h"
-#include "pare/core/errno_text.h"
 
 namespace pare::io {
 namespace detail {
@@ -56,7 +56,8 @@ struct GzipSource::Impl {
   std::vector<std::byte> inbuf = std::vector<std::byte>(1 << 16);
 };
 
-GzipSource::GzipSource(ByteSource& in, std::string name) : impl_(std::make_unique<Impl>()), in_(in), name_(std::move(name)) {
+GzipSource::GzipSource(ByteSource& in, std::string name)
+    : impl_(std::make_unique<Impl>()), in_(in), name_(std::move(name)) {
   // note: 15 + 32 lets zlib detect gzip or zlib framing by itself.
   impl_->ok = inflateInit2(&impl_->z, 15 + 32) == Z_OK;
 }
@@ -68,8 +69,9 @@ GzipSource::~GzipSource() {
 std::uint64_t GzipSource::bound() const {
   const std::uint64_t pending = impl_->z.avail_in + in_.bound();
   if (impl_->ended) return 0;
-  return pending > std::numeric_limits<std::uint64_t>::max() / kMaxDeflateRatio ? std::numeric_limits<std::uint64_t>::max()
-                                                                                 : pending * kMaxDeflateRatio + 64;
+  return pending > std::numeric_limits<std::uint64_t>::max() / kMaxDeflateRatio
+             ? std::numeric_limits<std::uint64_t>::max()
+             : pending * kMaxDeflateRatio + 64;
 }
 
 Status GzipSource::read(std::byte* dst, std::size_t n, std::size_t* got) {
@@ -141,7 +143,8 @@ Status check_claim(const ByteSource& src, std::uint64_t bytes, std::string_view 
   std::string m = std::string(what) + " claims " + std::to_string(bytes) + " bytes from byte " +
                   std::to_string(src.offset()) + ", but ";
   if (src.compressed())
-    m += "the compressed data left can expand to at most " + std::to_string(src.bound()) + " bytes (truncated or hostile header)";
+    m += "the compressed data left can expand to at most " + std::to_string(src.bound()) +
+         " bytes (truncated or hostile header)";
   else
     m += "only " + std::to_string(src.bound()) + " bytes are left (truncated file or wrong header)";
   return error_at_byte(name, src.offset(), m);

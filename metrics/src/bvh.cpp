@@ -36,9 +36,9 @@ namespace {
 
 using namespace ::pare::triangle_distance;
 
-constexpr std::uint32_t kLeafSize = 4;           // triangles a leaf; also the SIMD width of the tests
-constexpr std::size_t kParallelBuild = 32768;     // triangles below which a subtree is built serially
-constexpr int kStackSize = 128;                   // > 3 * depth for any 32-bit triangle count
+constexpr std::uint32_t kLeafSize = 4;         // triangles a leaf; also the SIMD width of the tests
+constexpr std::size_t kParallelBuild = 32768;  // triangles below which a subtree is built serially
+constexpr int kStackSize = 128;                // > 3 * depth for any 32-bit triangle count
 constexpr std::uint32_t kNone = 0xFFFFFFFFu;
 
 std::size_t leaves_for(std::size_t n) { return (n + kLeafSize - 1) / kLeafSize; }
@@ -108,7 +108,7 @@ inline float prune_bound(double best2, double margin) {
   const double b = std::sqrt(best2) + margin;
   const double b2 = b * b * (1.0 + 0x1p-18);
   return b2 < double(std::numeric_limits<float>::max()) ? static_cast<float>(b2)
-                                                         : std::numeric_limits<float>::infinity();
+                                                        : std::numeric_limits<float>::infinity();
 }
 
 }  // namespace
@@ -117,11 +117,11 @@ struct TriangleBvh::Data {
   // Leaf i holds slots 4i .. 4i + 3 (every leaf is full but the last). Its
   // corners: leaf_coords[36 i + 12 corner + 4 axis + lane], lane = slot % 4;
   // unused lanes of the last leaf repeat lane 0.
-  LargeVector<Node4> nodes;                 // depth first; empty when the root is a leaf
+  LargeVector<Node4> nodes;  // depth first; empty when the root is a leaf
   LargeVector<float> leaf_coords;
-  LargeVector<std::uint32_t> tri_index;     // slot -> triangle
-  LargeVector<std::uint8_t> cls;            // slot -> TriangleClass
-  double max_abs = 0;                       // largest |coordinate| of any corner
+  LargeVector<std::uint32_t> tri_index;  // slot -> triangle
+  LargeVector<std::uint8_t> cls;         // slot -> TriangleClass
+  double max_abs = 0;                    // largest |coordinate| of any corner
   int depth = 0;
 
   double distance2(std::uint32_t slot, const double* p) const {
@@ -248,8 +248,8 @@ TriangleBvh::TriangleBvh(const Mesh& mesh) : d_(std::make_unique<Data>()) {
     // note: the triangle index breaks ties, so the split (and the layout) is
     // one fixed function of the input.
     std::nth_element(items.begin() + static_cast<std::ptrdiff_t>(begin),
-                     items.begin() + static_cast<std::ptrdiff_t>(mid),
-                     items.begin() + static_cast<std::ptrdiff_t>(end), [axis](const Item& x, const Item& y) {
+                     items.begin() + static_cast<std::ptrdiff_t>(mid), items.begin() + static_cast<std::ptrdiff_t>(end),
+                     [axis](const Item& x, const Item& y) {
                        return x.c[axis] != y.c[axis] ? x.c[axis] < y.c[axis] : x.tri < y.tri;
                      });
     Node2& nd = bin[node];
@@ -268,7 +268,8 @@ TriangleBvh::TriangleBvh(const Mesh& mesh) : d_(std::make_unique<Data>()) {
         nd.count[c] = 0;
       }
     };
-    if (n > kParallelBuild) tbb::parallel_invoke([&] { do_child(0); }, [&] { do_child(1); });
+    if (n > kParallelBuild)
+      tbb::parallel_invoke([&] { do_child(0); }, [&] { do_child(1); });
     else {
       do_child(0);
       do_child(1);

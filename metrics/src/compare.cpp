@@ -171,62 +171,63 @@ Directed measure(const Mesh& x, const SamplePlan& plan, const Mesh& y, const Tri
   std::vector<Partial> partial(area_blocks + vertex_blocks);
   LargeVector<float> angle(plan.area_samples, -1.0f);  // -1: no normal for this sample
 
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, partial.size(), 1), [&](const tbb::blocked_range<std::size_t>& r) {
-    for (std::size_t b = r.begin(); b != r.end(); ++b) {
-      Partial acc;
-      std::uint32_t hint = TriangleBvh::kNoHint;
-      std::uint32_t normal_of = 0xFFFFFFFFu;  // the triangle of y whose normal `ny` holds
-      double ny[3] = {0, 0, 0};
-      bool has_ny = false;
-      const auto add = [&acc](double d2) {
-        const double d = std::sqrt(d2);
-        acc.sum.add(d);
-        acc.sum2.add(d2);
-        acc.max = std::max(acc.max, d);
-        ++acc.n;
-      };
-      if (b < area_blocks) {
-        const std::size_t f_end = std::min(nf, (b + 1) * kTrianglesPerBlock);
-        for (std::size_t f = b * kTrianglesPerBlock; f < f_end; ++f) {
-          if (plan.first[f] == plan.first[f + 1]) continue;
-          double nx[3];
-          const bool has_normal = face_normal(x, f, nx);
-          for (std::uint64_t s = plan.first[f]; s < plan.first[f + 1]; ++s) {
-            double p[3];
-            area_sample(x, f, s, seed, p);
-            const ClosestHit hit = bvh.closest(p, hint);
-            hint = hit.slot;
-            add(hit.distance_squared);
-            if (hit.triangle != normal_of) {
-              normal_of = hit.triangle;
-              has_ny = face_normal(y, hit.triangle, ny);
-            }
-            if (has_normal && has_ny) {
-              const double c[3] = {nx[1] * ny[2] - nx[2] * ny[1], nx[2] * ny[0] - nx[0] * ny[2],
-                                   nx[0] * ny[1] - nx[1] * ny[0]};
-              const double sin_t = std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
-              const double cos_t = nx[0] * ny[0] + nx[1] * ny[1] + nx[2] * ny[2];
-              const double deg = std::atan2(sin_t, cos_t) * kDegrees;
-              angle[s] = static_cast<float>(deg);
-              acc.angle_sum.add(deg);
-              ++acc.angle_n;
-            }
-          }
-        }
-      } else {
-        const std::size_t first = (b - area_blocks) * kVerticesPerBlock;
-        const std::size_t last = std::min(plan.vertices.size(), first + kVerticesPerBlock);
-        for (std::size_t i = first; i < last; ++i) {
-          const float* q = &x.positions[3 * std::size_t{plan.vertices[i]}];
-          const double p[3] = {q[0], q[1], q[2]};
-          const ClosestHit hit = bvh.closest(p, hint);
-          hint = hit.slot;
-          add(hit.distance_squared);
-        }
-      }
-      partial[b] = acc;
-    }
-  });
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, partial.size(), 1),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      for (std::size_t b = r.begin(); b != r.end(); ++b) {
+                        Partial acc;
+                        std::uint32_t hint = TriangleBvh::kNoHint;
+                        std::uint32_t normal_of = 0xFFFFFFFFu;  // the triangle of y whose normal `ny` holds
+                        double ny[3] = {0, 0, 0};
+                        bool has_ny = false;
+                        const auto add = [&acc](double d2) {
+                          const double d = std::sqrt(d2);
+                          acc.sum.add(d);
+                          acc.sum2.add(d2);
+                          acc.max = std::max(acc.max, d);
+                          ++acc.n;
+                        };
+                        if (b < area_blocks) {
+                          const std::size_t f_end = std::min(nf, (b + 1) * kTrianglesPerBlock);
+                          for (std::size_t f = b * kTrianglesPerBlock; f < f_end; ++f) {
+                            if (plan.first[f] == plan.first[f + 1]) continue;
+                            double nx[3];
+                            const bool has_normal = face_normal(x, f, nx);
+                            for (std::uint64_t s = plan.first[f]; s < plan.first[f + 1]; ++s) {
+                              double p[3];
+                              area_sample(x, f, s, seed, p);
+                              const ClosestHit hit = bvh.closest(p, hint);
+                              hint = hit.slot;
+                              add(hit.distance_squared);
+                              if (hit.triangle != normal_of) {
+                                normal_of = hit.triangle;
+                                has_ny = face_normal(y, hit.triangle, ny);
+                              }
+                              if (has_normal && has_ny) {
+                                const double c[3] = {nx[1] * ny[2] - nx[2] * ny[1], nx[2] * ny[0] - nx[0] * ny[2],
+                                                     nx[0] * ny[1] - nx[1] * ny[0]};
+                                const double sin_t = std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+                                const double cos_t = nx[0] * ny[0] + nx[1] * ny[1] + nx[2] * ny[2];
+                                const double deg = std::atan2(sin_t, cos_t) * kDegrees;
+                                angle[s] = static_cast<float>(deg);
+                                acc.angle_sum.add(deg);
+                                ++acc.angle_n;
+                              }
+                            }
+                          }
+                        } else {
+                          const std::size_t first = (b - area_blocks) * kVerticesPerBlock;
+                          const std::size_t last = std::min(plan.vertices.size(), first + kVerticesPerBlock);
+                          for (std::size_t i = first; i < last; ++i) {
+                            const float* q = &x.positions[3 * std::size_t{plan.vertices[i]}];
+                            const double p[3] = {q[0], q[1], q[2]};
+                            const ClosestHit hit = bvh.closest(p, hint);
+                            hint = hit.slot;
+                            add(hit.distance_squared);
+                          }
+                        }
+                        partial[b] = acc;
+                      }
+                    });
 
   Partial total;  // combined in block order: the same sums for any thread count
   for (const Partial& p : partial) {
@@ -258,8 +259,7 @@ Directed measure(const Mesh& x, const SamplePlan& plan, const Mesh& y, const Tri
 }
 
 Status validate(const Mesh& m, const std::string& name) {
-  if (m.positions.size() % 3 != 0)
-    return {ErrorCode::InvalidInput, name + ": position array is not a multiple of 3"};
+  if (m.positions.size() % 3 != 0) return {ErrorCode::InvalidInput, name + ": position array is not a multiple of 3"};
   if (m.triangles.size() % 3 != 0) return {ErrorCode::InvalidInput, name + ": index array is not a multiple of 3"};
   if (m.triangle_count() == 0) return {ErrorCode::InvalidArgument, name + ": has no triangles"};
   if (m.triangle_count() > 0xFFFFFFF0u) return {ErrorCode::Unsupported, name + ": too many triangles"};

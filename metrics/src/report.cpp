@@ -71,8 +71,7 @@ std::string compare_to_json(const CompareResult& r) {
 
 std::string compare_to_text(const CompareResult& r) {
   std::string out;
-  const auto row = [&out](const std::string& label, const std::string& x, const std::string& y,
-                          const std::string& z) {
+  const auto row = [&out](const std::string& label, const std::string& x, const std::string& y, const std::string& z) {
     out += pad(label, 26, false) + pad(x, 14, true) + pad(y, 14, true) + pad(z, 14, true) + "\n";
   };
   const auto dist_rows = [&](const char* label, const Symmetric& v, const Symmetric& pct) {

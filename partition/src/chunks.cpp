@@ -90,8 +90,8 @@ ChunkPlan plan_chunks(const Mesh& mesh, std::uint64_t max_triangles, bool shifte
   plan.triangle_chunk.assign(nt, 0);
   if (nt == 0) return plan;
   const std::uint64_t max_vertices = max_triangles == 0 ? 0 : std::max<std::uint64_t>(1, max_triangles / 2);
-  const ChunkTree tree = plan_tree(mesh.positions, max_triangles == 0 || nt <= max_triangles ? 0 : max_vertices,
-                                   shifted);
+  const ChunkTree tree =
+      plan_tree(mesh.positions, max_triangles == 0 || nt <= max_triangles ? 0 : max_vertices, shifted);
   plan.chunk_count = tree.chunk_count;
   for (std::size_t t = 0; t < nt; ++t) plan.triangle_chunk[t] = chunk_of(tree, mesh.positions, &mesh.triangles[3 * t]);
   return plan;
@@ -111,8 +111,10 @@ Status Partitioner::add(std::span<const VertexIndex> tris) {
     const ChunkId c = chunk_of(tree_, positions_, &tris[i]);
     for (int j = 0; j < 3; ++j) {
       const VertexIndex v = tris[i + std::size_t(j)];
-      if (owner_[v] == kNone) owner_[v] = c;
-      else if (owner_[v] != c) shared_[v] = 1;
+      if (owner_[v] == kNone)
+        owner_[v] = c;
+      else if (owner_[v] != c)
+        shared_[v] = 1;
     }
     batch_[c].insert(batch_[c].end(), &tris[i], &tris[i] + 3);
   }
@@ -140,8 +142,10 @@ std::vector<std::uint8_t> shared_vertices(const Mesh& mesh, const ChunkPlan& pla
     const ChunkId c = plan.triangle_chunk[t];
     for (int j = 0; j < 3; ++j) {
       const VertexIndex v = mesh.triangles[3 * t + j];
-      if (owner[v] == kNone) owner[v] = c;
-      else if (owner[v] != c) shared[v] = 1;
+      if (owner[v] == kNone)
+        owner[v] = c;
+      else if (owner[v] != c)
+        shared[v] = 1;
     }
   }
   return shared;
@@ -227,7 +231,8 @@ std::vector<Wave> plan_waves(const TriangleStore& store, std::uint64_t target, s
   for (std::size_t w0 = 0; w0 < nc;) {
     Wave w;
     std::size_t w1 = w0;
-    while (w1 < nc && (w1 == w0 || wave_triangles == 0 || w.triangles + store.triangles(ChunkId(w1)) <= wave_triangles)) {
+    while (w1 < nc &&
+           (w1 == w0 || wave_triangles == 0 || w.triangles + store.triangles(ChunkId(w1)) <= wave_triangles)) {
       w.triangles += store.triangles(ChunkId(w1));
       w.chunks.push_back(ChunkId(w1++));
     }
@@ -244,8 +249,7 @@ std::vector<Wave> plan_waves(const TriangleStore& store, std::uint64_t target, s
 
 std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wave& wave,
                                        const engine::Parameters& params, double diagonal, int threads,
-                                       const std::function<void(std::uint64_t)>& on_level,
-                                       const CancelToken* cancel) {
+                                       const std::function<void(std::uint64_t)>& on_level, const CancelToken* cancel) {
   const std::size_t wn = inputs.size();
   std::vector<ChunkResult> results(wn);
   auto collect = [&](std::size_t i, engine::Output&& out) {
@@ -413,8 +417,8 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
   std::uint64_t chunks_done = 0, removed = 0;
   auto report = [&](std::uint64_t triangles_now) {
     std::lock_guard<std::mutex> lock(mutex);
-    const std::uint64_t surplus = pass.target_triangles > 0 && nt > pass.target_triangles
-                                      ? nt - pass.target_triangles : 0;
+    const std::uint64_t surplus =
+        pass.target_triangles > 0 && nt > pass.target_triangles ? nt - pass.target_triangles : 0;
     if (progress)
       progress("decimate", surplus > 0 ? std::min(1.0, double(nt - triangles_now) / double(surplus))
                                        : double(chunks_done) / double(std::max<std::size_t>(1, nc)));

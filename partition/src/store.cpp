@@ -7,8 +7,8 @@
 #include <cerrno>
 #include <cstring>
 
-#include "pare/core/temp_files.h"
 #include "pare/core/errno_text.h"
+#include "pare/core/temp_files.h"
 
 namespace pare::partition {
 namespace {
@@ -80,8 +80,7 @@ class DiskStore final : public TriangleStore {
     return Status::ok();
   }
   Status seal() override {
-    for (std::uint32_t c = 0; c < buffers_.size(); ++c)
-      PARE_RETURN_IF_ERROR(flush(c));
+    for (std::uint32_t c = 0; c < buffers_.size(); ++c) PARE_RETURN_IF_ERROR(flush(c));
     buffers_ = {};
     return Status::ok();
   }

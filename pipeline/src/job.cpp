@@ -133,10 +133,9 @@ Result<FirstPass> first_pass(JobRun& run, Partitioned& p) {
     pass.on_counts = [&](std::uint64_t done, std::uint64_t now) {
       run.counts({1, done, chunks, r.input_triangles, now});
     };
-  const ProgressFn progress = run.progress ? ProgressFn([&](std::string_view, double f) {
-    run.progress("decimate", chunks > 1 ? 0.8 * f : f);
-  })
-                                           : ProgressFn{};
+  const ProgressFn progress =
+      run.progress ? ProgressFn([&](std::string_view, double f) { run.progress("decimate", chunks > 1 ? 0.8 * f : f); })
+                   : ProgressFn{};
   FirstPass first;
   first.chunks = chunks;
   first.chunk_triangles = p.chunk_triangles;
@@ -192,17 +191,15 @@ Status seam_pass(JobRun& run, FirstPass& first, StreamOutput& stream) {
       };
     pass.threads = r.threads;
     pass.target_triangles = target;
-    pass.wave_triangles = job.wave_triangles >= 0
-                              ? std::uint64_t(job.wave_triangles)
-                              : wave_size(job, mesh, mesh.triangle_count(), first.chunk_triangles);
+    pass.wave_triangles = job.wave_triangles >= 0 ? std::uint64_t(job.wave_triangles)
+                                                  : wave_size(job, mesh, mesh.triangle_count(), first.chunk_triangles);
     if (run.counts)
       pass.on_counts = [&](std::uint64_t done, std::uint64_t now) {
         run.counts({2, done, plan.chunk_count, r.input_triangles, now});
       };
-    const ProgressFn progress = run.progress ? ProgressFn([&](std::string_view, double f) {
-      run.progress("decimate", 0.8 + 0.2 * f);
-    })
-                                             : ProgressFn{};
+    const ProgressFn progress =
+        run.progress ? ProgressFn([&](std::string_view, double f) { run.progress("decimate", 0.8 + 0.2 * f); })
+                     : ProgressFn{};
     Result<ChunkPassStats> result =
         partition::decimate_chunks(mesh, first.error, plan, r.parameters, r.diagonal, pass, progress, run.cancel);
     if (run.cancelled()) return cancelled_status();
@@ -241,9 +238,8 @@ Status measure_output(JobRun& run, const Mesh& mesh) {
   if (run.progress) run.progress("measure", 0);
   // The comparison needs the whole input surface: read it again rather than
   // hold a copy through the decimation.
-  PARE_ASSIGN_OR_RETURN(const Mesh original, io::is_volume_path(job.input)
-                                                 ? extract_volume_mesh(job, {}, run.cancel)
-                                                 : io::read_mesh(job.input));
+  PARE_ASSIGN_OR_RETURN(const Mesh original, io::is_volume_path(job.input) ? extract_volume_mesh(job, {}, run.cancel)
+                                                                           : io::read_mesh(job.input));
   metrics::CompareOptions options;
   options.threads = run.report.threads;
   options.name_a = job.input;

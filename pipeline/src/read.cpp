@@ -26,7 +26,8 @@ Result<Partitioned> read_and_partition(const DecimateJob& job, bool spill, const
     const std::uint64_t estimate = 2 * std::uint64_t(p.vertices.vertex_count());
     p.chunk_triangles = chunk_size(job, estimate);
     p.tree = partition::plan_tree(p.vertices.positions,
-                       p.chunk_triangles == 0 || estimate <= p.chunk_triangles ? 0 : p.chunk_triangles / 2, false);
+                                  p.chunk_triangles == 0 || estimate <= p.chunk_triangles ? 0 : p.chunk_triangles / 2,
+                                  false);
     if (p.tree.chunk_count <= 1) p.chunk_triangles = 0;
     if (spill && p.tree.chunk_count > 1) {
       PARE_ASSIGN_OR_RETURN(p.store, partition::disk_store(p.tree.chunk_count, temp_dir(job)));

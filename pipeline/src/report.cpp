@@ -48,9 +48,8 @@ std::string report_to_json(const JobReport& r) {
                    {"triangulation", r.stats.rejected_triangulation},
                    {"topology", r.stats.rejected_topology}};
   const auto& k = r.stats.kept;
-  j["kept_by"] = {{"locked", k.locked},         {"classification", k.classification},
-                  {"normal", k.normal},         {"distance", k.distance},
-                  {"triangulation", k.triangulation}, {"topology", k.topology}};
+  j["kept_by"] = {{"locked", k.locked},     {"classification", k.classification}, {"normal", k.normal},
+                  {"distance", k.distance}, {"triangulation", k.triangulation},   {"topology", k.topology}};
   ordered_json passes = ordered_json::array();
   for (const PassReport& p : r.passes)
     passes.push_back({{"chunks", p.chunks},

@@ -8,10 +8,10 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
-#include "pare/io/mesh_io.h"
-#include "stages.h"
 #include "pare/core/bytes.h"
 #include "pare/core/errno_text.h"
+#include "pare/io/mesh_io.h"
+#include "stages.h"
 
 namespace pare::pipeline {
 namespace {
@@ -97,12 +97,18 @@ std::string chunk_file(std::uint32_t c) { return "chunks/" + std::to_string(c) +
 std::string result_file(std::uint32_t t) { return "results/" + std::to_string(t) + ".result"; }
 
 json parameters_json(const engine::Parameters& p) {
-  return {{"distance_to_plane", p.distance_to_plane}, {"distance_to_edge", p.distance_to_edge},
-          {"feature_angle", p.feature_angle},         {"aspect_ratio", p.aspect_ratio},
-          {"normal_variation", p.normal_variation},   {"iterations", p.iterations},
-          {"normal_criterion", p.normal_criterion},   {"target_triangles", p.target_triangles},
-          {"initial_error", p.initial_error},         {"error_increment", p.error_increment},
-          {"max_error", p.max_error},                 {"sweeps_per_level", p.sweeps_per_level},
+  return {{"distance_to_plane", p.distance_to_plane},
+          {"distance_to_edge", p.distance_to_edge},
+          {"feature_angle", p.feature_angle},
+          {"aspect_ratio", p.aspect_ratio},
+          {"normal_variation", p.normal_variation},
+          {"iterations", p.iterations},
+          {"normal_criterion", p.normal_criterion},
+          {"target_triangles", p.target_triangles},
+          {"initial_error", p.initial_error},
+          {"error_increment", p.error_increment},
+          {"max_error", p.max_error},
+          {"sweeps_per_level", p.sweeps_per_level},
           {"accumulate_error", p.accumulate_error}};
 }
 
@@ -139,14 +145,14 @@ bool get_stats(In& in, engine::Stats& s) {
   for (std::uint64_t& c : s.initial_classes)
     if (!in.get(c)) return false;
   std::uint64_t peak = 0, met = 0;
-  for (std::uint64_t* v : {&s.rejected_normal, &s.rejected_distance, &s.rejected_triangulation, &s.rejected_topology,
-                           &s.kept.locked, &s.kept.classification, &s.kept.normal, &s.kept.distance,
-                           &s.kept.triangulation, &s.kept.topology, &peak, &met})
+  for (std::uint64_t* v :
+       {&s.rejected_normal, &s.rejected_distance, &s.rejected_triangulation, &s.rejected_topology, &s.kept.locked,
+        &s.kept.classification, &s.kept.normal, &s.kept.distance, &s.kept.triangulation, &s.kept.topology, &peak, &met})
     if (!in.get(*v)) return false;
   s.peak_engine_bytes = std::size_t(peak);
   s.target_met = met != 0;
-  for (double* d : {&s.seconds_build, &s.seconds_classify, &s.seconds_decimate, &s.seconds_compact,
-                    &s.final_threshold, &s.max_accumulated_error})
+  for (double* d : {&s.seconds_build, &s.seconds_classify, &s.seconds_decimate, &s.seconds_compact, &s.final_threshold,
+                    &s.max_accumulated_error})
     if (!in.get(*d)) return false;
   return true;
 }
@@ -225,8 +231,7 @@ Status read_chunk_input(const std::string& path, ChunkInput& ci) {
   return Status::ok();
 }
 
-Status read_results(const std::string& path, const Wave& w, std::uint64_t vertices,
-                    std::vector<ChunkResult>& out) {
+Status read_results(const std::string& path, const Wave& w, std::uint64_t vertices, std::vector<ChunkResult>& out) {
   Result<std::string> b = slurp(path);
   if (!b) return b.status();
   In in(std::move(b.value()), path);
@@ -414,8 +419,7 @@ Result<std::vector<std::uint32_t>> missing_tasks(const std::string& dir) {
   std::vector<std::uint32_t> missing;
   for (std::uint32_t t = 0; t < mr.tasks.size(); ++t) {
     std::vector<ChunkResult> r;
-    if (!read_results(dir + "/" + result_file(t), mr.tasks[t], mr.input_vertices, r))
-      missing.push_back(t);
+    if (!read_results(dir + "/" + result_file(t), mr.tasks[t], mr.input_vertices, r)) missing.push_back(t);
   }
   return missing;
 }

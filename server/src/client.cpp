@@ -2,8 +2,8 @@
 
 #include <signal.h>
 
-#include <cerrno>
 #include <httplib.h>
+#include <cerrno>
 #include <nlohmann/json.hpp>
 
 #include "util.h"
@@ -52,7 +52,9 @@ struct Client::Impl {
 Client::Client(DaemonAddress address) : impl_(std::make_unique<Impl>(std::move(address))) {}
 Client::~Client() = default;
 
-Result<HttpReply> Client::get(const std::string& path) { return impl_->finish(impl_->http.Get(path.c_str()), "GET " + path); }
+Result<HttpReply> Client::get(const std::string& path) {
+  return impl_->finish(impl_->http.Get(path.c_str()), "GET " + path);
+}
 
 Result<HttpReply> Client::post_json(const std::string& path, const std::string& json) {
   return impl_->finish(impl_->http.Post(path.c_str(), json, "application/json"), "POST " + path);
@@ -87,8 +89,9 @@ Status Client::download(const std::string& path, const std::string& out_path) {
   impl_->http.set_read_timeout(60);
   if (!write_status) return write_status;
   if (!r)
-    return Status(ErrorCode::IoError, "GET " + path + ": " + httplib::to_string(r.error()) +
-                                          " (the stream was cut: the job failed, was cancelled, or the daemon stopped)");
+    return Status(ErrorCode::IoError,
+                  "GET " + path + ": " + httplib::to_string(r.error()) +
+                      " (the stream was cut: the job failed, was cancelled, or the daemon stopped)");
   if (status != 200) {
     std::string message = error_body;
     try {

@@ -8,14 +8,14 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <spdlog/sinks/rotating_file_sink.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
-#include <spdlog/sinks/rotating_file_sink.h>
-#include <spdlog/sinks/stdout_color_sinks.h>
-#include <spdlog/spdlog.h>
 #include <thread>
 
 #include "http_api.h"
@@ -90,10 +90,14 @@ Result<double> parse_duration(std::string_view text) {
   char* end = nullptr;
   const double v = number.empty() ? -1 : std::strtod(number.c_str(), &end);
   double mult = 0;
-  if (unit.empty() || unit == "s") mult = 1;
-  else if (unit == "m") mult = 60;
-  else if (unit == "h") mult = 3600;
-  else if (unit == "d") mult = 86400;
+  if (unit.empty() || unit == "s")
+    mult = 1;
+  else if (unit == "m")
+    mult = 60;
+  else if (unit == "h")
+    mult = 3600;
+  else if (unit == "d")
+    mult = 86400;
   if (number.empty() || end != number.c_str() + number.size() || !(v >= 0) || mult == 0 || !std::isfinite(v * mult))
     return Status(ErrorCode::InvalidArgument,
                   "'" + std::string(text) + "' is not a duration (e.g. 90s, 15m, 12h, 7d, 0 or forever)");
@@ -144,8 +148,12 @@ Status serve(const ServeOptions& options) {
     return Status(ErrorCode::IoError, "cannot listen on " + host + ":" + std::to_string(port) + " (in use?)");
   }
   const std::string url = "http://" + host + ":" + std::to_string(port);
-  nlohmann::ordered_json info{{"url", url},       {"token", config.token}, {"pid", long(::getpid())},
-                              {"port", port},     {"spool", spool},        {"version", "0.1.0"},
+  nlohmann::ordered_json info{{"url", url},
+                              {"token", config.token},
+                              {"pid", long(::getpid())},
+                              {"port", port},
+                              {"spool", spool},
+                              {"version", "0.1.0"},
                               {"started", detail::iso_utc(detail::now_ms())}};
   const std::string info_path = spool + "/daemon.json";
   PARE_RETURN_IF_ERROR(io::write_file_atomically(info_path, info.dump(2) + "\n"));

@@ -4,10 +4,10 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <spdlog/spdlog.h>
 #include <cerrno>
 #include <filesystem>
 #include <nlohmann/json.hpp>
-#include <spdlog/spdlog.h>
 
 #include "pare/io/mesh_io.h"
 #include "util.h"
@@ -63,8 +63,10 @@ class Api {
 
   void submit(const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {
     const std::string type = req.get_header_value("Content-Type");
-    if (type.rfind("application/json", 0) == 0) submit_json(req, res, reader);
-    else submit_upload(req, res, reader);
+    if (type.rfind("application/json", 0) == 0)
+      submit_json(req, res, reader);
+    else
+      submit_upload(req, res, reader);
   }
 
   void status(const httplib::Request& req, httplib::Response& res) {
@@ -152,27 +154,30 @@ class Api {
     std::uint64_t received = 0;
     bool too_big = false;
     const bool read_ok = st && reader([&](const char* data, std::size_t n) {
-      received += n;
-      if (received > config_.max_upload_bytes) {
-        too_big = true;
-        return false;
-      }
-      st = file.write(data, n);
-      return st.is_ok();
-    });
+                           received += n;
+                           if (received > config_.max_upload_bytes) {
+                             too_big = true;
+                             return false;
+                           }
+                           st = file.write(data, n);
+                           return st.is_ok();
+                         });
     if (read_ok && st) st = file.commit();
     if (!read_ok || !st || received == 0) {
       file.abort();
       fs::remove_all(dir, ec);
-      if (too_big) return reply_error(res, 413, "upload larger than " + std::to_string(config_.max_upload_bytes) + " bytes");
+      if (too_big)
+        return reply_error(res, 413, "upload larger than " + std::to_string(config_.max_upload_bytes) + " bytes");
       if (!st) return reply_error(res, 500, st.message());
       if (received == 0) return reply_error(res, 400, "empty upload: send the mesh as the request body");
       return reply_error(res, 400, "upload could not be read");
     }
     const std::string id = job.id;
     enqueue(res, std::move(job));
-    if (res.status != 202) fs::remove_all(dir, ec);
-    else spdlog::info("job {}: {} bytes uploaded", id, received);
+    if (res.status != 202)
+      fs::remove_all(dir, ec);
+    else
+      spdlog::info("job {}: {} bytes uploaded", id, received);
   }
 
   JobManager& jobs_;
@@ -203,7 +208,8 @@ struct Follow {
   }
 
   bool same_file_as_final() const {
-    struct stat a {}, b {};
+    struct stat a {
+    }, b{};
     return ::fstat(fd, &a) == 0 && ::stat(final_path.c_str(), &b) == 0 && a.st_ino == b.st_ino && a.st_dev == b.st_dev;
   }
 
@@ -323,15 +329,15 @@ void install_routes(httplib::Server& server, JobManager& jobs, const ApiConfig& 
     spdlog::debug("{} {} -> {}", req.method, req.path, res.status);
   });
 
-  server.Get("/health", [&jobs](const httplib::Request&, httplib::Response& res) {
-    reply_json(res, 200, jobs.health_json());
-  });
-  server.Get("/jobs", [&jobs](const httplib::Request&, httplib::Response& res) { reply_json(res, 200, jobs.list_json()); });
-  server.Post("/jobs", [api](const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {
-    api->submit(req, res, reader);
-  });
+  server.Get("/health",
+             [&jobs](const httplib::Request&, httplib::Response& res) { reply_json(res, 200, jobs.health_json()); });
+  server.Get("/jobs",
+             [&jobs](const httplib::Request&, httplib::Response& res) { reply_json(res, 200, jobs.list_json()); });
+  server.Post("/jobs", [api](const httplib::Request& req, httplib::Response& res,
+                             const httplib::ContentReader& reader) { api->submit(req, res, reader); });
   server.Get(R"(/jobs/([^/]+))", [api](const httplib::Request& req, httplib::Response& res) { api->status(req, res); });
-  server.Delete(R"(/jobs/([^/]+))", [api](const httplib::Request& req, httplib::Response& res) { api->remove(req, res); });
+  server.Delete(R"(/jobs/([^/]+))",
+                [api](const httplib::Request& req, httplib::Response& res) { api->remove(req, res); });
   server.Get(R"(/jobs/([^/]+)/result)",
              [api](const httplib::Request& req, httplib::Response& res) { api->result(req, res); });
 }

@@ -2,17 +2,17 @@
 
 #include <unistd.h>
 
+#include <spdlog/spdlog.h>
 #include <algorithm>
-#include <cmath>
-#include <span>
 #include <atomic>
+#include <cmath>
 #include <condition_variable>
 #include <deque>
 #include <filesystem>
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
-#include <spdlog/spdlog.h>
+#include <span>
 #include <thread>
 #include <vector>
 
@@ -178,7 +178,8 @@ struct JobManager::Impl {
     ordered_json t;
     t["queued_seconds"] = double(std::max<std::int64_t>(0, start - j.submitted_ms)) / 1000.0;
     if (j.started_ms)
-      t["run_seconds"] = double(std::max<std::int64_t>(0, (j.finished_ms ? j.finished_ms : now) - j.started_ms)) / 1000.0;
+      t["run_seconds"] =
+          double(std::max<std::int64_t>(0, (j.finished_ms ? j.finished_ms : now) - j.started_ms)) / 1000.0;
     o["timings"] = t;
     o["error"] = j.error.empty() ? ordered_json(nullptr) : ordered_json(j.error);
     o["result"] = j.state == JobState::Done ? ordered_json("/jobs/" + j.id + "/result") : ordered_json(nullptr);
@@ -274,8 +275,8 @@ Status JobManager::Impl::load() {
       write_snapshot(*j, text, version);
     }
   }
-  spdlog::info("spool {}: {} jobs, {} queued ({} interrupted and run again), {} failed after {} attempts",
-               opt.spool, loaded.size(), queue.size(), requeued, failed, kMaxAttempts);
+  spdlog::info("spool {}: {} jobs, {} queued ({} interrupted and run again), {} failed after {} attempts", opt.spool,
+               loaded.size(), queue.size(), requeued, failed, kMaxAttempts);
   return Status::ok();
 }
 
@@ -389,8 +390,8 @@ void JobManager::Impl::run_one(const std::shared_ptr<Job>& j) {
 
 void JobManager::Impl::janitor_loop() {
   if (opt.keep_seconds <= 0) return;
-  const auto period = std::chrono::milliseconds(
-      std::int64_t(std::clamp(opt.keep_seconds * 1000.0 / 10.0, 200.0, 60'000.0)));
+  const auto period =
+      std::chrono::milliseconds(std::int64_t(std::clamp(opt.keep_seconds * 1000.0 / 10.0, 200.0, 60'000.0)));
   std::unique_lock lock(mu);
   while (!stopping) {
     const std::int64_t cutoff = now_ms() - std::int64_t(opt.keep_seconds * 1000.0);

@@ -30,11 +30,11 @@ struct ManagerOptions {
 };
 
 struct NewJob {
-  std::string id;       // from JobManager::new_id()
-  std::string input;    // checked absolute path
+  std::string id;     // from JobManager::new_id()
+  std::string input;  // checked absolute path
   bool uploaded = false;
-  std::string format;   // output format / result extension
-  OptionList options;   // validated by job_from_options
+  std::string format;  // output format / result extension
+  OptionList options;  // validated by job_from_options
 };
 
 enum class SubmitOutcome { Accepted, QueueFull, ShuttingDown, IoFailed };

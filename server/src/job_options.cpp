@@ -33,7 +33,8 @@ constexpr std::array kOptions = {
     JobOptionInfo{"max-error", OptionKind::Number, "Target mode: largest threshold in mm (>= 0)"},
     JobOptionInfo{"threads", OptionKind::Integer, "Worker threads for this job (0 = all cores, up to 1024)"},
     JobOptionInfo{"memory", OptionKind::Size, "Memory budget, e.g. 1G or 512M: caps the chunk size"},
-    JobOptionInfo{"chunk-triangles", OptionKind::Integer, "Triangles per spatial chunk (0 = one chunk, -1 = automatic)"},
+    JobOptionInfo{"chunk-triangles", OptionKind::Integer,
+                  "Triangles per spatial chunk (0 = one chunk, -1 = automatic)"},
     JobOptionInfo{"measure", OptionKind::Flag, "Measure the result against the input in the report"},
     JobOptionInfo{"ascii", OptionKind::Flag, "Write ASCII PLY/STL instead of binary"},
     JobOptionInfo{"big-endian", OptionKind::Flag, "Write binary big-endian PLY"},
@@ -49,9 +50,12 @@ Status bad(std::string_view name, std::string_view value, std::string_view wants
 }
 
 bool parse_flag(std::string_view v, bool& out) {
-  if (v.empty() || v == "true" || v == "1") out = true;
-  else if (v == "false" || v == "0") out = false;
-  else return false;
+  if (v.empty() || v == "true" || v == "1")
+    out = true;
+  else if (v == "false" || v == "0")
+    out = false;
+  else
+    return false;
   return true;
 }
 
@@ -80,11 +84,16 @@ bool parse_size(std::string_view v, std::uint64_t& out) {
   if (!parse_number(v.substr(0, digits), n) || n < 0) return false;
   const std::string_view suffix = v.substr(digits);
   double mult = 0;
-  if (suffix.empty() || suffix == "B") mult = 1;
-  else if (suffix == "K" || suffix == "k" || suffix == "KiB") mult = 1024.0;
-  else if (suffix == "M" || suffix == "MiB") mult = 1024.0 * 1024;
-  else if (suffix == "G" || suffix == "GiB") mult = 1024.0 * 1024 * 1024;
-  else return false;
+  if (suffix.empty() || suffix == "B")
+    mult = 1;
+  else if (suffix == "K" || suffix == "k" || suffix == "KiB")
+    mult = 1024.0;
+  else if (suffix == "M" || suffix == "MiB")
+    mult = 1024.0 * 1024;
+  else if (suffix == "G" || suffix == "GiB")
+    mult = 1024.0 * 1024 * 1024;
+  else
+    return false;
   const double bytes = n * mult;
   if (!(bytes < 1.8e19)) return false;
   out = std::uint64_t(bytes);
@@ -116,12 +125,13 @@ Result<pipeline::DecimateJob> job_from_options(const OptionList& options) {
   bool ascii = false, big_endian = false;
   std::set<std::string, std::less<>> seen;
   for (const auto& [name, value] : options) {
-    if (!seen.insert(name).second)
-      return Status(ErrorCode::InvalidArgument, "option '" + name + "' is given twice");
+    if (!seen.insert(name).second) return Status(ErrorCode::InvalidArgument, "option '" + name + "' is given twice");
     if (name == "output" || name == "o")
-      return Status(ErrorCode::InvalidArgument, "option 'output': the daemon names results; fetch them from /jobs/ID/result");
+      return Status(ErrorCode::InvalidArgument,
+                    "option 'output': the daemon names results; fetch them from /jobs/ID/result");
     if (name == "report")
-      return Status(ErrorCode::InvalidArgument, "option 'report': the report is part of the job's status (GET /jobs/ID)");
+      return Status(ErrorCode::InvalidArgument,
+                    "option 'report': the report is part of the job's status (GET /jobs/ID)");
     if (name == "quiet" || name == "q")
       return Status(ErrorCode::InvalidArgument, "option 'quiet' has no meaning for a job");
     const JobOptionInfo* info = nullptr;
@@ -144,8 +154,7 @@ Result<pipeline::DecimateJob> job_from_options(const OptionList& options) {
       case OptionKind::Integer:
         if (!parse_integer(value, whole)) return bad(name, value, "a whole number");
         break;
-      case OptionKind::Size:
-        break;
+      case OptionKind::Size: break;
     }
 
     if (name == "ratio") {
@@ -160,7 +169,7 @@ Result<pipeline::DecimateJob> job_from_options(const OptionList& options) {
     } else if (name == "distance-to-plane" || name == "distance-to-edge" || name == "initial-error" ||
                name == "error-increment" || name == "max-error") {
       if (num < 0) return bad(name, value, "a distance of 0 or more");
-      double& slot = name == "distance-to-plane" ? s.distance_to_plane
+      double& slot = name == "distance-to-plane"  ? s.distance_to_plane
                      : name == "distance-to-edge" ? s.distance_to_edge
                      : name == "initial-error"    ? s.initial_error
                      : name == "error-increment"  ? s.error_increment
@@ -196,8 +205,10 @@ Result<pipeline::DecimateJob> job_from_options(const OptionList& options) {
     }
   }
   // The CLI's precedence: --ascii wins over --big-endian.
-  if (ascii) job.write.encoding = io::Encoding::Ascii;
-  else if (big_endian) job.write.encoding = io::Encoding::BinaryBigEndian;
+  if (ascii)
+    job.write.encoding = io::Encoding::Ascii;
+  else if (big_endian)
+    job.write.encoding = io::Encoding::BinaryBigEndian;
   return job;
 }
 
@@ -220,10 +231,14 @@ Status bad(std::string m) { return Status(ErrorCode::InvalidArgument, std::move(
 // JSON option values as the text job_from_options reads: numbers as written,
 // booleans as true/false, strings as they are.
 bool option_text(const nlohmann::json& v, std::string& out) {
-  if (v.is_string()) out = v.get<std::string>();
-  else if (v.is_boolean()) out = v.get<bool>() ? "true" : "false";
-  else if (v.is_number()) out = v.dump();
-  else return false;
+  if (v.is_string())
+    out = v.get<std::string>();
+  else if (v.is_boolean())
+    out = v.get<bool>() ? "true" : "false";
+  else if (v.is_number())
+    out = v.dump();
+  else
+    return false;
   return true;
 }
 
@@ -279,9 +294,12 @@ Result<JobRequest> parse_job_request(std::string_view body) {
 Result<JobRequest> parse_upload_request(const OptionList& params) {
   JobRequest r;
   for (const auto& [key, value] : params) {
-    if (key == "format") r.format = value;
-    else if (key == "input_format") r.input_format = value;
-    else r.options.emplace_back(key, value);
+    if (key == "format")
+      r.format = value;
+    else if (key == "input_format")
+      r.input_format = value;
+    else
+      r.options.emplace_back(key, value);
   }
   if (!r.input_format.empty() && !is_output_format(r.input_format))
     return bad("input_format '" + r.input_format + "' is not one of " + output_formats_text());

@@ -37,8 +37,8 @@ class Scratch {
  public:
   Scratch() {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path_ = fs::temp_directory_path() /
-            ("pare_cli_" + std::string(info->test_suite_name()) + "_" + info->name() + "_" + std::to_string(::getpid()));
+    path_ = fs::temp_directory_path() / ("pare_cli_" + std::string(info->test_suite_name()) + "_" + info->name() + "_" +
+                                         std::to_string(::getpid()));
     fs::remove_all(path_);
     fs::create_directories(path_);
   }
@@ -228,7 +228,8 @@ TEST_F(CliFaults, HostileVolumesExit1NamingTheFileAndWriteNothing) {
   for (const auto& [name, bytes] : std::vector<std::pair<std::string, std::string>>{
            {"billion.nii", nii},
            {"truncated.nii", nii.substr(0, 200)},
-           {"huge.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 1000 1000 1000\nencoding: raw\n\n" + std::string(64, '\1')}}) {
+           {"huge.nrrd",
+            "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 1000 1000 1000\nencoding: raw\n\n" + std::string(64, '\1')}}) {
     SCOPED_TRACE(name);
     const fs::path in = dir_ / name, out = dir_ / "out.ply", log = dir_ / "log.txt";
     spit(in, bytes);
@@ -412,8 +413,9 @@ TEST_F(CliFaults, SigtermWhileWritingTheOutputRemovesTheTemporary) {
 // Found by fuzz_ply_stream: faces before vertices in a PLY came out of
 // `pare decimate` as an empty mesh, with exit code 0.
 TEST_F(CliFaults, PlyWithFacesBeforeVerticesKeepsItsTrianglesThroughDecimate) {
-  std::string ply = "ply\nformat binary_little_endian 1.0\nelement face 4\nproperty list uchar int vertex_indices\n"
-                    "element vertex 4\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+  std::string ply =
+      "ply\nformat binary_little_endian 1.0\nelement face 4\nproperty list uchar int vertex_indices\n"
+      "element vertex 4\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
   const int t[] = {0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3};
   for (int f = 0; f < 4; ++f) {
     ply.push_back(char(3));

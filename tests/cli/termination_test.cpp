@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "termination.h"
 #include "pare/core/temp_files.h"
+#include "termination.h"
 
 namespace fs = std::filesystem;
 using pare::TempKind;

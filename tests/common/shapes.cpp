@@ -31,9 +31,7 @@ void push_tri(Mesh& m, VertexIndex a, VertexIndex b, VertexIndex c) {
 
 // A uniform float in [0, 1) from the top 24 bits of one mt19937 draw: the same
 // numbers on every standard library.
-float unit_float(std::mt19937& gen) {
-  return static_cast<float>(gen() >> 8) * (1.0f / 16777216.0f);
-}
+float unit_float(std::mt19937& gen) { return static_cast<float>(gen() >> 8) * (1.0f / 16777216.0f); }
 
 }  // namespace
 
@@ -71,11 +69,11 @@ Mesh uv_sphere(int rings, int segments, float r) {
 Mesh icosphere(int subdivisions, float r) {
   subdivisions = std::max(subdivisions, 0);
   const double t = (1.0 + std::sqrt(5.0)) / 2.0;
-  std::vector<double> p = {-1, t, 0, 1, t, 0, -1, -t, 0, 1, -t, 0, 0, -1, t, 0, 1, t,
-                           0, -1, -t, 0, 1, -t, t, 0, -1, t, 0, 1, -t, 0, -1, -t, 0, 1};
-  std::vector<VertexIndex> tris = {0, 11, 5, 0, 5, 1,  0, 1, 7,  0, 7,  10, 0, 10, 11, 1, 5, 9, 5, 11, 4,
-                                   11, 10, 2, 10, 7, 6, 7, 1, 8, 3, 9, 4,  3, 4,  2,  3, 2, 6, 3, 6, 8,
-                                   3, 8, 9,  4, 9, 5,  2, 4, 11, 6, 2, 10, 8, 6,  7,  9, 8, 1};
+  std::vector<double> p = {-1, t,  0,  1, t, 0,  -1, -t, 0,  1, -t, 0, 0,  -1, t,  0,  1, t,
+                           0,  -1, -t, 0, 1, -t, t,  0,  -1, t, 0,  1, -t, 0,  -1, -t, 0, 1};
+  std::vector<VertexIndex> tris = {0, 11, 5,  0, 5,  1, 0, 1, 7, 0, 7,  10, 0, 10, 11, 1, 5, 9, 5, 11,
+                                   4, 11, 10, 2, 10, 7, 6, 7, 1, 8, 3,  9,  4, 3,  4,  2, 3, 2, 6, 3,
+                                   6, 8,  3,  8, 9,  4, 9, 5, 2, 4, 11, 6,  2, 10, 8,  6, 7, 9, 8, 1};
   const auto normalize = [&p](std::size_t v) {
     const double len = std::sqrt(p[3 * v] * p[3 * v] + p[3 * v + 1] * p[3 * v + 1] + p[3 * v + 2] * p[3 * v + 2]);
     for (int k = 0; k < 3; ++k) p[3 * v + k] /= len;

@@ -38,8 +38,8 @@ TEST(Classify, SlightlyRaisedCentreIsStillSimple) {
 
 TEST(Classify, FoldedCreaseIsInteriorEdge) {
   // A fan folded 90 degrees along the line y = 0: loop vertices with y > 0 rise.
-  std::vector<std::array<float, 3>> ring = {{1, 0, 0}, {0.5f, 0, 0.866f}, {-0.5f, 0, 0.866f}, {-1, 0, 0},
-                                            {-0.5f, -0.866f, 0}, {0.5f, -0.866f, 0}};
+  std::vector<std::array<float, 3>> ring = {{1, 0, 0},  {0.5f, 0, 0.866f},   {-0.5f, 0, 0.866f},
+                                            {-1, 0, 0}, {-0.5f, -0.866f, 0}, {0.5f, -0.866f, 0}};
   const Mesh m = test::make_fan(ring, {0, 0, 0}, true);
   EXPECT_EQ(class_of(m, 0), VertexClass::InteriorEdge);
   // Above the dihedral angle the crease is no feature at all.

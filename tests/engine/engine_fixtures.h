@@ -66,7 +66,8 @@ inline double signed_volume(const Mesh& m) {
     const float* c = &m.positions[3 * m.triangles[3 * t + 2]];
     v += (double(a[0]) * (double(b[1]) * c[2] - double(b[2]) * c[1]) -
           double(a[1]) * (double(b[0]) * c[2] - double(b[2]) * c[0]) +
-          double(a[2]) * (double(b[0]) * c[1] - double(b[1]) * c[0])) / 6.0;
+          double(a[2]) * (double(b[0]) * c[1] - double(b[1]) * c[0])) /
+         6.0;
   }
   return v;
 }

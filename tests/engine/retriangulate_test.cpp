@@ -71,8 +71,7 @@ TEST(Retriangulate, KitePrefersTheShortDiagonal) {
 
 TEST(Retriangulate, ConvexHexagon) {
   std::vector<std::array<float, 3>> loop;
-  for (int i = 0; i < 6; ++i)
-    loop.push_back({float(std::cos(i * 1.0471975512)), float(std::sin(i * 1.0471975512)), 0});
+  for (int i = 0; i < 6; ++i) loop.push_back({float(std::cos(i * 1.0471975512)), float(std::sin(i * 1.0471975512)), 0});
   expect_tiles(remove_centre(loop, {0.1f, 0.05f, 0}, true), loop);
 }
 
@@ -81,7 +80,8 @@ TEST(Retriangulate, ConcaveLoop) {
   // refused. The centre sits in the loop's kernel, so every fan triangle faces
   // +z as a real mesh's would, and no three loop vertices are collinear (the
   // split-plane test rightly refuses a vertex lying on a split plane).
-  const std::vector<std::array<float, 3>> loop = {{0, -1, 0}, {2, -1, 0}, {2, 1, 0}, {1.3f, 0, 0}, {0, 1, 0}, {-1, 0, 0}};
+  const std::vector<std::array<float, 3>> loop = {{0, -1, 0},   {2, -1, 0}, {2, 1, 0},
+                                                  {1.3f, 0, 0}, {0, 1, 0},  {-1, 0, 0}};
   expect_tiles(remove_centre(loop, {1.2f, -0.6f, 0}, true), loop);
 }
 
@@ -119,8 +119,7 @@ TEST(Retriangulate, LoopThatFoldsInProjectionNeverYieldsAFlippedTriangle) {
 
 TEST(Retriangulate, DistanceToPlaneKeepsARaisedCentre) {
   std::vector<std::array<float, 3>> loop;
-  for (int i = 0; i < 6; ++i)
-    loop.push_back({float(std::cos(i * 1.0471975512)), float(std::sin(i * 1.0471975512)), 0});
+  for (int i = 0; i < 6; ++i) loop.push_back({float(std::cos(i * 1.0471975512)), float(std::sin(i * 1.0471975512)), 0});
   engine::Parameters p = test::permissive();
   p.distance_to_plane = 0.05;
   EXPECT_FALSE(remove_centre(loop, {0, 0, 0.1f}, true, p).removed);
@@ -151,8 +150,8 @@ TEST(Retriangulate, DistanceToEdgeOnBoundary) {
 TEST(Retriangulate, InteriorEdgeSplitsAlongTheCrease) {
   // Folded 90 degrees along y = 0: the new triangles must keep the crease
   // (edge between loop vertices 1 and 4, i.e. (1,0,0)-(-1,0,0)).
-  const std::vector<std::array<float, 3>> loop = {{1, 0, 0}, {0.5f, 0, 0.866f}, {-0.5f, 0, 0.866f}, {-1, 0, 0},
-                                                  {-0.5f, -0.866f, 0}, {0.5f, -0.866f, 0}};
+  const std::vector<std::array<float, 3>> loop = {{1, 0, 0},  {0.5f, 0, 0.866f},   {-0.5f, 0, 0.866f},
+                                                  {-1, 0, 0}, {-0.5f, -0.866f, 0}, {0.5f, -0.866f, 0}};
   const Removal r = remove_centre(loop, {0, 0, 0}, true);
   ASSERT_TRUE(r.removed);
   ASSERT_EQ(r.out.triangle_count(), 4u);

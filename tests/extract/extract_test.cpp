@@ -20,7 +20,8 @@ namespace pare::extract {
 namespace {
 
 // A float volume of dims n with f(i, j, k) evaluated at voxel indices.
-Volume field(std::uint64_t nx, std::uint64_t ny, std::uint64_t nz, const std::function<double(double, double, double)>& f) {
+Volume field(std::uint64_t nx, std::uint64_t ny, std::uint64_t nz,
+             const std::function<double(double, double, double)>& f) {
   Volume v;
   v.dims = {nx, ny, nz};
   v.type = ScalarType::Float32;
@@ -38,7 +39,8 @@ double signed_volume(const Mesh& m) {
     const float* a = &m.positions[3 * m.triangles[3 * t]];
     const float* b = &m.positions[3 * m.triangles[3 * t + 1]];
     const float* c = &m.positions[3 * m.triangles[3 * t + 2]];
-    s += (double(a[0]) * (double(b[1]) * c[2] - double(b[2]) * c[1]) - double(a[1]) * (double(b[0]) * c[2] - double(b[2]) * c[0]) +
+    s += (double(a[0]) * (double(b[1]) * c[2] - double(b[2]) * c[1]) -
+          double(a[1]) * (double(b[0]) * c[2] - double(b[2]) * c[0]) +
           double(a[2]) * (double(b[0]) * c[1] - double(b[1]) * c[0])) /
          6.0;
   }
@@ -178,11 +180,14 @@ TEST(Extract, AnisotropicSpacingAndFlippedAffine) {
   const double sx = 0.8, sy = 1.1, sz = 1.6, R = 9.0;
   Volume v;
   const double ox = 30, oy = -5, oz = 2;  // world of voxel (0,0,0); x runs toward -x
-  auto world = [&](double i, double j, double k) { return std::array<double, 3>{ox - sx * i, oy + sy * j, oz + sz * k}; };
+  auto world = [&](double i, double j, double k) {
+    return std::array<double, 3>{ox - sx * i, oy + sy * j, oz + sz * k};
+  };
   const double cw[3] = {ox - sx * 15.2, oy + sy * 12.1, oz + sz * 7.7};
   v = field(32, 26, 17, [&](double i, double j, double k) {
     const auto w = world(i, j, k);
-    return R - std::sqrt((w[0] - cw[0]) * (w[0] - cw[0]) + (w[1] - cw[1]) * (w[1] - cw[1]) + (w[2] - cw[2]) * (w[2] - cw[2]));
+    return R - std::sqrt((w[0] - cw[0]) * (w[0] - cw[0]) + (w[1] - cw[1]) * (w[1] - cw[1]) +
+                         (w[2] - cw[2]) * (w[2] - cw[2]));
   });
   v.affine = {-sx, 0, 0, ox, 0, sy, 0, oy, 0, 0, sz, oz};
   v.update_spacing();
@@ -249,8 +254,10 @@ TEST(Extract, StreamingOutputEqualsInCoreForAnySlabAndThreads) {
         CheckingSink sink;
         auto r = extract_surface(v, o, sink);
         ASSERT_TRUE(r.is_ok()) << r.status().message();
-        EXPECT_EQ(sink.mesh.positions, ref.positions) << "sigma " << sigma << " slab " << slab << " threads " << threads;
-        EXPECT_EQ(sink.mesh.triangles, ref.triangles) << "sigma " << sigma << " slab " << slab << " threads " << threads;
+        EXPECT_EQ(sink.mesh.positions, ref.positions)
+            << "sigma " << sigma << " slab " << slab << " threads " << threads;
+        EXPECT_EQ(sink.mesh.triangles, ref.triangles)
+            << "sigma " << sigma << " slab " << slab << " threads " << threads;
         EXPECT_EQ(std::uint64_t(sink.slabs), r->slabs);
         EXPECT_EQ(r->triangles, ref.triangle_count());
       }

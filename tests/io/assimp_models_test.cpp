@@ -17,7 +17,7 @@ namespace {
 
 const fs::path kModels = "/usr/share/assimp/models";
 
-#define SKIP_WITHOUT_MODELS()                                                                        \
+#define SKIP_WITHOUT_MODELS() \
   if (!fs::is_directory(kModels)) GTEST_SKIP() << kModels << " is missing (apt-get install assimp-testmodels)"
 
 std::vector<fs::path> files_in(const char* sub) {
@@ -87,13 +87,24 @@ TEST(RealModels, KnownFilesGiveTheirKnownResults) {
     std::size_t vertices, triangles;
   };
   const Expect reads[] = {
-      {"PLY/Wuson.ply", 11184, 3732},     {"PLY/cube.ply", 8, 12},          {"PLY/cube_binary.ply", 8, 12},
-      {"PLY/cube_uv.ply", 24, 12},        {"PLY/float-color.ply", 3, 1},    {"PLY/points.ply", 4, 0},
-      {"STL/3DSMaxExport.STL", 1042, 2000}, {"STL/Spider_ascii.stl", 722, 1312},
-      {"STL/Spider_binary.stl", 722, 1312}, {"STL/Wuson.stl", 2117, 3732},  {"STL/sphereWithHole.stl", 146, 285},
-      {"STL/triangle_with_two_solids.stl", 6, 2}, {"STL/formatDetection", 3, 1},
-      {"OBJ/WusonOBJ.obj", 2117, 3732},   {"OBJ/box.obj", 8, 12},           {"OBJ/spider.obj", 762, 1368},
-      {"OBJ/regr01.obj", 2108, 2710},     {"OBJ/testpoints.obj", 8, 0},
+      {"PLY/Wuson.ply", 11184, 3732},
+      {"PLY/cube.ply", 8, 12},
+      {"PLY/cube_binary.ply", 8, 12},
+      {"PLY/cube_uv.ply", 24, 12},
+      {"PLY/float-color.ply", 3, 1},
+      {"PLY/points.ply", 4, 0},
+      {"STL/3DSMaxExport.STL", 1042, 2000},
+      {"STL/Spider_ascii.stl", 722, 1312},
+      {"STL/Spider_binary.stl", 722, 1312},
+      {"STL/Wuson.stl", 2117, 3732},
+      {"STL/sphereWithHole.stl", 146, 285},
+      {"STL/triangle_with_two_solids.stl", 6, 2},
+      {"STL/formatDetection", 3, 1},
+      {"OBJ/WusonOBJ.obj", 2117, 3732},
+      {"OBJ/box.obj", 8, 12},
+      {"OBJ/spider.obj", 762, 1368},
+      {"OBJ/regr01.obj", 2108, 2710},
+      {"OBJ/testpoints.obj", 8, 0},
   };
   for (const Expect& e : reads) {
     auto r = read(kModels / e.file);

@@ -65,8 +65,8 @@ std::tuple<long, long, long> key(const DracoGrid& g, const float* p) {
           }
         }
     if (!(best <= tol))
-      return ::testing::AssertionFailure() << "decoded vertex " << v << " is " << best << " from the nearest written one (> "
-                                           << tol << ")";
+      return ::testing::AssertionFailure()
+             << "decoded vertex " << v << " is " << best << " from the nearest written one (> " << tol << ")";
     source[v] = found;
   }
   return ::testing::AssertionSuccess();
@@ -81,12 +81,40 @@ double value(const VertexAttribute& a, std::size_t v, std::uint32_t c) {
   }
   double d = 0;
   switch (a.type) {
-    case ScalarType::Int16: { std::int16_t x; std::memcpy(&x, p, 2); d = x; break; }
-    case ScalarType::UInt16: { std::uint16_t x; std::memcpy(&x, p, 2); d = x; break; }
-    case ScalarType::Int32: { std::int32_t x; std::memcpy(&x, p, 4); d = x; break; }
-    case ScalarType::UInt32: { std::uint32_t x; std::memcpy(&x, p, 4); d = x; break; }
-    case ScalarType::Float32: { float x; std::memcpy(&x, p, 4); d = x; break; }
-    case ScalarType::Float64: { std::memcpy(&d, p, 8); break; }
+    case ScalarType::Int16: {
+      std::int16_t x;
+      std::memcpy(&x, p, 2);
+      d = x;
+      break;
+    }
+    case ScalarType::UInt16: {
+      std::uint16_t x;
+      std::memcpy(&x, p, 2);
+      d = x;
+      break;
+    }
+    case ScalarType::Int32: {
+      std::int32_t x;
+      std::memcpy(&x, p, 4);
+      d = x;
+      break;
+    }
+    case ScalarType::UInt32: {
+      std::uint32_t x;
+      std::memcpy(&x, p, 4);
+      d = x;
+      break;
+    }
+    case ScalarType::Float32: {
+      float x;
+      std::memcpy(&x, p, 4);
+      d = x;
+      break;
+    }
+    case ScalarType::Float64: {
+      std::memcpy(&d, p, 8);
+      break;
+    }
     default: break;
   }
   return d;
@@ -215,8 +243,8 @@ TEST(DracoDrc, DamagedBytesAreLocatedErrorsNeverCrashes) {
   auto bytes = io::encode_mesh(m, io::Format::Drc);
   ASSERT_TRUE(bytes);
   const std::string& good = bytes.value();
-  for (std::size_t cut : {std::size_t{0}, std::size_t{3}, std::size_t{10}, good.size() / 3, good.size() / 2,
-                          good.size() - 1}) {
+  for (std::size_t cut :
+       {std::size_t{0}, std::size_t{3}, std::size_t{10}, good.size() / 3, good.size() / 2, good.size() - 1}) {
     auto r = read_bytes(good.substr(0, cut), io::Format::Drc);
     if (!r) {
       EXPECT_TRUE(is_located_error(r.status(), "input")) << r.status().message();
@@ -346,7 +374,8 @@ TEST(DracoStream, SeamVerticesDecodeToIdenticalCoordinatesInEveryChunk) {
     ++chunks;
     decoded_points += c.mesh.vertex_count();
     for (std::size_t p = 0; p < c.global_ids.size(); ++p) {
-      const std::array<float, 3> xyz = {c.mesh.positions[3 * p], c.mesh.positions[3 * p + 1], c.mesh.positions[3 * p + 2]};
+      const std::array<float, 3> xyz = {c.mesh.positions[3 * p], c.mesh.positions[3 * p + 1],
+                                        c.mesh.positions[3 * p + 2]};
       by_position[xyz] = 1;
       auto [it, fresh] = seen.emplace(c.global_ids[p], xyz);
       if (!fresh) {

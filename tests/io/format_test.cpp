@@ -101,7 +101,7 @@ TEST(ReadMesh, ReadsFromAPipe) {
   ASSERT_GT(bytes.size(), std::size_t{1} << 20);
   int fds[2];
   ASSERT_EQ(::pipe(fds), 0);
-  const std::string fifo = "/dev/fd/" + std::to_string(fds[0]) ;
+  const std::string fifo = "/dev/fd/" + std::to_string(fds[0]);
   std::thread writer([&] {
     std::size_t off = 0;
     while (off < bytes.size()) {

@@ -48,7 +48,8 @@ std::size_t gzip_bound(std::size_t file_bytes) { return 1032 * file_bytes + (1u 
   if (s.code() != ErrorCode::InvalidInput)
     return ::testing::AssertionFailure() << "expected InvalidInput, got code " << int(s.code()) << ": " << s.message();
   const std::string& m = s.message();
-  if (m.rfind(path + ":", 0) != 0) return ::testing::AssertionFailure() << "message does not start with the path: " << m;
+  if (m.rfind(path + ":", 0) != 0)
+    return ::testing::AssertionFailure() << "message does not start with the path: " << m;
   const std::string_view rest = std::string_view(m).substr(path.size() + 1);
   std::size_t digits = 0;
   while (digits < rest.size() && rest[digits] >= '0' && rest[digits] <= '9') ++digits;
@@ -73,8 +74,12 @@ class HostileFiles : public ::testing::Test {
     Result<Mesh> m = io::read_mesh(path, info);
     const std::size_t largest = watch.largest();
     EXPECT_LE(largest, mesh_bound(bytes.size())) << name << " (" << bytes.size() << " bytes)";
-    if (expect == Expect::Refused || !m) { EXPECT_TRUE(located(m.status(), path)) << name; }
-    if (m) { EXPECT_TRUE(test::well_formed(m.value())) << name; }
+    if (expect == Expect::Refused || !m) {
+      EXPECT_TRUE(located(m.status(), path)) << name;
+    }
+    if (m) {
+      EXPECT_TRUE(test::well_formed(m.value())) << name;
+    }
     return m;
   }
   Result<Volume> volume(const std::string& name, std::string_view bytes, Expect expect = Expect::Refused,
@@ -85,7 +90,9 @@ class HostileFiles : public ::testing::Test {
     Result<Volume> v = io::read_volume(path);
     const std::size_t largest = watch.largest();
     EXPECT_LE(largest, bound ? bound : mesh_bound(bytes.size())) << name << " (" << bytes.size() << " bytes)";
-    if (expect == Expect::Refused || !v) { EXPECT_TRUE(located(v.status(), path)) << name; }
+    if (expect == Expect::Refused || !v) {
+      EXPECT_TRUE(located(v.status(), path)) << name;
+    }
     if (v) {
       EXPECT_EQ(v->data.size(), v->voxel_count() * v->voxel_bytes()) << name;
       for (double x : v->spacing) EXPECT_TRUE(std::isfinite(x)) << name << ": spacing " << x;
@@ -99,8 +106,10 @@ class HostileFiles : public ::testing::Test {
     for (std::size_t cut : cuts) {
       if (cut >= bytes.size()) continue;
       SCOPED_TRACE(name + " cut at byte " + std::to_string(cut));
-      if (is_volume) volume(name, std::string_view(bytes).substr(0, cut));
-      else mesh(name, std::string_view(bytes).substr(0, cut));
+      if (is_volume)
+        volume(name, std::string_view(bytes).substr(0, cut));
+      else
+        mesh(name, std::string_view(bytes).substr(0, cut));
     }
   }
 
@@ -156,8 +165,8 @@ const std::string kAsciiTetraFaces = "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
 TEST_F(HostileFiles, BinaryPlyTruncatedAtEverySectionBoundary) {
   const std::string file = binary_ply(tetra_faces());
   const std::size_t header = file.find("end_header\n") + 11;
-  std::vector<std::size_t> cuts = line_ends(file, header);  // after each header line
-  cuts.insert(cuts.begin(), {1, 3, 4});                     // inside and after the magic
+  std::vector<std::size_t> cuts = line_ends(file, header);                            // after each header line
+  cuts.insert(cuts.begin(), {1, 3, 4});                                               // inside and after the magic
   for (std::size_t v = 0; v < 4; ++v) cuts.push_back(header + 12 * v + (v ? 0 : 4));  // vertex records
   const std::size_t faces = header + 48;
   for (std::size_t f = 0; f < 4; ++f) {
@@ -171,15 +180,20 @@ TEST_F(HostileFiles, BinaryPlyTruncatedAtEverySectionBoundary) {
 TEST_F(HostileFiles, AsciiPlyTruncatedAtEveryLine) {
   const std::string file = ascii_ply(kAsciiTetraVertices, kAsciiTetraFaces, 4, 4);
   std::vector<std::size_t> cuts = line_ends(file);
-  cuts.pop_back();  // the whole file
+  cuts.pop_back();                                                              // the whole file
   for (std::size_t& c : std::vector<std::size_t>(cuts)) cuts.push_back(c - 1);  // before each newline
   every_cut_refused("truncated_ascii.ply", file, cuts);
 }
 
 TEST_F(HostileFiles, PlyHeaderCountsFarBeyondTheFileAreRefusedWithoutAllocating) {
-  const std::vector<std::pair<std::string, std::string>> counts = {
-      {"1000000", "4"}, {"4", "100000000"}, {"2147483647", "4"}, {"4294967295", "4294967295"},
-      {"18446744073709551615", "1"}, {"99999999999999999999999", "1"}, {"-4", "4"}, {"4", "-1"}};
+  const std::vector<std::pair<std::string, std::string>> counts = {{"1000000", "4"},
+                                                                   {"4", "100000000"},
+                                                                   {"2147483647", "4"},
+                                                                   {"4294967295", "4294967295"},
+                                                                   {"18446744073709551615", "1"},
+                                                                   {"99999999999999999999999", "1"},
+                                                                   {"-4", "4"},
+                                                                   {"4", "-1"}};
   for (const auto& [nv, nf] : counts) {
     SCOPED_TRACE("vertex " + nv + ", face " + nf);
     ByteWriter w;
@@ -202,7 +216,8 @@ TEST_F(HostileFiles, BillionVertexPlyHeaderOnA1KBFile) {
 }
 
 TEST_F(HostileFiles, PlyNegativeAndOutOfRangeIndicesAreRefused) {
-  for (std::int64_t bad : {std::int64_t{-1}, std::int64_t{4}, std::int64_t{-2147483647 - 1}, std::int64_t{2147483647}}) {
+  for (std::int64_t bad :
+       {std::int64_t{-1}, std::int64_t{4}, std::int64_t{-2147483647 - 1}, std::int64_t{2147483647}}) {
     SCOPED_TRACE(bad);
     auto faces = tetra_faces();
     faces[2][1] = bad;
@@ -236,8 +251,9 @@ TEST_F(HostileFiles, PlyNonFiniteCoordinatesAreRefused) {
   }
   // A double that does not fit in a float.
   ByteWriter w;
-  w.text("ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty double x\nproperty double y\n"
-         "property double z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n");
+  w.text(
+      "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty double x\nproperty double y\n"
+      "property double z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n");
   for (double c : {0.0, 0.0, 0.0, 1e300, 0.0, 0.0, 0.0, 1.0, 0.0}) w.put(c);
   w.put(std::uint8_t{3}).put(std::int32_t{0}).put(std::int32_t{1}).put(std::int32_t{2});
   mesh("too_big_double.ply", w.str());
@@ -257,9 +273,12 @@ TEST_F(HostileFiles, PlyFaceListsOfLength0_1_2And255) {
     }
     std::string face_line = std::to_string(n);
     for (std::size_t k = 0; k < n; ++k) face_line.append(" ").append(std::to_string(k));
-    m = mesh("short_face_ascii.ply", ascii_ply(kAsciiTetraVertices, "3 0 2 1\n" + face_line + "\n3 0 3 2\n3 1 2 3\n", 4, 4),
+    m = mesh("short_face_ascii.ply",
+             ascii_ply(kAsciiTetraVertices, "3 0 2 1\n" + face_line + "\n3 0 3 2\n3 1 2 3\n", 4, 4),
              Expect::ReadOrRefused, &info);
-    if (m) { EXPECT_EQ(m->triangle_count(), 3u); }
+    if (m) {
+      EXPECT_EQ(m->triangle_count(), 3u);
+    }
   }
   // 255 corners announced, 3 present: truncated.
   {
@@ -277,7 +296,9 @@ TEST_F(HostileFiles, PlyFaceListsOfLength0_1_2And255) {
     faces.push_back(big);
     io::ReadInfo info;
     Result<Mesh> m = mesh("count_255.ply", binary_ply(faces), Expect::ReadOrRefused, &info);
-    if (m) { EXPECT_EQ(info.extra_triangles_from_polygons, 252u); }
+    if (m) {
+      EXPECT_EQ(info.extra_triangles_from_polygons, 252u);
+    }
   }
 }
 
@@ -359,15 +380,20 @@ TEST_F(HostileFiles, AsciiStlFacetsWithTheWrongNumberOfCornersReadOrFailLocated)
     facet += "  endloop\n endfacet\nendsolid t\n";
     io::ReadInfo info;
     Result<Mesh> m = mesh("corners.stl", facet, Expect::ReadOrRefused, &info);
-    if (m && corners < 3) { EXPECT_EQ(m->triangle_count(), 0u); }
-    if (m && corners > 3) { EXPECT_LE(m->triangle_count(), std::size_t(corners - 2)); }
+    if (m && corners < 3) {
+      EXPECT_EQ(m->triangle_count(), 0u);
+    }
+    if (m && corners > 3) {
+      EXPECT_LE(m->triangle_count(), std::size_t(corners - 2));
+    }
   }
 }
 
 // ---- OBJ -------------------------------------------------------------------
 
-const std::string kObj = "# tetrahedron\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nvt 0 0\nvn 0 0 1\n"
-                         "f 1 3 2\nf 1/1 2/1 4/1\nf 1//1 4//1 3//1\nf 2/1/1 3/1/1 4/1/1\n";
+const std::string kObj =
+    "# tetrahedron\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nvt 0 0\nvn 0 0 1\n"
+    "f 1 3 2\nf 1/1 2/1 4/1\nf 1//1 4//1 3//1\nf 2/1/1 3/1/1 4/1/1\n";
 
 TEST_F(HostileFiles, ObjTruncatedAtEveryLineAndMidStatementReadsOrFailsLocated) {
   std::vector<std::size_t> cuts = line_ends(kObj);
@@ -393,7 +419,8 @@ TEST_F(HostileFiles, ObjNonFiniteCoordinatesAreRefused) {
     mesh("non_finite.obj", std::string(v) + "\n" + kObj);
   }
   // Texture coordinates and normals are attributes, passed through: read or refused, never a crash.
-  for (std::string_view v : {"vt nan 0", "vn 0 inf 0"}) mesh("non_finite_attr.obj", kObj + std::string(v) + "\n", Expect::ReadOrRefused);
+  for (std::string_view v : {"vt nan 0", "vn 0 inf 0"})
+    mesh("non_finite_attr.obj", kObj + std::string(v) + "\n", Expect::ReadOrRefused);
 }
 
 TEST_F(HostileFiles, ObjFacesOf0_1_2And255Corners) {
@@ -401,13 +428,17 @@ TEST_F(HostileFiles, ObjFacesOf0_1_2And255Corners) {
     SCOPED_TRACE(face);
     io::ReadInfo info;
     Result<Mesh> m = mesh("short_face.obj", kObj + std::string(face) + "\n", Expect::ReadOrRefused, &info);
-    if (m) { EXPECT_EQ(m->triangle_count(), 4u); }
+    if (m) {
+      EXPECT_EQ(m->triangle_count(), 4u);
+    }
   }
   std::string big = "f";
   for (int k = 0; k < 255; ++k) big.append(" ").append(std::to_string(k % 4 + 1));
   io::ReadInfo info;
   Result<Mesh> m = mesh("face_255.obj", kObj + big + "\n", Expect::ReadOrRefused, &info);
-  if (m) { EXPECT_EQ(info.extra_triangles_from_polygons, 252u); }
+  if (m) {
+    EXPECT_EQ(info.extra_triangles_from_polygons, 252u);
+  }
   // 255 corners, one of them out of range.
   mesh("face_255_bad.obj", kObj + big + " 5\n");
 }
@@ -481,8 +512,7 @@ std::string chunked_stream(const Mesh& m, std::size_t chunk_triangles) {
 
 TEST_F(HostileFiles, DracoStreamTruncatedAtEverySectionBoundary) {
   const std::string file = chunked_stream(grid_mesh(6), 12);
-  Result<io::DracoStreamTable> table =
-      io::read_draco_stream_table(test::as_bytes(file), "x.pdrc");
+  Result<io::DracoStreamTable> table = io::read_draco_stream_table(test::as_bytes(file), "x.pdrc");
   ASSERT_TRUE(table) << table.status().message();
   ASSERT_GE(table->chunks.size(), 3u);
   std::vector<std::size_t> cuts = {1, 8, 12, 64, 92, 95, 96};
@@ -513,12 +543,16 @@ TEST_F(HostileFiles, DracoStreamCountsFarBeyondTheFileAreRefused) {
     }
   }
   // The first record's Draco byte count, vertex and triangle counts.
-  for (std::pair<std::size_t, std::uint64_t> f :
-       {std::pair<std::size_t, std::uint64_t>{8, std::uint64_t{1} << 40}, {8, 1000000}, {16, 1000000000}, {20, 1000000000}}) {
+  for (std::pair<std::size_t, std::uint64_t> f : {std::pair<std::size_t, std::uint64_t>{8, std::uint64_t{1} << 40},
+                                                  {8, 1000000},
+                                                  {16, 1000000000},
+                                                  {20, 1000000000}}) {
     SCOPED_TRACE("record field " + std::to_string(f.first));
     std::string bad = file;
-    if (f.first == 8) put_le<std::uint64_t>(bad, 96 + 8, f.second);
-    else put_le<std::uint32_t>(bad, 96 + f.first, std::uint32_t(f.second));
+    if (f.first == 8)
+      put_le<std::uint64_t>(bad, 96 + 8, f.second);
+    else
+      put_le<std::uint32_t>(bad, 96 + f.first, std::uint32_t(f.second));
     put_le<std::uint32_t>(bad, 96 + 52, crc(bad, 96, 52));
     // The record's vertex and triangle counts are "as written" (Draco may split
     // or drop some), so a reader may take them as hints: read or refused, but bounded.
@@ -564,8 +598,8 @@ TEST_F(HostileFiles, GlbTruncatedAtEveryChunkBoundary) {
   for (std::size_t c : fractions(file.size(), 0)) cuts.push_back(c);
   every_cut_refused("truncated.glb", file, cuts);
   // The length fields disagree with the file.
-  for (std::pair<std::size_t, std::uint32_t> f : {std::pair<std::size_t, std::uint32_t>{8, 0xfffffff0u},
-                                                  {12, 0x7ffffff0u}, {20 + jl, 0xfffffff0u}, {8, 12}}) {
+  for (std::pair<std::size_t, std::uint32_t> f :
+       {std::pair<std::size_t, std::uint32_t>{8, 0xfffffff0u}, {12, 0x7ffffff0u}, {20 + jl, 0xfffffff0u}, {8, 12}}) {
     SCOPED_TRACE("length at byte " + std::to_string(f.first));
     std::string bad = file;
     put_le<std::uint32_t>(bad, f.first, f.second);
@@ -579,7 +613,8 @@ TEST_F(HostileFiles, GlbJsonCountsFarBeyondTheFileAreRefused) {
   for (std::string_view claim : {"1000000000", "4294967296", "-1", "1e300"}) {
     SCOPED_TRACE(claim);
     Glb bad = g;
-    for (std::size_t at = bad.json.find("\"count\":"); at != std::string::npos; at = bad.json.find("\"count\":", at + 1)) {
+    for (std::size_t at = bad.json.find("\"count\":"); at != std::string::npos;
+         at = bad.json.find("\"count\":", at + 1)) {
       const std::size_t begin = at + 8, end = bad.json.find_first_of(",}", begin);
       bad.json.replace(begin, end - begin, claim);
     }
@@ -648,13 +683,13 @@ TEST_F(HostileFiles, NiftiTruncatedAtEveryHeaderSection) {
   const std::string file = nifti(4, 4, 4, 64);
   // sizeof_hdr, dim, datatype, bitpix, pixdim, vox_offset, scl, magic, the end
   // of the header, the extension bytes, the data.
-  every_cut_refused("truncated.nii", file, {1, 4, 40, 56, 70, 72, 76, 108, 112, 252, 344, 347, 348, 351, 352, 353, 400, 415},
-                    true);
+  every_cut_refused("truncated.nii", file,
+                    {1, 4, 40, 56, 70, 72, 76, 108, 112, 252, 344, 347, 348, 351, 352, 353, 400, 415}, true);
 }
 
 TEST_F(HostileFiles, NiftiDimensionsFarBeyondTheFileAreRefused) {
-  for (std::array<std::int16_t, 3> d : {std::array<std::int16_t, 3>{32767, 32767, 32767}, {1000, 1000, 1000}, {5, 4, 4},
-                                        {-1, 4, 4}, {0, 4, 4}}) {
+  for (std::array<std::int16_t, 3> d :
+       {std::array<std::int16_t, 3>{32767, 32767, 32767}, {1000, 1000, 1000}, {5, 4, 4}, {-1, 4, 4}, {0, 4, 4}}) {
     SCOPED_TRACE(std::to_string(d[0]) + "x" + std::to_string(d[1]) + "x" + std::to_string(d[2]));
     volume("huge.nii", nifti(d[0], d[1], d[2], 64));
   }
@@ -692,7 +727,8 @@ TEST_F(HostileFiles, NiftiGzipTruncatedIsRefused) {
   for (std::size_t c : fractions(gz.size(), 12))
     if (c < gz.size() - 8) cuts.push_back(c);
   every_cut_refused("truncated.nii.gz", gz, cuts, true);
-  for (std::size_t c = gz.size() - 8; c < gz.size(); ++c) volume("trailer_cut.nii.gz", gz.substr(0, c), Expect::ReadOrRefused);
+  for (std::size_t c = gz.size() - 8; c < gz.size(); ++c)
+    volume("trailer_cut.nii.gz", gz.substr(0, c), Expect::ReadOrRefused);
 }
 
 TEST_F(HostileFiles, NiftiGzipBombClaimingMoreThanDeflateCanHoldIsRefusedUpFront) {
@@ -709,7 +745,9 @@ TEST_F(HostileFiles, NiftiGzipBombInflatingFarPastItsHeaderStopsAtTheHeadersSize
   Result<Volume> v = volume("bomb.nii.gz", gz, Expect::ReadOrRefused, gzip_bound(gz.size()));
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_LT(seconds, 5.0) << "the reader inflated the whole bomb";
-  if (v) { EXPECT_EQ(v->voxel_count(), 4096u); }
+  if (v) {
+    EXPECT_EQ(v->voxel_count(), 4096u);
+  }
 }
 
 // ---- NRRD --------------------------------------------------------------------
@@ -731,8 +769,8 @@ TEST_F(HostileFiles, NrrdTruncatedAtEveryHeaderLineAndInTheData) {
 }
 
 TEST_F(HostileFiles, NrrdSizesFarBeyondTheFileAreRefused) {
-  for (std::string_view sizes : {"1000 1000 1000", "4294967296 4294967296 4294967296",
-                                 "18446744073709551615 2 1", "5 4 4", "-4 4 4", "0 4 4", "4 4"}) {
+  for (std::string_view sizes : {"1000 1000 1000", "4294967296 4294967296 4294967296", "18446744073709551615 2 1",
+                                 "5 4 4", "-4 4 4", "0 4 4", "4 4"}) {
     SCOPED_TRACE(sizes);
     volume("huge.nrrd", nrrd(sizes, "raw", std::string(64, '\x07')));
   }
@@ -752,8 +790,9 @@ TEST_F(HostileFiles, NrrdNonFiniteGeometryIsRefused) {
                        "\n" + std::string(8, '\x01');
     volume("bad_space.nrrd", file, Expect::ReadOrRefused);
   }
-  volume("bad_spacing.nrrd", "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\nspacings: nan 1 1\n\n" +
-                                 std::string(8, '\x01'),
+  volume("bad_spacing.nrrd",
+         "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\nspacings: nan 1 1\n\n" +
+             std::string(8, '\x01'),
          Expect::ReadOrRefused);
   volume("bad_ascii_value.nrrd", nrrd("2 2 2", "ascii", "1 2 3 nan 5 6 7 8\n"), Expect::ReadOrRefused);
 }
@@ -764,9 +803,11 @@ TEST_F(HostileFiles, NrrdGzipBombsAreBounded) {
   const auto t0 = std::chrono::steady_clock::now();
   Result<Volume> v = volume("bomb.nrrd", bomb, Expect::ReadOrRefused, gzip_bound(bomb.size()));
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 5.0);
-  if (v) { EXPECT_EQ(v->voxel_count(), 4096u); }
-  const std::string claim = "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 1024 1024 1024\nencoding: gzip\n\n" +
-                            gzip_with_zeros("", 4096);
+  if (v) {
+    EXPECT_EQ(v->voxel_count(), 4096u);
+  }
+  const std::string claim =
+      "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 1024 1024 1024\nencoding: gzip\n\n" + gzip_with_zeros("", 4096);
   volume("claim.nrrd", claim, Expect::Refused, gzip_bound(claim.size()));
 }
 
@@ -815,7 +856,8 @@ TEST_F(HostileFiles, PlyStreamFacesBeforeVerticesLoseTheirTriangles) {
 
 std::string from_hex(std::string_view hex) {
   std::string out;
-  for (std::size_t i = 0; i + 1 < hex.size(); i += 2) out.push_back(char(std::stoi(std::string(hex.substr(i, 2)), nullptr, 16)));
+  for (std::size_t i = 0; i + 1 < hex.size(); i += 2)
+    out.push_back(char(std::stoi(std::string(hex.substr(i, 2)), nullptr, 16)));
   return out;
 }
 
@@ -826,10 +868,9 @@ std::string from_hex(std::string_view hex) {
 // counts. Its current-format (2.2) sibling, 79 bytes claiming 240M faces, took
 // 5.6 GB and 54 s. Both must now be refused from the header, at once.
 TEST_F(HostileFiles, DrcConnectivityCountsIn36BytesMakeDracoAllocate400MB) {
-  for (std::string_view hex :
-       {"445241434f01010101010101010101010101010101010101010101010101010101010202",
-        "445241434f0202010100000010eeffedf20006dfd3a75a7d0aff011101ff0001e101000903000002010111"
-        "000f032701140110010ca4aaa92aaa00000054550020000000ff3f00000000000040400e"}) {
+  for (std::string_view hex : {"445241434f01010101010101010101010101010101010101010101010101010101010202",
+                               "445241434f0202010100000010eeffedf20006dfd3a75a7d0aff011101ff0001e101000903000002010111"
+                               "000f032701140110010ca4aaa92aaa00000054550020000000ff3f00000000000040400e"}) {
     SCOPED_TRACE(hex.substr(0, 24));
     const auto t0 = std::chrono::steady_clock::now();
     Result<Mesh> m = mesh("counts.drc", from_hex(hex));
@@ -845,7 +886,8 @@ TEST_F(HostileFiles, DrcConnectivityCountsIn36BytesMakeDracoAllocate400MB) {
 // around, the JSON chunk length check passed, and the JSON parser read past
 // the end of the buffer. Both forms: the fuzzer's, and the shortest (20 bytes).
 TEST_F(HostileFiles, GlbLengthShorterThanItsHeaderReadsPastTheBuffer) {
-  for (std::string_view hex : {"676c5446020000000a000000800200004a534f4e7b22", "676c5446020000000a000000ffffffff4a534f4e"}) {
+  for (std::string_view hex :
+       {"676c5446020000000a000000800200004a534f4e7b22", "676c5446020000000a000000ffffffff4a534f4e"}) {
     SCOPED_TRACE(hex);
     mesh("short_length.glb", from_hex(hex));
   }
@@ -871,10 +913,9 @@ TEST_F(HostileFiles, NrrdAsciiValueOutsideItsTypeIsUndefinedBehaviour) {
 // was converted to float byte by byte; a Release build reads 255 as a
 // coordinate. Positions must be a numeric type; bool is refused.
 TEST_F(HostileFiles, DrcPositionsDeclaredBoolLoadInvalidBoolValues) {
-  mesh("bool_positions.drc",
-       from_hex("445241434f02020101bc0000040400030000012f01013001ff000001000b03000f005f6e52413bffffffffffffffffffff10000000ff117400"));
+  mesh("bool_positions.drc", from_hex("445241434f02020101bc0000040400030000012f01013001ff000001000b03000f005f6e52413bff"
+                                      "ffffffffffffffffff10000000ff117400"));
 }
-
 
 // fuzz_glb (timeouts, 10 min): a 1,152-byte .glb whose Draco buffer makes
 // Debian's libdraco decode a texture-coordinate orientation count read from

@@ -125,8 +125,8 @@ TEST(Hostile, GarbagePlyHeadersFailOnTheirLine) {
       {"ply\nformat ascii 1.0\n" + v + "element face 1\nproperty list uchar float vertex_indices\nend_header\n" +
            "0 0 0\n3 0 0 0\n",
        7},
-      {"ply\n" + v + "end_header\n0 0 0\n", 6},   // no format line
-      {"ply\nformat ascii 1.0\n" + v, 6},           // ends inside the header
+      {"ply\n" + v + "end_header\n0 0 0\n", 6},  // no format line
+      {"ply\nformat ascii 1.0\n" + v, 6},        // ends inside the header
       {"ply\n", 1},
   };
   for (const Case& c : cases) {
@@ -148,7 +148,8 @@ TEST(Hostile, HugePlyElementCountsAreRefusedBeforeAnyAllocation) {
       "property float z\nelement face 4294967295\nproperty list uchar int vertex_indices\nend_header\n" +
           std::string(40, '\0'),
       "ply\nformat binary_little_endian 1.0\nelement blob 18446744073709551615\nproperty uchar b\n"
-      "element vertex 0\n" + tail + std::string(8, '\0'),
+      "element vertex 0\n" +
+          tail + std::string(8, '\0'),
       "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
       "element face 3000000000\nproperty list uint uint vertex_indices\nend_header\n0 0 0\n3 0 0 0\n",
   };
@@ -213,8 +214,7 @@ TEST(Hostile, PlyIndexOutOfRangeNamesTheFaceAndItsByte) {
         Status s;
         EXPECT_TRUE(fails_located(g, io::Format::Ply, &s));
         EXPECT_TRUE(test::at_byte(s, at)) << "expected byte " << at << ": " << s.message();
-        EXPECT_NE(s.message().find("face 3: vertex index " + std::to_string(bad) + " out of range"),
-                  std::string::npos)
+        EXPECT_NE(s.message().find("face 3: vertex index " + std::to_string(bad) + " out of range"), std::string::npos)
             << s.message();
       }
     }
@@ -228,9 +228,17 @@ TEST(Hostile, PlyIndexOutOfRangeNamesTheFaceAndItsByte) {
 
 TEST(Hostile, ObjBadIndicesFailOnTheirLine) {
   const std::string v = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
-  const std::string cases[] = {"f 1 2 4\n",     "f 1 2 -4\n",     "f 0 1 2\n",      "f 1 2 3.5\n",
-                               "f 1/1 2/1 3/1\n", "f 1//2 2//2 3//2\n", "f 1/2/3/4 2 3\n", "f a b c\n",
-                               "f 1/ 2/1/ 3\n",  "f\n",            "f 1 2 99999999999999999999\n"};
+  const std::string cases[] = {"f 1 2 4\n",
+                               "f 1 2 -4\n",
+                               "f 0 1 2\n",
+                               "f 1 2 3.5\n",
+                               "f 1/1 2/1 3/1\n",
+                               "f 1//2 2//2 3//2\n",
+                               "f 1/2/3/4 2 3\n",
+                               "f a b c\n",
+                               "f 1/ 2/1/ 3\n",
+                               "f\n",
+                               "f 1 2 99999999999999999999\n"};
   for (const std::string& c : cases) {
     Status s;
     EXPECT_TRUE(fails_located(v + c, io::Format::Obj, &s)) << c;
@@ -266,8 +274,9 @@ TEST(Hostile, NonFiniteCoordinatesAreRefusedWherTheyAre) {
   }
   // Double coordinates that are finite but do not fit in a float.
   ByteWriter d(false);
-  d.text("ply\nformat binary_little_endian 1.0\nelement vertex 1\nproperty double x\nproperty double y\n"
-         "property double z\nend_header\n");
+  d.text(
+      "ply\nformat binary_little_endian 1.0\nelement vertex 1\nproperty double x\nproperty double y\n"
+      "property double z\nend_header\n");
   d.put(0.0).put(1e300).put(0.0);
   Status s;
   EXPECT_TRUE(fails_located(d.str(), io::Format::Ply, &s));
@@ -377,8 +386,8 @@ TEST(Hostile, MalformedAsciiStlFailsOnTheLine) {
     std::size_t line;
   };
   const Case cases[] = {
-      {"solid s\n" + facet, 9},                                    // no endsolid
-      {"solid s\nfacet normal 0 0\nouter loop\n", 3},               // normal with two numbers
+      {"solid s\n" + facet, 9},                        // no endsolid
+      {"solid s\nfacet normal 0 0\nouter loop\n", 3},  // normal with two numbers
       {"solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0\nvertex", 5},
       {"solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 x\n", 5},
       {"solid s\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nbogus\n", 5},
@@ -403,16 +412,18 @@ TEST(Hostile, BinaryStlThatStartsWithSolidAndHasTheWrongSizeSaysSo) {
 }
 
 TEST(Hostile, MalformedObjStatementsFailOnTheirLine) {
-  const std::string cases[] = {"v 1 2\n",       "v 1 2 3 4 5\n",  "v 1 2 3 4 5 6 7\n", "vn 1 2\n",
-                               "vt\n",          "vt 1 2 3 4\n",   "v 1 two 3\n",      "frobnicate 1\n",
-                               "\x01\x02\x03\n", "v 1 2 3\x80\n"};
+  const std::string cases[] = {"v 1 2\n",      "v 1 2 3 4 5\n", "v 1 2 3 4 5 6 7\n", "vn 1 2\n",       "vt\n",
+                               "vt 1 2 3 4\n", "v 1 two 3\n",   "frobnicate 1\n",    "\x01\x02\x03\n", "v 1 2 3\x80\n"};
   for (const std::string& c : cases) {
     Status s;
     EXPECT_TRUE(fails_located("# header\n" + c, io::Format::Obj, &s)) << c;
     EXPECT_TRUE(test::at_line(s, kName, 2)) << c << ": " << s.message();
   }
   Status s;
-  EXPECT_TRUE(fails_located(std::string("\xfe\xff\0v\0 \0" "1", 8), io::Format::Obj, &s));
+  EXPECT_TRUE(fails_located(std::string("\xfe\xff\0v\0 \0"
+                                        "1",
+                                        8),
+                            io::Format::Obj, &s));
   EXPECT_NE(s.message().find("UTF-16"), std::string::npos) << s.message();
 }
 
@@ -423,14 +434,14 @@ TEST(Hostile, MalformedAsciiPlyBodiesFailOnTheirLine) {
     std::size_t line;
   };
   const Case cases[] = {
-      {kPlyHead3 + faces + "0 0 0\n1 0 0\n0 1\n3 0 1 2\n", 12},           // missing value
-      {kPlyHead3 + faces + "0 0 0\n1 0 0 7\n0 1 0\n3 0 1 2\n", 11},       // extra value
-      {kPlyHead3 + faces + "0 0 0\n1 0 0\n0 1 0\n3 0 1\n", 13},           // short list
-      {kPlyHead3 + faces + "0 0 0\n1 0 0\n0 1 0\n256 0 1 2\n", 13},       // count beyond uchar
-      {kPlyHead3 + faces + "0 0 0\n1 0 0\n0 1 0\n-3 0 1 2\n", 13},        // negative count
-      {kPlyHead3 + faces + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2 9\n", 13},       // extra item
-      {kPlyHead3 + faces + "0 0 0\n1 0 0\n0 x 0\n3 0 1 2\n", 12},         // bad number
-      {kPlyHead3 + faces + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2.5\n", 13},       // fractional index
+      {kPlyHead3 + faces + "0 0 0\n1 0 0\n0 1\n3 0 1 2\n", 12},          // missing value
+      {kPlyHead3 + faces + "0 0 0\n1 0 0 7\n0 1 0\n3 0 1 2\n", 11},      // extra value
+      {kPlyHead3 + faces + "0 0 0\n1 0 0\n0 1 0\n3 0 1\n", 13},          // short list
+      {kPlyHead3 + faces + "0 0 0\n1 0 0\n0 1 0\n256 0 1 2\n", 13},      // count beyond uchar
+      {kPlyHead3 + faces + "0 0 0\n1 0 0\n0 1 0\n-3 0 1 2\n", 13},       // negative count
+      {kPlyHead3 + faces + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2 9\n", 13},      // extra item
+      {kPlyHead3 + faces + "0 0 0\n1 0 0\n0 x 0\n3 0 1 2\n", 12},        // bad number
+      {kPlyHead3 + faces + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2.5\n", 13},      // fractional index
       {kPlyHead3 + faces + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n" + "\n", 0},  // fine: trailing blank line
   };
   for (const Case& c : cases) {
@@ -473,12 +484,12 @@ TEST(Hostile, MutatedFilesReadWellFormedOrFailLocatedWithBoundedMemory) {
       for (int e = 0; e < edits && !b.empty(); ++e) {
         const std::size_t at = rng() % b.size();
         switch (rng() % 6) {
-          case 0: b[at] = static_cast<char>(rng()); break;                           // random byte
-          case 1: b[at] = "0123456789 \n-.e"[rng() % 15]; break;                      // plausible text
-          case 2: b.erase(at, 1 + rng() % 16); break;                                  // delete a run
+          case 0: b[at] = static_cast<char>(rng()); break;        // random byte
+          case 1: b[at] = "0123456789 \n-.e"[rng() % 15]; break;  // plausible text
+          case 2: b.erase(at, 1 + rng() % 16); break;             // delete a run
           case 3: b.insert(at, std::string(1 + rng() % 8, static_cast<char>(rng()))); break;
-          case 4: b.resize(at); break;                                                 // truncate
-          case 5: b.insert(at, "99999999"); break;                                     // inflate a number
+          case 4: b.resize(at); break;              // truncate
+          case 5: b.insert(at, "99999999"); break;  // inflate a number
         }
       }
       test::AllocationWatch watch;

@@ -25,17 +25,19 @@ Result<Mesh> read_bytes(std::string_view bytes, io::Format format, io::ReadInfo*
 ::testing::AssertionResult is_located_error(const Status& s, std::string_view name) {
   if (s.is_ok()) return ::testing::AssertionFailure() << "expected an error, got success";
   if (s.code() != ErrorCode::InvalidInput)
-    return ::testing::AssertionFailure() << "expected InvalidInput, got code " << int(s.code()) << ": "
-                                         << s.message();
+    return ::testing::AssertionFailure() << "expected InvalidInput, got code " << int(s.code()) << ": " << s.message();
   const std::string& m = s.message();
   if (m.rfind(std::string(name), 0) != 0)
     return ::testing::AssertionFailure() << "message does not start with '" << name << "': " << m;
   // After the name: ": byte N: what" or ":N: what".
   std::string_view rest = std::string_view(m).substr(name.size());
   const std::string_view byte_tag = ": byte ";
-  if (rest.substr(0, byte_tag.size()) == byte_tag) rest.remove_prefix(byte_tag.size());
-  else if (!rest.empty() && rest[0] == ':') rest.remove_prefix(1);
-  else rest = {};
+  if (rest.substr(0, byte_tag.size()) == byte_tag)
+    rest.remove_prefix(byte_tag.size());
+  else if (!rest.empty() && rest[0] == ':')
+    rest.remove_prefix(1);
+  else
+    rest = {};
   std::size_t digits = 0;
   while (digits < rest.size() && rest[digits] >= '0' && rest[digits] <= '9') ++digits;
   if (digits == 0 || rest.substr(digits, 2) != ": " || rest.size() == digits + 2)
@@ -49,29 +51,27 @@ Result<Mesh> read_bytes(std::string_view bytes, io::Format format, io::ReadInfo*
   if (std::memcmp(a.positions.data(), b.positions.data(), a.positions.size() * sizeof(float)) != 0) {
     for (std::size_t i = 0; i < a.positions.size(); ++i)
       if (std::memcmp(&a.positions[i], &b.positions[i], sizeof(float)) != 0)
-        return ::testing::AssertionFailure() << "position component " << i << ": " << a.positions[i] << " vs "
-                                             << b.positions[i];
+        return ::testing::AssertionFailure()
+               << "position component " << i << ": " << a.positions[i] << " vs " << b.positions[i];
   }
   if (a.triangles != b.triangles) {
     if (a.triangles.size() != b.triangles.size())
-      return ::testing::AssertionFailure() << "triangle counts " << a.triangle_count() << " vs "
-                                           << b.triangle_count();
+      return ::testing::AssertionFailure() << "triangle counts " << a.triangle_count() << " vs " << b.triangle_count();
     for (std::size_t i = 0; i < a.triangles.size(); ++i)
       if (a.triangles[i] != b.triangles[i])
-        return ::testing::AssertionFailure() << "triangle index " << i << ": " << a.triangles[i] << " vs "
-                                             << b.triangles[i];
+        return ::testing::AssertionFailure()
+               << "triangle index " << i << ": " << a.triangles[i] << " vs " << b.triangles[i];
   }
   if (a.attributes.size() != b.attributes.size())
-    return ::testing::AssertionFailure() << "attribute counts " << a.attributes.size() << " vs "
-                                         << b.attributes.size();
+    return ::testing::AssertionFailure() << "attribute counts " << a.attributes.size() << " vs " << b.attributes.size();
   for (std::size_t i = 0; i < a.attributes.size(); ++i) {
     const VertexAttribute& x = a.attributes[i];
     const VertexAttribute& y = b.attributes[i];
     if (x.name != y.name || x.semantic != y.semantic || x.type != y.type || x.components != y.components)
-      return ::testing::AssertionFailure() << "attribute " << i << " differs: '" << x.name << "' sem "
-                                           << int(x.semantic) << " type " << int(x.type) << " x" << x.components
-                                           << " vs '" << y.name << "' sem " << int(y.semantic) << " type "
-                                           << int(y.type) << " x" << y.components;
+      return ::testing::AssertionFailure()
+             << "attribute " << i << " differs: '" << x.name << "' sem " << int(x.semantic) << " type " << int(x.type)
+             << " x" << x.components << " vs '" << y.name << "' sem " << int(y.semantic) << " type " << int(y.type)
+             << " x" << y.components;
     if (names && x.component_names != y.component_names)
       return ::testing::AssertionFailure() << "attribute '" << x.name << "' component names differ";
     if (x.data != y.data) return ::testing::AssertionFailure() << "attribute '" << x.name << "' bytes differ";

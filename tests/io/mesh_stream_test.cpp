@@ -100,8 +100,9 @@ TEST(MeshStream, BinaryPlyComesInBlocksOfTheAskedSize) {
 TEST(MeshStream, FacesBeforeVerticesAreHeldUntilTheVerticesArrive) {
   ScratchDir dir;
   ByteWriter b;
-  b.text("ply\nformat binary_little_endian 1.0\nelement face 2\nproperty list uchar int vertex_indices\n"
-         "element vertex 4\nproperty float x\nproperty float y\nproperty float z\nend_header\n");
+  b.text(
+      "ply\nformat binary_little_endian 1.0\nelement face 2\nproperty list uchar int vertex_indices\n"
+      "element vertex 4\nproperty float x\nproperty float y\nproperty float z\nend_header\n");
   b.put<std::uint8_t>(3).put<std::int32_t>(0).put<std::int32_t>(1).put<std::int32_t>(2);
   b.put<std::uint8_t>(3).put<std::int32_t>(0).put<std::int32_t>(2).put<std::int32_t>(3);
   const float v[12] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};

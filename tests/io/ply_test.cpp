@@ -35,8 +35,10 @@ class Body {
     if (enc_ == Enc::Ascii) {
       if (!line_.empty()) line_ += ' ';
       char buf[64];
-      if (type == "float" || type == "double") std::snprintf(buf, sizeof buf, "%.17g", v);
-      else std::snprintf(buf, sizeof buf, "%lld", static_cast<long long>(v));
+      if (type == "float" || type == "double")
+        std::snprintf(buf, sizeof buf, "%.17g", v);
+      else
+        std::snprintf(buf, sizeof buf, "%lld", static_cast<long long>(v));
       line_ += buf;
     } else {
       bin_.put_as(type, v);
@@ -226,25 +228,30 @@ TEST(PlyRead, ColoursNormalsTexcoordsAndOtherScalarsBecomeAttributes) {
   EXPECT_EQ(a[0].type, ScalarType::Float32);
   EXPECT_EQ(a[0].components, 3u);
   EXPECT_EQ(a[0].data, test::make_attribute("", AttributeSemantic::Normal, ScalarType::Float32, 3,
-                                            std::vector<float>{0, 0, 1, 1, 0, 0}).data);
+                                            std::vector<float>{0, 0, 1, 1, 0, 0})
+                           .data);
   EXPECT_EQ(a[1].semantic, AttributeSemantic::Color);
   EXPECT_EQ(a[1].type, ScalarType::UInt8);
   EXPECT_EQ(a[1].components, 4u);
   EXPECT_EQ(a[1].component_names, (std::vector<std::string>{"red", "green", "blue", "alpha"}));
   EXPECT_EQ(a[1].data, test::make_attribute("", AttributeSemantic::Color, ScalarType::UInt8, 4,
-                                            std::vector<std::uint8_t>{255, 128, 0, 7, 1, 2, 3, 4}).data);
+                                            std::vector<std::uint8_t>{255, 128, 0, 7, 1, 2, 3, 4})
+                           .data);
   EXPECT_EQ(a[2].semantic, AttributeSemantic::TexCoord);
   EXPECT_EQ(a[2].data, test::make_attribute("", AttributeSemantic::TexCoord, ScalarType::Float32, 2,
-                                            std::vector<float>{0.25f, 0.75f, 1e-3f, 2.0f}).data);
+                                            std::vector<float>{0.25f, 0.75f, 1e-3f, 2.0f})
+                           .data);
   EXPECT_EQ(a[3].semantic, AttributeSemantic::Generic);
   EXPECT_EQ(a[3].name, "confidence");
   EXPECT_EQ(a[3].type, ScalarType::Float64);
   EXPECT_EQ(a[3].data, test::make_attribute("", AttributeSemantic::Generic, ScalarType::Float64, 1,
-                                            std::vector<double>{0.1, 1e300}).data);
+                                            std::vector<double>{0.1, 1e300})
+                           .data);
   EXPECT_EQ(a[4].name, "label");
   EXPECT_EQ(a[4].type, ScalarType::Int16);
   EXPECT_EQ(a[4].data, test::make_attribute("", AttributeSemantic::Generic, ScalarType::Int16, 1,
-                                            std::vector<std::int16_t>{-3, 32767}).data);
+                                            std::vector<std::int16_t>{-3, 32767})
+                           .data);
 }
 
 TEST(PlyRead, DiffuseColourAndNormalUnderscoreNamesAreRecognised) {
@@ -406,8 +413,8 @@ TEST(PlyWrite, BigEndianBodyIsTheLittleEndianBodyWithEveryScalarSwapped) {
 TEST(PlyWrite, AttributeNamesThatCannotBePropertiesAreRefused) {
   for (const char* bad : {"has space", "x", "tab\there", "caf\xc3\xa9"}) {
     Mesh m = tetra();
-    m.attributes.push_back(test::make_attribute(bad, AttributeSemantic::Generic, ScalarType::Float32, 1,
-                                                std::vector<float>{1, 2, 3, 4}));
+    m.attributes.push_back(
+        test::make_attribute(bad, AttributeSemantic::Generic, ScalarType::Float32, 1, std::vector<float>{1, 2, 3, 4}));
     auto s = io::encode_mesh(m, io::Format::Ply);
     EXPECT_FALSE(s) << "'" << bad << "' was accepted";
     if (!s) {

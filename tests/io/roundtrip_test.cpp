@@ -45,9 +45,9 @@ struct Codec {
 };
 
 const Codec kCodecs[] = {
-    {"ply_le", io::Format::Ply, io::Encoding::Binary},    {"ply_be", io::Format::Ply, io::Encoding::BinaryBigEndian},
-    {"ply_ascii", io::Format::Ply, io::Encoding::Ascii},  {"stl_binary", io::Format::Stl, io::Encoding::Binary},
-    {"stl_ascii", io::Format::Stl, io::Encoding::Ascii},  {"obj", io::Format::Obj, io::Encoding::Ascii},
+    {"ply_le", io::Format::Ply, io::Encoding::Binary},   {"ply_be", io::Format::Ply, io::Encoding::BinaryBigEndian},
+    {"ply_ascii", io::Format::Ply, io::Encoding::Ascii}, {"stl_binary", io::Format::Stl, io::Encoding::Binary},
+    {"stl_ascii", io::Format::Stl, io::Encoding::Ascii}, {"obj", io::Format::Obj, io::Encoding::Ascii},
 };
 
 io::WriteOptions opts(io::Encoding e) {
@@ -150,8 +150,8 @@ TEST(RoundTripPositions, ExtremeFloatsAreBitExactInEveryFormat) {
   Mesh m;
   const float big = std::numeric_limits<float>::max();
   const float tiny = std::numeric_limits<float>::denorm_min();
-  const float vals[] = {big, -big, tiny, -tiny, 1e-40f, std::numeric_limits<float>::min(), 0.1f, 1.0f / 3.0f,
-                        16777217.0f, -0.0f, 123456.789f, 3.4e38f};
+  const float vals[] = {big,  -big,        tiny,        -tiny, 1e-40f,      std::numeric_limits<float>::min(),
+                        0.1f, 1.0f / 3.0f, 16777217.0f, -0.0f, 123456.789f, 3.4e38f};
   // One triangle per consecutive value triple, each with distinct corners.
   for (std::size_t i = 0; i < std::size(vals); ++i) {
     m.positions.insert(m.positions.end(), {vals[i], 1, 2, 3, vals[i], 5, 6, 7, vals[i]});

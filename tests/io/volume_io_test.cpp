@@ -108,7 +108,8 @@ Result<Volume> read_mem(std::string_view bytes, io::VolumeFormat f = io::VolumeF
 TEST(NiftiRead, LittleEndianUint8WithSform) {
   const float m[12] = {-0.5f, 0, 0, 10, 0, 0.75f, 0, -20, 0, 0, 2, 30};
   const auto data = ramp(3 * 4 * 5);
-  const std::string file = NiftiHeader().dims({3, 4, 5}).datatype(2, 8).pixdim(0.5f, 0.75f, 2).sform(m).with(pack(data));
+  const std::string file =
+      NiftiHeader().dims({3, 4, 5}).datatype(2, 8).pixdim(0.5f, 0.75f, 2).sform(m).with(pack(data));
   auto v = read_mem(file);
   ASSERT_TRUE(v.is_ok()) << v.status().message();
   EXPECT_EQ(v->dims, (std::array<std::uint64_t, 3>{3, 4, 5}));
@@ -149,9 +150,10 @@ TEST(NiftiRead, EveryDatatype) {
     int code, bits;
     ScalarType type;
   };
-  for (const Case c : {Case{2, 8, ScalarType::UInt8}, Case{256, 8, ScalarType::Int8}, Case{4, 16, ScalarType::Int16},
-                       Case{512, 16, ScalarType::UInt16}, Case{8, 32, ScalarType::Int32}, Case{768, 32, ScalarType::UInt32},
-                       Case{16, 32, ScalarType::Float32}, Case{64, 64, ScalarType::Float64}}) {
+  for (const Case c :
+       {Case{2, 8, ScalarType::UInt8}, Case{256, 8, ScalarType::Int8}, Case{4, 16, ScalarType::Int16},
+        Case{512, 16, ScalarType::UInt16}, Case{8, 32, ScalarType::Int32}, Case{768, 32, ScalarType::UInt32},
+        Case{16, 32, ScalarType::Float32}, Case{64, 64, ScalarType::Float64}}) {
     for (bool big : {false, true}) {
       ByteWriter w(big);
       for (int i = 0; i < 8; ++i) {
@@ -257,7 +259,8 @@ TEST(NiftiRead, TruncatedDataNamesTheOffset) {
   EXPECT_TRUE(is_located_error(v.status(), "head.nii"));
   EXPECT_TRUE(at_byte(v.status(), 352)) << v.status().message();
   ScratchDir dir;
-  write_file_bytes(dir.file("cut.nii.gz"), gzip(NiftiHeader().dims({10, 10, 10}).datatype(2, 8).with(std::string(500, '\1'))));
+  write_file_bytes(dir.file("cut.nii.gz"),
+                   gzip(NiftiHeader().dims({10, 10, 10}).datatype(2, 8).with(std::string(500, '\1'))));
   auto g = io::read_volume(dir.file("cut.nii.gz"));
   EXPECT_EQ(g.status().code(), ErrorCode::InvalidInput);
   EXPECT_NE(g.status().message().find("truncated"), std::string::npos) << g.status().message();
@@ -334,9 +337,10 @@ TEST(NrrdRead, AttachedRawLpsIsConvertedToRas) {
 TEST(NrrdRead, AttachedGzipBigEndianFloat) {
   std::vector<float> data(4 * 3 * 2);
   for (std::size_t i = 0; i < data.size(); ++i) data[i] = float(i) * 0.5f;
-  const std::string file = "NRRD0005\ntype: float\ndimension: 3\nsizes: 4 3 2\nspacings: 1.2 1.3 2.5\nendian: big\n"
-                           "encoding: gzip\n\n" +
-                           gzip(pack(data, true));
+  const std::string file =
+      "NRRD0005\ntype: float\ndimension: 3\nsizes: 4 3 2\nspacings: 1.2 1.3 2.5\nendian: big\n"
+      "encoding: gzip\n\n" +
+      gzip(pack(data, true));
   io::VolumeReadInfo info;
   auto v = read_mem(file, io::VolumeFormat::Nrrd, &info, "vol.nrrd");
   ASSERT_TRUE(v.is_ok()) << v.status().message();
@@ -360,14 +364,16 @@ TEST(NrrdRead, DetachedHeaderWithSkips) {
     return b;
   }());
   // byte skip -1: the data is the file's last bytes.
-  write_file_bytes(dir.file("tail.nhdr"), "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 5 4 3\nencoding: raw\n"
-                                          "byte skip: -1\ndata file: vol.raw\n");
+  write_file_bytes(dir.file("tail.nhdr"),
+                   "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 5 4 3\nencoding: raw\n"
+                   "byte skip: -1\ndata file: vol.raw\n");
   auto t = io::read_volume(dir.file("tail.nhdr"));
   ASSERT_TRUE(t.is_ok()) << t.status().message();
   EXPECT_EQ(t->data, v->data);
   // The data file is missing: the OS error names it.
-  write_file_bytes(dir.file("gone.nhdr"), "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 5 4 3\nencoding: raw\n"
-                                          "data file: nothere.raw\n");
+  write_file_bytes(dir.file("gone.nhdr"),
+                   "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 5 4 3\nencoding: raw\n"
+                   "data file: nothere.raw\n");
   auto g = io::read_volume(dir.file("gone.nhdr"));
   EXPECT_EQ(g.status().code(), ErrorCode::IoError);
   EXPECT_NE(g.status().message().find("nothere.raw"), std::string::npos) << g.status().message();
@@ -390,11 +396,12 @@ TEST(NrrdRead, AsciiEncoding) {
 TEST(NrrdRead, MalformedHeadersNameTheLine) {
   const std::string name = "bad.nrrd";
   auto r = [&](const std::string& s) { return read_mem(s, io::VolumeFormat::Nrrd, nullptr, name).status(); };
-  EXPECT_TRUE(at_line(r("NRRD0004\ntype: uchar\ndimension 3\n\n"), name, 3)) << r("NRRD0004\ntype: uchar\ndimension 3\n\n").message();
+  EXPECT_TRUE(at_line(r("NRRD0004\ntype: uchar\ndimension 3\n\n"), name, 3))
+      << r("NRRD0004\ntype: uchar\ndimension 3\n\n").message();
   EXPECT_TRUE(at_line(r("NRRD0004\ntype: quaternion\n\n"), name, 2));
   EXPECT_TRUE(at_line(r("NRRD0004\ntype: uchar\ndimension: 3\nsizes: 3 -2 1\n\n"), name, 4));
-  EXPECT_TRUE(at_line(r("NRRD0004\ntype: uchar\ndimension: 3\nsizes: 3 2 1\nspace directions: (1,0) (0,1,0) (0,0,1)\n\n"),
-                      name, 5));
+  EXPECT_TRUE(at_line(
+      r("NRRD0004\ntype: uchar\ndimension: 3\nsizes: 3 2 1\nspace directions: (1,0) (0,1,0) (0,0,1)\n\n"), name, 5));
   EXPECT_TRUE(at_line(r("NRRD9\n\n"), name, 1));
   EXPECT_EQ(r("NRRD0004\ntype: uchar\nencoding: bzip2\n\n").code(), ErrorCode::Unsupported);
   EXPECT_EQ(r("NRRD0004\ntype: uchar\ndimension: 4\n\n").code(), ErrorCode::Unsupported);
@@ -405,8 +412,9 @@ TEST(NrrdRead, MalformedHeadersNameTheLine) {
   EXPECT_TRUE(is_located_error(t, name));
   EXPECT_NE(t.message().find("truncated"), std::string::npos) << t.message();
   AllocationWatch watch;
-  const Status h = r("NRRD0004\ntype: double\ndimension: 3\nsizes: 100000 100000 100000\nencoding: gzip\nendian: little\n\n" +
-                     gzip("tiny"));
+  const Status h =
+      r("NRRD0004\ntype: double\ndimension: 3\nsizes: 100000 100000 100000\nencoding: gzip\nendian: little\n\n" +
+        gzip("tiny"));
   EXPECT_NE(h.message().find("expand to at most"), std::string::npos) << h.message();
   EXPECT_LT(watch.largest(), std::size_t(1) << 20);
 }

@@ -32,7 +32,8 @@ Mesh random_soup(int triangles, std::uint32_t seed, double extent = 1.0) {
   Rng rng(seed);
   Mesh m;
   for (int t = 0; t < triangles; ++t) {
-    const double cx = rng.uniform(-extent, extent), cy = rng.uniform(-extent, extent), cz = rng.uniform(-extent, extent);
+    const double cx = rng.uniform(-extent, extent), cy = rng.uniform(-extent, extent),
+                 cz = rng.uniform(-extent, extent);
     for (int v = 0; v < 3; ++v) {
       m.positions.push_back(float(cx + rng.uniform(-0.3, 0.3)));
       m.positions.push_back(float(cy + rng.uniform(-0.3, 0.3)));
@@ -171,9 +172,10 @@ TEST(TriangleBvh, DegenerateAndDuplicateTrianglesMatchBruteForce) {
   Mesh m = test::grid(12);
   // A collapsed triangle, a zero-area one, a sliver and a duplicate, on top.
   const auto nv = static_cast<VertexIndex>(m.vertex_count());
-  m.positions.insert(m.positions.end(), {0.5f, 0.5f, 0.1f, 0.6f, 0.5f, 0.1f, 0.7f, 0.5f, 0.1f, 0.3f, 0.3f, -0.2f,
-                                         0.9f, 0.3f, -0.2f, 0.6f, 0.3000001f, -0.2f});
-  m.triangles.insert(m.triangles.end(), {nv, nv, nv + 1, nv, nv + 1, nv + 2, nv + 3, nv + 4, nv + 5, 0, 1, 14, 0, 1, 14});
+  m.positions.insert(m.positions.end(), {0.5f, 0.5f, 0.1f, 0.6f, 0.5f, 0.1f, 0.7f, 0.5f, 0.1f, 0.3f, 0.3f, -0.2f, 0.9f,
+                                         0.3f, -0.2f, 0.6f, 0.3000001f, -0.2f});
+  m.triangles.insert(m.triangles.end(),
+                     {nv, nv, nv + 1, nv, nv + 1, nv + 2, nv + 3, nv + 4, nv + 5, 0, 1, 14, 0, 1, 14});
   expect_same_as_brute_force(m, probe_points(m, 2000, 5));
 }
 

@@ -157,8 +157,8 @@ TEST_F(CompareCli, GarbageFileIsExit1) {
 
 TEST_F(CompareCli, BadUsageIsExit2) {
   const std::string a = write("a.ply", test::icosphere(1));
-  EXPECT_EQ(run("").code, 2);                                                // no files
-  EXPECT_EQ(run("'" + a + "'").code, 2);                                     // one file
+  EXPECT_EQ(run("").code, 2);                                                   // no files
+  EXPECT_EQ(run("'" + a + "'").code, 2);                                        // one file
   EXPECT_EQ(run("'" + a + "' '" + a + "' --samples-per-triangle -1").code, 2);  // negative
   EXPECT_EQ(run("'" + a + "' '" + a + "' --threads -3").code, 2);
   EXPECT_EQ(run("'" + a + "' '" + a + "' --no-such-option").code, 2);

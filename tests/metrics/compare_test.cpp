@@ -397,8 +397,8 @@ TEST(Compare, SwappingMeshesSwapsDirections) {
   EXPECT_EQ(ab.diagonal, ba.diagonal);
   EXPECT_EQ(ab.samples_a_to_b, ba.samples_b_to_a);
   EXPECT_NE(ab.hausdorff.a_to_b, ab.hausdorff.b_to_a);  // the two directions really differ here
-  EXPECT_EQ(ab.a.euler, 0);                              // torus
-  EXPECT_EQ(ab.b.boundary_loops, 2u);                    // grid with a hole
+  EXPECT_EQ(ab.a.euler, 0);                             // torus
+  EXPECT_EQ(ab.b.boundary_loops, 2u);                   // grid with a hole
   EXPECT_EQ(ba.a.boundary_loops, 2u);
   EXPECT_EQ(ba.b.euler, 0);
 }
@@ -482,8 +482,10 @@ TEST(Sampling, ProportionalToArea) {
   // Each point lies in its triangle (z = 0, and x inside the right one).
   for (std::size_t i = 0; i < tri_of.size(); ++i) {
     EXPECT_EQ(pts[3 * i + 2], 0.0);
-    if (tri_of[i] == 0) EXPECT_LE(pts[3 * i] + pts[3 * i + 1], 1.0 + 1e-12);
-    else EXPECT_GE(pts[3 * i], 10.0);
+    if (tri_of[i] == 0)
+      EXPECT_LE(pts[3 * i] + pts[3 * i + 1], 1.0 + 1e-12);
+    else
+      EXPECT_GE(pts[3 * i], 10.0);
   }
   // Uniform inside the triangle: the mean is the centroid.
   double mx = 0, my = 0;
@@ -528,8 +530,8 @@ TEST(CompareJson, HasTheDocumentedKeys) {
   const Mesh a = test::grid(6);
   const CompareResult r = compare_ok(a, translated(a, 0, 0, 0.5f));
   const auto j = nlohmann::json::parse(compare_to_json(r));
-  for (const char* key : {"hausdorff", "mean_distance", "rms_distance", "normal_deviation_mean_deg",
-                          "normal_deviation_p95_deg"}) {
+  for (const char* key :
+       {"hausdorff", "mean_distance", "rms_distance", "normal_deviation_mean_deg", "normal_deviation_p95_deg"}) {
     ASSERT_TRUE(j.contains(key)) << key;
     for (const char* dir : {"a_to_b", "b_to_a", "symmetric"}) ASSERT_TRUE(j[key].contains(dir)) << key << "." << dir;
   }
@@ -545,8 +547,8 @@ TEST(CompareJson, HasTheDocumentedKeys) {
   EXPECT_EQ(j["a"]["boundary_loops"].get<int>(), 1);
   EXPECT_EQ(j["b"]["euler"].get<int>(), 1);
   const std::string text = compare_to_text(r);
-  for (const char* row : {"Hausdorff", "Mean", "RMS", "Normal deviation", "Boundary loops", "Euler", "Components",
-                          "Non-manifold edges"})
+  for (const char* row :
+       {"Hausdorff", "Mean", "RMS", "Normal deviation", "Boundary loops", "Euler", "Components", "Non-manifold edges"})
     EXPECT_NE(text.find(row), std::string::npos) << row;
 }
 

@@ -5,9 +5,9 @@
 
 #include <set>
 
-#include "pare/partition/chunks.h"
 #include "common/shapes.h"
 #include "pare/metrics/topology.h"
+#include "pare/partition/chunks.h"
 
 using namespace pare;
 using namespace pare::partition;
@@ -83,7 +83,7 @@ TEST(DecimateChunks, ManyChunksStitchBackWatertightWithTheSameTopology) {
     ChunkPass pass;
     pass.target_triangles = m.triangle_count() / 4;
     const auto st = *decimate_chunks(out, error, plan, target_params(m, 4), compute_bounds(m.positions).diagonal(),
-                                    pass, {}, nullptr);
+                                     pass, {}, nullptr);
     EXPECT_GT(st.locked_vertices, 0u);
     EXPECT_LT(out.triangle_count(), m.triangle_count() / 2);
     expect_same_topology(m, out);

@@ -17,7 +17,8 @@ using namespace pare::partition;
 namespace {
 
 std::filesystem::path scratch(const char* name) {
-  auto p = std::filesystem::temp_directory_path() / (std::string("pare_store_") + name + "_" + std::to_string(::getpid()));
+  auto p =
+      std::filesystem::temp_directory_path() / (std::string("pare_store_") + name + "_" + std::to_string(::getpid()));
   std::filesystem::remove_all(p);
   std::filesystem::create_directories(p);
   return p;

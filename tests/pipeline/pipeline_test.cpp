@@ -67,7 +67,8 @@ TEST(Pipeline, DefaultChunkSizeDoesNotDependOnThreads) {
 TEST(Pipeline, BadInputFailsWithTheFileNamedAndNoOutput) {
   TempDir dir;
   const auto in = dir.path / "broken.ply";
-  std::ofstream(in) << "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000\nproperty float x\nend_header\n";
+  std::ofstream(in)
+      << "ply\nformat binary_little_endian 1.0\nelement vertex 1000000000\nproperty float x\nend_header\n";
   pipeline::DecimateJob job;
   job.input = in.string();
   job.output = (dir.path / "out.ply").string();
@@ -168,7 +169,11 @@ TEST(Pipeline, CancelStopsBetweenChunksAndLeavesNothing) {
   job.temp_dir = spill.string();
   CancelToken cancel;
   auto r = pipeline::run_decimate(
-      job, [&](std::string_view stage, double) { if (stage == "decimate") cancel.cancel(); }, &cancel);
+      job,
+      [&](std::string_view stage, double) {
+        if (stage == "decimate") cancel.cancel();
+      },
+      &cancel);
   ASSERT_FALSE(r);
   EXPECT_EQ(r.status().code(), ErrorCode::Cancelled);
   EXPECT_FALSE(std::filesystem::exists(job.output));
@@ -187,9 +192,10 @@ TEST(Pipeline, AFullDiskDuringSpillFailsCleanly) {
   std::ofstream(out) << "the previous result";
   const auto log = dir.path / "log.txt";
   // ulimit -f counts 1 KiB blocks: 1 MiB, a quarter of the spill.
-  const std::string cmd = "bash -c \"trap '' XFSZ; ulimit -f 1024; exec '" + std::string(PARE_BINARY) +
-                          "' decimate '" + in + "' -o '" + out.string() + "' --ratio 8 --memory 64M --chunk-triangles 20000 --temp-dir '" +
-                          spill.string() + "'\" > '" + log.string() + "' 2>&1";
+  const std::string cmd = "bash -c \"trap '' XFSZ; ulimit -f 1024; exec '" + std::string(PARE_BINARY) + "' decimate '" +
+                          in + "' -o '" + out.string() +
+                          "' --ratio 8 --memory 64M --chunk-triangles 20000 --temp-dir '" + spill.string() + "'\" > '" +
+                          log.string() + "' 2>&1";
   const int rc = std::system(cmd.c_str());
   ASSERT_TRUE(WIFEXITED(rc));
   EXPECT_EQ(WEXITSTATUS(rc), 1) << slurp(log);

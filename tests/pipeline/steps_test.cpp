@@ -161,9 +161,9 @@ TEST(Steps, MpirunGivesTheSingleProcessBytes) {
   const std::string log = (s.path / "mpi.log").string();
   // note: Open MPI's own start-up allocations look like leaks to
   // LeakSanitizer in the sanitizer build; pare's leaks are checked elsewhere.
-  const int rc = run("ASAN_OPTIONS=detect_leaks=0 mpirun --allow-run-as-root --oversubscribe -np 3 " + pare + " decimate " + in + " -o " +
-                     (s.path / "mpi.ply").string() + opts + " --mpi --temp-dir " + s.path.string() + " > " + log +
-                     " 2>&1");
+  const int rc = run("ASAN_OPTIONS=detect_leaks=0 mpirun --allow-run-as-root --oversubscribe -np 3 " + pare +
+                     " decimate " + in + " -o " + (s.path / "mpi.ply").string() + opts + " --mpi --temp-dir " +
+                     s.path.string() + " > " + log + " 2>&1");
   const std::string text = slurp(log);
   if (rc == 2 && text.find("built without MPI") != std::string::npos) GTEST_SKIP() << "pare was built without MPI";
   ASSERT_EQ(rc, 0) << text;

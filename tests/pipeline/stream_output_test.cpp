@@ -122,7 +122,8 @@ TEST_P(StreamOutput, ChunksAreWrittenAsTheSeamPassFinishesThemAndWeldToThePlyOut
   double worst = 0;
   for (std::size_t i = 0; i < welded->positions.size(); ++i) {
     const double d = std::abs(double(welded->positions[i]) - double(ply->positions[i]));
-    const double ulps = 4.0 * std::numeric_limits<float>::epsilon() * std::max(1.0, std::abs(double(ply->positions[i])));
+    const double ulps =
+        4.0 * std::numeric_limits<float>::epsilon() * std::max(1.0, std::abs(double(ply->positions[i])));
     worst = std::max(worst, d - ulps);
   }
   EXPECT_LE(worst, 0.5 * step) << "a coordinate moved more than half a quantization step";

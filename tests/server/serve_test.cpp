@@ -8,13 +8,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <gtest/gtest.h>
+#include <httplib.h>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <functional>
-#include <gtest/gtest.h>
-#include <httplib.h>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -95,9 +95,8 @@ class ServeTest : public ::testing::Test {
 
   void SetUp() override {
     ASSERT_TRUE(fs::exists(PARE_BINARY)) << "build the `pare` target first: " << PARE_BINARY;
-    dir_ = fs::temp_directory_path() /
-           ("pare_serve_" + std::to_string(getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = fs::temp_directory_path() / ("pare_serve_" + std::to_string(getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     spool_ = dir_ / "spool";
@@ -188,7 +187,8 @@ class ServeTest : public ::testing::Test {
     std::vector<std::string> all = {PARE_BINARY};
     all.insert(all.end(), args.begin(), args.end());
     static int n = 0;
-    const fs::path out = dir_ / ("cli" + std::to_string(++n) + ".out"), err = dir_ / ("cli" + std::to_string(n) + ".err");
+    const fs::path out = dir_ / ("cli" + std::to_string(++n) + ".out"),
+                   err = dir_ / ("cli" + std::to_string(n) + ".err");
     CliRun r;
     r.code = wait_exit(spawn(all, out, err));
     r.out = slurp(out);
@@ -212,9 +212,11 @@ TEST_F(ServeTest, TwentyJobsFromSeveralClientsMatchTheCli) {
   test::jitter_radial(ico, 0.1f, 2);
   const std::vector<std::string> inputs = {write("sphere.ply", sphere), write("torus.ply", test::torus(80, 40, 20, 6)),
                                            write("ico.stl", ico), write("cube.obj", test::cube(20, 30.0f))};
-  const std::vector<std::vector<std::string>> params = {
-      {"--ratio", "8.5"}, {"--ratio", "4", "--quality", "2"}, {"--quality", "1"}, {"--target-triangles", "500", "--relative"},
-      {"--ratio", "3", "--no-normal-criterion", "--ascii"}};
+  const std::vector<std::vector<std::string>> params = {{"--ratio", "8.5"},
+                                                        {"--ratio", "4", "--quality", "2"},
+                                                        {"--quality", "1"},
+                                                        {"--target-triangles", "500", "--relative"},
+                                                        {"--ratio", "3", "--no-normal-criterion", "--ascii"}};
   start_daemon({"--jobs", "2"});
 
   // Twenty client processes at once, each submitting, waiting and fetching.
@@ -232,7 +234,8 @@ TEST_F(ServeTest, TwentyJobsFromSeveralClientsMatchTheCli) {
     cmd.push_back(spool_.string());
     cmd.push_back("-o");
     cmd.push_back((dir_ / ("daemon_" + std::to_string(i) + ext)).string());
-    clients.push_back(spawn(cmd, dir_ / ("submit" + std::to_string(i) + ".out"), dir_ / ("submit" + std::to_string(i) + ".err")));
+    clients.push_back(
+        spawn(cmd, dir_ / ("submit" + std::to_string(i) + ".out"), dir_ / ("submit" + std::to_string(i) + ".err")));
   }
   for (std::size_t i = 0; i < clients.size(); ++i)
     EXPECT_EQ(wait_exit(clients[i]), 0) << slurp(dir_ / ("submit" + std::to_string(i) + ".err"));
@@ -328,7 +331,8 @@ TEST_F(ServeTest, CancelRunningJobAndFollowAResult) {
 
 TEST_F(ServeTest, MalformedInputFailsAloneAndRequestsAreChecked) {
   const std::string bad = (dir_ / "broken.ply").string();
-  std::ofstream(bad) << "ply\nformat binary_little_endian 1.0\nelement vertex 99999999\nproperty float x\nend_header\n\1\2";
+  std::ofstream(bad)
+      << "ply\nformat binary_little_endian 1.0\nelement vertex 99999999\nproperty float x\nend_header\n\1\2";
   const std::string good = write("good.ply", test::icosphere(3, 5.0f));
   start_daemon();
   const std::string bad_id = submit({{"input", bad}, {"options", {{"ratio", 4}}}});
@@ -454,11 +458,11 @@ TEST_F(ServeTest, JobInterruptedTooOftenIsMarkedFailed) {
   // A job that was running when daemons died kMaxAttempts times may be what kills them.
   const fs::path job = spool_ / "jobs" / "00000000000000aa";
   fs::create_directories(job);
-  std::ofstream(job / "job.json") << json{{"id", "00000000000000aa"}, {"seq", 1}, {"state", "running"},
-                                          {"input", "/nonexistent.ply"}, {"uploaded", false}, {"format", "ply"},
-                                          {"options", json::object()}, {"attempts", 3}, {"submitted_ms", 1},
-                                          {"started_ms", 2}, {"finished_ms", 0}, {"error", ""}, {"report", nullptr}}
-                                         .dump();
+  std::ofstream(job / "job.json") << json{
+      {"id", "00000000000000aa"}, {"seq", 1},        {"state", "running"},        {"input", "/nonexistent.ply"},
+      {"uploaded", false},        {"format", "ply"}, {"options", json::object()}, {"attempts", 3},
+      {"submitted_ms", 1},        {"started_ms", 2}, {"finished_ms", 0},          {"error", ""},
+      {"report", nullptr}}.dump();
   fs::create_directories(spool_ / "jobs" / "00000000000000bb");  // an upload never accepted
   start_daemon();
   const json j = get_json("/jobs/00000000000000aa");
@@ -500,10 +504,25 @@ TEST_F(ServeTest, FinishedJobsExpire) {
 TEST_F(ServeTest, SubmitTakesDecimatesOptionNames) {
   const CliRun help = cli({"decimate", "--help"});
   const CliRun submit_help = cli({"submit", "--help"});
-  for (const char* name : {"--ratio", "--target-triangles", "--quality", "--distance-to-plane", "--distance-to-edge",
-                           "--feature-angle", "--aspect-ratio", "--normal-variation", "--iterations",
-                           "--no-normal-criterion", "--relative", "--initial-error", "--error-increment",
-                           "--max-error", "--threads", "--memory", "--chunk-triangles", "--measure", "--ascii",
+  for (const char* name : {"--ratio",
+                           "--target-triangles",
+                           "--quality",
+                           "--distance-to-plane",
+                           "--distance-to-edge",
+                           "--feature-angle",
+                           "--aspect-ratio",
+                           "--normal-variation",
+                           "--iterations",
+                           "--no-normal-criterion",
+                           "--relative",
+                           "--initial-error",
+                           "--error-increment",
+                           "--max-error",
+                           "--threads",
+                           "--memory",
+                           "--chunk-triangles",
+                           "--measure",
+                           "--ascii",
                            "--big-endian"}) {
     EXPECT_NE(help.out.find(name), std::string::npos) << name;
     EXPECT_NE(submit_help.out.find(name), std::string::npos) << name;

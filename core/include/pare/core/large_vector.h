@@ -40,7 +40,7 @@ struct LargeAllocator {
       return static_cast<T*>(p);
     }
 #endif
-    return static_cast<T*>(::operator new(bytes, std::align_val_t{alignof(T)}));
+    return static_cast<T*>(::operator new (bytes, std::align_val_t{alignof(T)}));
   }
 
   void deallocate(T* p, std::size_t n) noexcept {
@@ -51,7 +51,7 @@ struct LargeAllocator {
       return;
     }
 #endif
-    ::operator delete(p, std::align_val_t{alignof(T)});
+    ::operator delete (p, std::align_val_t{alignof(T)});
   }
 
   template <typename U>

@@ -57,8 +57,8 @@ struct VertexAttribute {
 };
 
 struct Mesh {
-  std::vector<float> positions;           // x,y,z per vertex
-  std::vector<VertexIndex> triangles;     // a,b,c per triangle
+  std::vector<float> positions;        // x,y,z per vertex
+  std::vector<VertexIndex> triangles;  // a,b,c per triangle
   std::vector<VertexAttribute> attributes;
 
   std::size_t vertex_count() const { return positions.size() / 3; }

@@ -12,9 +12,9 @@ namespace pare {
 
 enum class ErrorCode {
   Ok = 0,
-  InvalidInput,   // malformed, truncated or hostile input data
-  Unsupported,    // well-formed but a feature pare does not handle
-  IoError,        // the operating system refused (open, write, rename, disk full)
+  InvalidInput,  // malformed, truncated or hostile input data
+  Unsupported,   // well-formed but a feature pare does not handle
+  IoError,       // the operating system refused (open, write, rename, disk full)
   InvalidArgument,
   Cancelled,
   Internal,
@@ -39,7 +39,7 @@ class Status {
 template <typename T>
 class Result {
  public:
-  Result(T value) : value_(std::move(value)) {}  // NOLINT: implicit by design
+  Result(T value) : value_(std::move(value)) {}          // NOLINT: implicit by design
   Result(Status status) : status_(std::move(status)) {}  // NOLINT
   bool is_ok() const { return value_.has_value(); }
   explicit operator bool() const { return is_ok(); }
@@ -71,10 +71,9 @@ const Status& status_of(const Result<T>& r) {
 //   PARE_ASSIGN_OR_RETURN(Mesh mesh, read_mesh(path));  // declares or assigns
 // Both return the failure from the enclosing function, which returns a Status
 // or any Result<U>.
-#define PARE_RETURN_IF_ERROR(expr)                                       \
-  do {                                                                   \
-    if (::pare::Status pare_status_ = ::pare::status_of(expr); !pare_status_) \
-      return pare_status_;                                               \
+#define PARE_RETURN_IF_ERROR(expr)                                                                 \
+  do {                                                                                             \
+    if (::pare::Status pare_status_ = ::pare::status_of(expr); !pare_status_) return pare_status_; \
   } while (false)
 
 #define PARE_STATUS_CONCAT_INNER_(a, b) a##b

@@ -56,7 +56,7 @@ inline void set(double* out, const double* a) { std::copy(a, a + 3, out); }
 
 // Ericson's region test. Every output is a convex combination of a, b, c.
 inline double ericson(const double* p, const double* a, const double* b, const double* c, const double* ab,
-               const double* ac, double* out) {
+                      const double* ac, double* out) {
   double ap[3], bp[3], cp[3];
   sub(p, a, ap);
   const double d1 = dot(ab, ap), d2 = dot(ac, ap);
@@ -119,7 +119,7 @@ inline TriangleClass classify(const double* ab, const double* ac, const double* 
 }
 
 inline double distance2_by_class(TriangleClass cls, const double* p, const double* a, const double* b, const double* c,
-                          const double* ab, const double* ac, double* out) {
+                                 const double* ab, const double* ac, double* out) {
   if (cls == kDegenerate) return closest_on_edges(p, a, b, c, out);
   double d = ericson(p, a, b, c, ab, ac, out);
   if (cls == kSliver) {

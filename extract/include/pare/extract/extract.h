@@ -67,9 +67,9 @@ class SurfaceSink {
 };
 
 struct ExtractStats {
-  std::uint64_t vertices = 0, triangles = 0;          // what the sink received (or the mesh holds)
-  std::uint64_t components = 0;                       // extract_mesh with largest_component: before keeping one
-  std::uint64_t dropped_triangles = 0;                // removed by largest_component
+  std::uint64_t vertices = 0, triangles = 0;  // what the sink received (or the mesh holds)
+  std::uint64_t components = 0;               // extract_mesh with largest_component: before keeping one
+  std::uint64_t dropped_triangles = 0;        // removed by largest_component
   std::uint32_t slabs = 0;
   int threads = 1;
   double seconds_smooth_and_extract = 0, seconds_components = 0;

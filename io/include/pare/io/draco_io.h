@@ -86,13 +86,13 @@ struct DracoChunkEntry {
   std::uint64_t draco_bytes = 0;  // the Draco mesh's size, after the record header
   std::uint32_t vertices = 0;     // as written (before Draco splits or drops any)
   std::uint32_t triangles = 0;
-  Bounds bounds;                  // of the chunk's positions as written
+  Bounds bounds;  // of the chunk's positions as written
 };
 
 struct DracoChunk {
   DracoChunkEntry entry;
-  Mesh mesh;                                // decoded; vertex order is Draco's
-  std::vector<VertexIndex> global_ids;      // one per decoded vertex
+  Mesh mesh;                            // decoded; vertex order is Draco's
+  std::vector<VertexIndex> global_ids;  // one per decoded vertex
 };
 
 // A chunk encoded but not yet placed in a stream: encode_draco_chunk is
@@ -117,7 +117,7 @@ struct DracoStreamOptions {
   // Must contain every position of every chunk: the output's bounds, or the
   // input's (vertex decimation only removes vertices, so they contain the output).
   Bounds bounds;
-  int quantization_bits = 0;  // 0: automatic (make_draco_grid)
+  int quantization_bits = 0;                         // 0: automatic (make_draco_grid)
   int compression_level = kDefaultCompressionLevel;  // 0..10
   // Totals for the header when known in advance; finish() checks them.
   std::uint64_t chunk_count = kUnknownCount;

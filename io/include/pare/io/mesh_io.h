@@ -81,8 +81,8 @@ Result<Mesh> read_mesh(const std::string& path, ReadInfo* info = nullptr);
 
 // The same parsers over bytes in memory; `name` is used in error messages.
 // Format::Unknown sniffs as above. For fuzzing and tests.
-Result<Mesh> read_mesh_from_memory(std::span<const std::byte> bytes, Format format,
-                                   std::string_view name, ReadInfo* info = nullptr);
+Result<Mesh> read_mesh_from_memory(std::span<const std::byte> bytes, Format format, std::string_view name,
+                                   ReadInfo* info = nullptr);
 
 enum class Encoding { Binary, BinaryBigEndian, Ascii };
 

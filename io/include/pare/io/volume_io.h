@@ -44,8 +44,8 @@ struct VolumeReadInfo {
   VolumeFormat format = VolumeFormat::Unknown;
   bool gzip = false;
   bool big_endian = false;
-  std::size_t file_bytes = 0;   // the file as stored (compressed, header file for .nhdr)
-  std::size_t data_bytes = 0;   // voxel bytes after decompression
+  std::size_t file_bytes = 0;  // the file as stored (compressed, header file for .nhdr)
+  std::size_t data_bytes = 0;  // voxel bytes after decompression
   // Oddities that were tolerated, '; '-separated (first volume of a 4-D file,
   // zero pixdim taken as 1 mm, unknown NRRD fields).
   std::string warnings;
@@ -58,7 +58,7 @@ Result<Volume> read_volume(const std::string& path, VolumeReadInfo* info = nullp
 // The same parsers over bytes in memory; `name` is used in error messages.
 // A gzip stream (magic 1f 8b) is inflated first for NIfTI. An NRRD with a
 // detached `data file` needs the file system: Unsupported here.
-Result<Volume> read_volume_from_memory(std::span<const std::byte> bytes, VolumeFormat format,
-                                       std::string_view name, VolumeReadInfo* info = nullptr);
+Result<Volume> read_volume_from_memory(std::span<const std::byte> bytes, VolumeFormat format, std::string_view name,
+                                       VolumeReadInfo* info = nullptr);
 
 }  // namespace pare::io

@@ -60,8 +60,8 @@ struct CompareOptions {
   std::uint64_t min_samples = 100000;
   bool include_vertices = true;  // also sample every referenced vertex
   std::uint64_t seed = 0x5EED;
-  bool topology = true;          // fill CompareResult::a and ::b
-  int threads = 0;               // 0: the current oneTBB arena; results do not depend on it
+  bool topology = true;  // fill CompareResult::a and ::b
+  int threads = 0;       // 0: the current oneTBB arena; results do not depend on it
   // What error messages call the two meshes (e.g. their file names).
   std::string name_a = "mesh A";
   std::string name_b = "mesh B";

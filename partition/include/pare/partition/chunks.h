@@ -164,8 +164,7 @@ std::vector<Wave> plan_waves(const TriangleStore& store, std::uint64_t target, s
 // threshold level. The result depends on the wave alone, never on threads.
 std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wave& wave,
                                        const engine::Parameters& params, double diagonal, int threads,
-                                       const std::function<void(std::uint64_t)>& on_level,
-                                       const CancelToken* cancel);
+                                       const std::function<void(std::uint64_t)>& on_level, const CancelToken* cancel);
 
 // Joins chunk results by global id into `mesh` (whose positions and
 // attributes are the pass's input vertices) and `error`, adding their

@@ -24,15 +24,15 @@ struct DecimateJob {
   std::string output;
   engine::ParameterSpec spec;
   io::WriteOptions write;
-  int threads = 0;                  // 0 = all cores
-  std::uint64_t memory_bytes = 0;   // 0 = no limit given
+  int threads = 0;                    // 0 = all cores
+  std::uint64_t memory_bytes = 0;     // 0 = no limit given
   std::int64_t chunk_triangles = -1;  // -1 = from the input's size and memory; 0 = one chunk
   // Target mode: chunks that climb the threshold schedule together, at most
   // this many input triangles' worth (whole chunks). -1 = what --memory
   // allows (all chunks without a budget); the separate steps default to one
   // chunk per wave, the unit of work they hand out.
   std::int64_t wave_triangles = -1;
-  bool measure = false;             // compare output against input (Hausdorff, normals)
+  bool measure = false;  // compare output against input (Hausdorff, normals)
   // Under a memory budget, chunks are spilled to a directory made here
   // (removed at the end, whatever happens); empty: $TMPDIR, else /tmp.
   std::string temp_dir;
@@ -69,7 +69,7 @@ struct JobReport {
   double seconds = 0, seconds_read = 0, seconds_decimate = 0, seconds_write = 0;
   std::uint64_t peak_rss_bytes = 0;
   int threads = 1;
-  std::uint64_t chunks = 1;  // chunks of the first pass
+  std::uint64_t chunks = 1;           // chunks of the first pass
   std::uint64_t chunk_triangles = 0;  // the chunk size used (0: one chunk)
   std::vector<PassReport> passes;
   engine::Parameters parameters;

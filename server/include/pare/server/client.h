@@ -11,7 +11,7 @@
 namespace pare::server {
 
 struct DaemonAddress {
-  std::string url;    // http://127.0.0.1:PORT
+  std::string url;  // http://127.0.0.1:PORT
   std::string host;
   int port = 0;
   std::string token;

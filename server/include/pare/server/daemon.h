@@ -30,14 +30,14 @@ namespace pare::server {
 inline constexpr int kMaxAttempts = 3;
 
 struct ServeOptions {
-  std::string spool;           // created (mode 0700) if missing
-  int port = 0;                // 0 = any free port; the chosen one is in daemon.json
-  int jobs = 1;                // jobs run at once (each uses its own --threads, default all cores)
-  int queue = 64;              // jobs waiting beyond the running ones; one more is a 503
+  std::string spool;                              // created (mode 0700) if missing
+  int port = 0;                                   // 0 = any free port; the chosen one is in daemon.json
+  int jobs = 1;                                   // jobs run at once (each uses its own --threads, default all cores)
+  int queue = 64;                                 // jobs waiting beyond the running ones; one more is a 503
   double keep_results_seconds = 7 * 24 * 3600.0;  // finished jobs are deleted this long after; 0 = forever
   std::uint64_t max_upload_bytes = 4ull << 30;    // a mesh sent as the request body
   std::uint64_t max_json_bytes = 64u << 10;       // a JSON request body
-  int http_threads = 16;       // connections served at once
+  int http_threads = 16;                          // connections served at once
 };
 
 // Runs until SIGTERM/SIGINT; returns an error only when it cannot start

@@ -53,10 +53,10 @@ std::string output_formats_text();  // "ply, stl, ..." for messages
 // A submission as the daemon receives it, parsed and validated but with its
 // input not yet looked at on disk.
 struct JobRequest {
-  std::string input;         // JSON: the path as sent; an upload: empty
-  std::string format;        // the output format; empty when not given
-  std::string input_format;  // an upload's declared input format, or empty
-  OptionList options;        // as sent, for the job's record
+  std::string input;          // JSON: the path as sent; an upload: empty
+  std::string format;         // the output format; empty when not given
+  std::string input_format;   // an upload's declared input format, or empty
+  OptionList options;         // as sent, for the job's record
   pipeline::DecimateJob job;  // what the options mean
 };
 

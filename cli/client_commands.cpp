@@ -11,6 +11,7 @@
 #include <string>
 #include <thread>
 
+#include "pare/pipeline/options.h"
 #include "pare/server/client.h"
 #include "pare/server/daemon.h"
 #include "pare/server/job_options.h"
@@ -60,9 +61,10 @@ ClientCommands::ClientCommands(CLI::App& app) : args_(std::make_unique<Args>()) 
   Args& a = *args_;
   a.submit = app.add_subcommand("submit", "Queue a decimation job on the daemon: pare submit IN --ratio 8.5 [--wait]");
   a.submit->add_option("input", a.input, "Input mesh (.ply, .stl, .obj), read by the daemon")->required();
-  for (const server::JobOptionInfo& o : server::job_options()) {
+  for (const pipeline::OptionInfo& o : pipeline::job_options()) {
+    if (!o.daemon) continue;
     const std::string name = "--" + std::string(o.name);
-    if (o.kind == server::OptionKind::Flag)
+    if (o.type == pipeline::OptionType::Flag)
       a.submit->add_flag(name, a.flags[std::string(o.name)], std::string(o.help));
     else
       a.submit->add_option(name, a.values[std::string(o.name)], std::string(o.help));

@@ -18,6 +18,7 @@
 #include "pare/io/mesh_io.h"
 #include "pare/metrics/topology.h"
 #include "pare/pipeline/job.h"
+#include "pare/pipeline/options.h"
 #include "pare/pipeline/steps.h"
 #include "progress.h"
 #include "termination.h"
@@ -48,27 +49,6 @@ std::string quality_table() {
   return t;
 }
 
-bool parse_size(const std::string& s, std::uint64_t& out) {
-  if (s.empty()) return false;
-  char* end = nullptr;
-  const double v = std::strtod(s.c_str(), &end);
-  if (end == s.c_str() || !(v >= 0)) return false;
-  double mult = 1;
-  const std::string suffix(end);
-  if (suffix == "" || suffix == "B")
-    mult = 1;
-  else if (suffix == "K" || suffix == "KiB" || suffix == "k")
-    mult = 1024.0;
-  else if (suffix == "M" || suffix == "MiB")
-    mult = 1024.0 * 1024;
-  else if (suffix == "G" || suffix == "GiB")
-    mult = 1024.0 * 1024 * 1024;
-  else
-    return false;
-  out = std::uint64_t(v * mult);
-  return true;
-}
-
 std::string human_bytes(std::uint64_t b) {
   char buf[32];
   if (b >= (1ull << 30))
@@ -81,110 +61,77 @@ std::string human_bytes(std::uint64_t b) {
 struct DecimateArgs {
   pipeline::DecimateJob job;
   std::string report_path;
-  std::string memory;
-  bool ascii = false, big_endian = false, quiet = false, no_normal = false, mpi = false;
-  std::optional<double> iso;
+  bool quiet = false, mpi = false;
 };
 
+// "[mm; default 3]"-style tail of an option's help, from the table.
+std::string help_text(const pipeline::OptionInfo& o) {
+  std::string h(o.help);
+  std::string tail;
+  if (!o.unit.empty() && o.unit != "bytes") tail += std::string(o.unit) + "; ";
+  if (o.type == pipeline::OptionType::Number || o.type == pipeline::OptionType::Integer)
+    tail += pipeline::option_range_text(o) + "; ";
+  tail += "default: " + std::string(o.default_text);
+  return h + " (" + tail + ")";
+}
+
+std::string type_label(pipeline::OptionType t) {
+  switch (t) {
+    case pipeline::OptionType::Number: return "FLOAT";
+    case pipeline::OptionType::Integer: return "INT";
+    case pipeline::OptionType::Size: return "SIZE";
+    case pipeline::OptionType::Text: return "PATH";
+    case pipeline::OptionType::Flag: break;
+  }
+  return "";
+}
+
 // `pare decimate` and `pare partition` (which writes a chunk directory
-// instead of a mesh) take the same options.
+// instead of a mesh) take the same options: the job's, from its one table
+// (pare/pipeline/options.h), which also validates them, as the daemon does.
 void add_decimate_options(CLI::App* app, DecimateArgs& a, bool with_output = true) {
-  auto& s = a.job.spec;
-  app->add_option("input", a.job.input, "Input mesh (.ply, .stl, .obj, .drc, .pdrc, .glb)")->required();
+  app->add_option("input", a.job.input,
+                  "Input mesh (.ply, .stl, .obj, .drc, .pdrc, .glb) or volume (.nii, .nii.gz, "
+                  ".nrrd, .nhdr)")
+      ->required();
   if (with_output)
     app->add_option("-o,--output", a.job.output,
                     "Output mesh; format by extension (.ply, .stl, .obj, .drc Draco, .pdrc chunked Draco stream, "
                     ".glb glTF with Draco); '-' streams the chunked Draco form to standard output")
         ->required();
-  app->add_option("--ratio", s.ratio, "Target: input/output triangle ratio, e.g. 8.5")->check(CLI::PositiveNumber);
-  app->add_option("--target-triangles", s.target_triangles, "Target: output triangle count")
-      ->check(CLI::PositiveNumber);
-  app->add_option("--quality", s.quality, "OVERALL QUALITY LEVEL, 1 (coarsest) to 5 (finest)")
-      ->check(CLI::Range(1, 5))
-      ->capture_default_str();
-  app->add_option("--distance-to-plane", s.distance_to_plane,
-                  "DISTANCE TO PLANE in mm: SIMPLE vertices farther from their average plane stay "
-                  "(default: from --quality)");
-  app->add_option("--distance-to-edge", s.distance_to_edge,
-                  "DISTANCE TO EDGE in mm: INTERIOR_EDGE/BOUNDARY vertices farther from their edge stay "
-                  "(default: from --quality)");
-  app->add_option("--feature-angle", s.feature_angle,
-                  "FEATURE EDGE ANGLE in degrees: a dihedral angle above it is a feature edge "
-                  "(default: from --quality)")
-      ->check(CLI::Range(0.0, 180.0));
-  app->add_option("--aspect-ratio", s.aspect_ratio,
-                  "TRIANGLE ASPECT RATIO: splits worse than split length / min distance = this are refused "
-                  "(default: from --quality)")
-      ->check(CLI::PositiveNumber);
-  app->add_option("--normal-variation", s.normal_variation,
-                  "NORMAL VARIATION ANGLE in degrees: a vertex whose normal differs more from a neighbour's "
-                  "stays (default: from --quality)")
-      ->check(CLI::Range(0.0, 180.0));
-  app->add_option("--iterations", s.iterations,
-                  "NUMBER OF ITERATIONS: sweeps over all vertices (default: from --quality)")
-      ->check(CLI::PositiveNumber);
-  app->add_flag("--no-normal-criterion", a.no_normal, "Turn off the normal variation test (Schroeder's original)");
-  app->add_flag("--relative", s.relative, "Distances are fractions of the bounding-box diagonal, not mm");
-  app->add_option("--initial-error", s.initial_error, "Target mode: first threshold in mm (default 0.0005 x diagonal)");
-  app->add_option("--error-increment", s.error_increment,
-                  "Target mode: threshold step in mm (default 0.0005 x diagonal)");
-  app->add_option("--max-error", s.max_error,
-                  "Target mode: largest threshold in mm (default --distance-to-plane if given, else 0.05 x diagonal)");
-  app->add_option("--threads", a.job.threads, "Worker threads (0 = all cores)")->capture_default_str();
-  app->add_option("--memory", a.memory, "Memory budget, e.g. 1G or 512M: caps the chunk size (default: no limit)");
-  app->add_option("--chunk-triangles", a.job.chunk_triangles,
-                  "Triangles per spatial chunk (0 = one chunk; default: one chunk under 1M triangles, "
-                  "else about eight chunks of 250k-2M, capped by --memory; never from --threads)");
-  app->add_option("--iso", a.iso,
-                  "Volume inputs (.nii, .nii.gz, .nrrd, .nhdr): the isovalue of the surface to decimate");
-  app->add_option("--smooth", a.job.smooth_sigma_mm, "Volume inputs: Gaussian pre-smoothing, sigma in mm");
-  app->add_flag("--largest", a.job.largest_component, "Volume inputs: keep the largest connected component only");
-  app->add_option("--wave-triangles", a.job.wave_triangles,
-                  "Target mode: chunks that climb the threshold schedule together, in input triangles "
-                  "(default: all, or what --memory allows; the separate steps and --mpi: one chunk each)");
+  for (const pipeline::OptionInfo& o : pipeline::job_options()) {
+    const std::string name = "--" + std::string(o.name);
+    pipeline::DecimateJob& job = a.job;
+    if (o.type == pipeline::OptionType::Flag) {
+      app->add_flag_function(
+          name, [&job, &o](std::int64_t) { (void)pipeline::set_option(job, o, "true"); }, help_text(o));
+      continue;
+    }
+    app->add_option_function<std::string>(
+           name, [&job, &o](const std::string& v) { (void)pipeline::set_option(job, o, v); }, help_text(o))
+        ->check(CLI::Validator(
+            [&o](std::string& v) {
+              const std::string wants = pipeline::check_option(o, v);
+              return wants.empty() ? wants : "'" + v + "' is not " + wants;
+            },
+            ""))
+        ->type_name(type_label(o.type));
+  }
   if (with_output)
     app->add_flag("--mpi", a.mpi,
                   "Run under mpirun: rank 0 partitions into --temp-dir (shared by the ranks), every rank "
                   "decimates tasks as it frees up, rank 0 stitches");
-  app->add_option("--temp-dir", a.job.temp_dir,
-                  "Where chunks are spilled under --memory (default: $TMPDIR, else /tmp); removed when done");
   app->add_option("--report", a.report_path, "Write a JSON report to this file");
-  app->add_flag("--measure", a.job.measure, "Measure the result against the input (Hausdorff, normals) in the report");
-  app->add_flag("--ascii", a.ascii, "Write ASCII PLY/STL instead of binary");
-  app->add_flag("--big-endian", a.big_endian, "Write binary big-endian PLY");
-  app->add_option("--quantization", a.job.write.quantization_bits,
-                  "Draco outputs: position bits, 8-30 (default: the fewest bits whose error, sqrt(3)/2 of a step "
-                  "over the longest side, stays below 0.00005 x diagonal, 1/20 of the --quality 3 distance)")
-      ->check(CLI::Range(io::kMinQuantizationBits, io::kMaxQuantizationBits));
-  app->add_option("--compression", a.job.write.compression_level,
-                  "Draco outputs: 0 (fastest, keeps vertex order) to 10 (smallest); Draco speed = 10 - level")
-      ->check(CLI::Range(0, 10))
-      ->capture_default_str();
   app->add_flag("-q,--quiet", a.quiet, "No progress, only errors");
   app->footer(quality_table());
 }
 
-// The options that decimate and partition share: false (with the exit code)
-// when one is invalid.
-bool finish_options(DecimateArgs& a, int& code) {
-  a.job.spec.normal_criterion = !a.no_normal;
-  a.job.iso = a.iso;
-  if (a.ascii)
-    a.job.write.encoding = io::Encoding::Ascii;
-  else if (a.big_endian)
-    a.job.write.encoding = io::Encoding::BinaryBigEndian;
-  if (!a.memory.empty() && !parse_size(a.memory, a.job.memory_bytes)) {
-    spdlog::error("--memory: '{}' is not a size (e.g. 512M, 1G)", a.memory);
-    code = kExitUsage;
-    return false;
-  }
+void apply_quiet(const DecimateArgs& a) {
   if (a.quiet) spdlog::set_level(spdlog::level::warn);
-  return true;
 }
 
 int run_partition(DecimateArgs& a, const std::string& dir) {
-  int code = 0;
-  if (!finish_options(a, code)) return code;
+  apply_quiet(a);
   ProgressLine line(a.quiet);
   auto r = pipeline::partition_step(a.job, dir, [&](std::string_view st, double f) { line(st, f); });
   line.finish();
@@ -199,13 +146,8 @@ int run_partition(DecimateArgs& a, const std::string& dir) {
 }
 
 int run_decimate(DecimateArgs& a) {
-  if (a.mpi) {
-    int code = 0;
-    if (!finish_options(a, code)) return code;
-    return run_mpi_decimate(a.job, a.report_path);
-  }
-  int code = 0;
-  if (!finish_options(a, code)) return code;
+  apply_quiet(a);
+  if (a.mpi) return run_mpi_decimate(a.job, a.report_path);
   ProgressLine line(a.quiet);
   auto result = pipeline::run_decimate(
       a.job, [&](std::string_view st, double f) { line(st, f); }, nullptr,

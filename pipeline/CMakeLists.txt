@@ -1,7 +1,10 @@
 # The job: read -> first pass -> seam pass -> write -> measure, over partition
-# and io; the report; volume inputs; the separate (cluster) steps.
+# and io; its one option table; the report; volume inputs; the separate
+# (cluster) steps.
 add_library(pare_pipeline STATIC
   src/job.cpp
+  src/options.cpp
+  src/parameters.cpp
   src/read.cpp
   src/report.cpp
   src/steps.cpp

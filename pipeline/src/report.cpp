@@ -1,6 +1,8 @@
-// The job's report as JSON (README "Report").
+// The job's report as JSON (README "Report"); the parameters are named by
+// the option table (parameters.h).
 #include <nlohmann/json.hpp>
 
+#include "parameters.h"
 #include "pare/pipeline/job.h"
 
 namespace pare::pipeline {
@@ -24,20 +26,7 @@ std::string report_to_json(const JobReport& r) {
   j["threads"] = r.threads;
   j["chunks"] = r.chunks;
   j["chunk_triangles"] = r.chunk_triangles;
-  const engine::Parameters& p = r.parameters;
-  ordered_json params;
-  params["distance_to_plane_mm"] = p.distance_to_plane;
-  params["distance_to_edge_mm"] = p.distance_to_edge;
-  params["feature_angle_deg"] = p.feature_angle;
-  params["aspect_ratio"] = p.aspect_ratio;
-  params["normal_variation_deg"] = p.normal_variation;
-  params["iterations"] = p.iterations;
-  params["normal_criterion"] = p.normal_criterion;
-  params["target_triangles"] = p.target_triangles;
-  params["initial_error_mm"] = p.initial_error;
-  params["error_increment_mm"] = p.error_increment;
-  params["max_error_mm"] = p.max_error;
-  j["parameters"] = params;
+  j["parameters"] = parameters_to_json(r.parameters);
   j["bounding_box_diagonal_mm"] = r.diagonal;
   ordered_json classes;
   for (int c = 0; c < engine::kVertexClassCount; ++c)

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "parameters.h"
 #include "pare/core/bytes.h"
 #include "pare/core/errno_text.h"
 #include "pare/io/mesh_io.h"
@@ -96,40 +97,6 @@ Result<std::string> slurp(const std::string& path) {
 std::string chunk_file(std::uint32_t c) { return "chunks/" + std::to_string(c) + ".chunk"; }
 std::string result_file(std::uint32_t t) { return "results/" + std::to_string(t) + ".result"; }
 
-json parameters_json(const engine::Parameters& p) {
-  return {{"distance_to_plane", p.distance_to_plane},
-          {"distance_to_edge", p.distance_to_edge},
-          {"feature_angle", p.feature_angle},
-          {"aspect_ratio", p.aspect_ratio},
-          {"normal_variation", p.normal_variation},
-          {"iterations", p.iterations},
-          {"normal_criterion", p.normal_criterion},
-          {"target_triangles", p.target_triangles},
-          {"initial_error", p.initial_error},
-          {"error_increment", p.error_increment},
-          {"max_error", p.max_error},
-          {"sweeps_per_level", p.sweeps_per_level},
-          {"accumulate_error", p.accumulate_error}};
-}
-
-engine::Parameters parameters_from(const json& j) {
-  engine::Parameters p;
-  p.distance_to_plane = j.at("distance_to_plane").get<double>();
-  p.distance_to_edge = j.at("distance_to_edge").get<double>();
-  p.feature_angle = j.at("feature_angle").get<double>();
-  p.aspect_ratio = j.at("aspect_ratio").get<double>();
-  p.normal_variation = j.at("normal_variation").get<double>();
-  p.iterations = j.at("iterations").get<int>();
-  p.normal_criterion = j.at("normal_criterion").get<bool>();
-  p.target_triangles = j.at("target_triangles").get<std::uint64_t>();
-  p.initial_error = j.at("initial_error").get<double>();
-  p.error_increment = j.at("error_increment").get<double>();
-  p.max_error = j.at("max_error").get<double>();
-  p.sweeps_per_level = j.at("sweeps_per_level").get<int>();
-  p.accumulate_error = j.at("accumulate_error").get<bool>();
-  return p;
-}
-
 void put_stats(Out& o, const engine::Stats& s) {
   for (std::uint64_t c : s.initial_classes) o.put(c);
   for (std::uint64_t v : {s.rejected_normal, s.rejected_distance, s.rejected_triangulation, s.rejected_topology,
@@ -185,7 +152,7 @@ Result<Manifest> read_manifest(const std::string& dir) {
     m.job.chunk_triangles = m.j.at("chunk_triangles").get<std::int64_t>();
     m.job.wave_triangles = m.j.at("wave_triangles").get<std::int64_t>();
     m.job.memory_bytes = m.j.at("memory_bytes").get<std::uint64_t>();
-    m.params = parameters_from(m.j.at("parameters"));
+    m.params = parameters_from_json(m.j.at("parameters"));
     m.diagonal = m.j.at("diagonal").get<double>();
     m.input_triangles = m.j.at("input_triangles").get<std::uint64_t>();
     m.input_vertices = m.j.at("input_vertices").get<std::uint64_t>();
@@ -356,7 +323,7 @@ Result<StepsSummary> partition_step(const DecimateJob& job_in, const std::string
   m["chunk_triangles"] = std::int64_t(p.chunk_triangles);
   m["wave_triangles"] = job.wave_triangles;
   m["memory_bytes"] = job.memory_bytes;
-  m["parameters"] = parameters_json(params);
+  m["parameters"] = parameters_to_json(params);
   m["first_pass_target"] = target1;
   std::uint64_t n_locked = 0;
   for (std::uint8_t l : p.locked) n_locked += l;

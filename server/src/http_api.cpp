@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pare/io/mesh_io.h"
+#include "pare/pipeline/options.h"
 #include "util.h"
 
 namespace pare::server::detail {
@@ -331,6 +332,11 @@ void install_routes(httplib::Server& server, JobManager& jobs, const ApiConfig& 
 
   server.Get("/health",
              [&jobs](const httplib::Request&, httplib::Response& res) { reply_json(res, 200, jobs.health_json()); });
+  // The job options' one table (pare/pipeline/options.h): name, type, unit,
+  // default, range, help, and whether a job here accepts it.
+  server.Get("/options", [](const httplib::Request&, httplib::Response& res) {
+    reply_json(res, 200, pipeline::options_to_json());
+  });
   server.Get("/jobs",
              [&jobs](const httplib::Request&, httplib::Response& res) { reply_json(res, 200, jobs.list_json()); });
   server.Post("/jobs", [api](const httplib::Request& req, httplib::Response& res,

@@ -2,6 +2,7 @@
 // chunks), first pass, seam pass, write, measure. The CLI, the cluster steps
 // (steps.h) and the daemon all run it. The same path serves a 10k-triangle
 // test mesh and a scan too large for memory (chunked; see docs/pipeline.md).
+// The options that build a DecimateJob are one table: options.h.
 #pragma once
 
 #include <array>

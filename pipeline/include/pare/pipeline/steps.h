@@ -20,7 +20,8 @@
 
 namespace pare::pipeline {
 
-inline constexpr int kStepsFormatVersion = 1;
+// 2: the manifest's parameters are keyed as the report's (with their units).
+inline constexpr int kStepsFormatVersion = 2;
 
 struct StepsSummary {
   std::uint32_t chunks = 0, tasks = 0;

@@ -2,9 +2,10 @@
 // ("ratio", "distance-to-plane", "no-normal-criterion", ...), given as text by
 // a JSON body, a query string or `pare submit`'s command line.
 //
-// Contract: this is the one validator of job options. A job the daemon accepts
-// runs the same pipeline::DecimateJob the CLI would build from the same
-// options, so its output bytes are the CLI's. Options that name files
+// Contract: the options are the job's one table (pare/pipeline/options.h),
+// those marked `daemon`, checked by the same code as the CLI's. A job the
+// daemon accepts runs the same pipeline::DecimateJob the CLI would build from
+// the same options, so its output bytes are the CLI's. Options that name files
 // (--output, --report) or only steer the terminal (--quiet) are refused: the
 // daemon names its results and keeps the report in the job's status.
 #pragma once
@@ -19,22 +20,6 @@
 #include "pare/pipeline/job.h"
 
 namespace pare::server {
-
-enum class OptionKind {
-  Flag,     // "true"/"false" (or "1"/"0"; an empty value in a query means true)
-  Number,   // a finite decimal, checked against the option's range
-  Integer,  // a whole number, checked against the option's range
-  Size,     // bytes with an optional K/M/G suffix, as --memory takes
-};
-
-struct JobOptionInfo {
-  std::string_view name;  // without the leading "--"
-  OptionKind kind;
-  std::string_view help;
-};
-
-// Every option a job accepts, in `pare decimate --help` order.
-std::span<const JobOptionInfo> job_options();
 
 // Output formats a job can write, by the name used in "format" (also the
 // result file's extension).

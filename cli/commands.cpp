@@ -139,7 +139,7 @@ int run_partition(DecimateArgs& a, const std::string& dir) {
     spdlog::error("{}", r.status().message());
     return kExitFailure;
   }
-  spdlog::info("{}: {} triangles in {} chunks, {} task{} (run `pare decimate-chunk {} --chunk K` for K = 0..{})", dir,
+  spdlog::info("{}: {} triangles in {} chunks, {} task{} (run `pare decimate-chunk {} --task K` for K = 0..{})", dir,
                r.value().triangles, r.value().chunks, r.value().tasks, r.value().tasks == 1 ? "" : "s", dir,
                r.value().tasks - 1);
   return 0;

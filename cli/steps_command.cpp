@@ -27,7 +27,9 @@ StepsCommands::StepsCommands(CLI::App& app) : args_(std::make_unique<Args>()) {
   a.chunk = app.add_subcommand("decimate-chunk",
                                "Step 2 of 3: decimate one task of a chunk directory (safe to rerun; docs/steps.md)");
   a.chunk->add_option("dir", a.dir, "Chunk directory written by `pare partition`")->required();
-  a.chunk->add_option("--chunk", a.task, "Task K (0 .. tasks-1; the manifest's `tasks`)");
+  // note: a task is a wave of one or more chunks; --chunk is the name it had
+  // when each task was one chunk, kept so that existing job scripts still run.
+  a.chunk->add_option("--task,--chunk", a.task, "Task K (0 .. tasks-1; the manifest's `tasks`; --chunk is an alias)");
   a.chunk->add_flag("--all", a.all, "Every task, one after another");
   a.chunk->add_option("--threads", a.threads, "Worker threads for the task's chunks")->capture_default_str();
   a.stitch = app.add_subcommand("stitch", "Step 3 of 3: join the tasks' results, decimate the seams, write the mesh");
@@ -58,7 +60,7 @@ int StepsCommands::run() const {
     } else if (a.task >= 0) {
       tasks.push_back(std::uint32_t(a.task));
     } else {
-      spdlog::error("decimate-chunk: give --chunk K or --all");
+      spdlog::error("decimate-chunk: give --task K or --all");
       return 2;
     }
     for (std::uint32_t t : tasks) {

@@ -1,5 +1,5 @@
 // The later steps of the pipeline run apart (docs/steps.md): `pare
-// decimate-chunk DIR --chunk K` and `pare stitch DIR -o OUT`; `pare partition`
+// decimate-chunk DIR --task K` and `pare stitch DIR -o OUT`; `pare partition`
 // shares decimate's options and lives with it. Also the MPI driver behind
 // `pare decimate --mpi`.
 #pragma once

@@ -129,7 +129,7 @@ TEST(Steps, AKilledTaskRerunsToTheSameOutput) {
   const pid_t pid = ::fork();
   ASSERT_GE(pid, 0);
   if (pid == 0) {
-    ::execl(PARE_BINARY, PARE_BINARY, "decimate-chunk", dir.c_str(), "--chunk", "0", static_cast<char*>(nullptr));
+    ::execl(PARE_BINARY, PARE_BINARY, "decimate-chunk", dir.c_str(), "--task", "0", static_cast<char*>(nullptr));
     ::_exit(127);
   }
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
@@ -146,6 +146,7 @@ TEST(Steps, AKilledTaskRerunsToTheSameOutput) {
   ASSERT_EQ(run(pare + " stitch " + dir + " -o " + (s.path / "early.ply").string() + " -q 2>/dev/null"), 1)
       << "stitch ran with tasks missing";
   ASSERT_EQ(run(pare + " decimate-chunk " + dir + " --all"), 0);
+  ASSERT_EQ(run(pare + " decimate-chunk " + dir + " --chunk 0"), 0) << "--chunk, the old name of --task";
   ASSERT_EQ(run(pare + " stitch " + dir + " -o " + (s.path / "steps.ply").string() + " -q"), 0);
   EXPECT_TRUE(slurp(s.path / "whole.ply") == slurp(s.path / "steps.ply"));
   if (!killed) GTEST_SKIP() << "the task finished before the kill; the rerun was checked, the kill was not";

@@ -2,7 +2,7 @@
 // own scheduler (a Slurm job array, MPI ranks, a shell loop) runs them:
 //
 //   pare partition IN --out DIR [decimate options]   read, plan, cut: writes DIR
-//   pare decimate-chunk DIR --chunk K                 decimates task K
+//   pare decimate-chunk DIR --task K                  decimates task K
 //   pare stitch DIR -o OUT                            joins, seam pass, writes OUT
 //
 // The in-process `pare decimate` runs the same stages in one process; given

@@ -15,8 +15,13 @@ set(PARE_SANITIZE "" CACHE STRING "Sanitizers: '', 'address,undefined' or 'threa
 # libFuzzer targets (fuzz/, scripts/fuzz.sh); clang only. Every library is
 # instrumented for coverage so the fuzzers can steer by it.
 option(PARE_FUZZ "Build the libFuzzer targets in fuzz/" OFF)
+# CI builds with it: a new warning fails the build instead of scrolling past.
+option(PARE_STRICT "Treat warnings as errors" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+if(PARE_STRICT)
+  add_compile_options(-Werror)
+endif()
 if(PARE_SANITIZE)
   add_compile_options(-fsanitize=${PARE_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${PARE_SANITIZE})

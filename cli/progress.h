@@ -3,6 +3,7 @@
 #pragma once
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <mutex>
 #include <string>
@@ -24,7 +25,7 @@ class ProgressLine {
     if (quiet_) return;
     std::lock_guard lock(mu_);
     const auto now = std::chrono::steady_clock::now();
-    const int pct = int(fraction * 100.0 + 0.5);
+    const int pct = int(std::lround(fraction * 100.0));
     if (tty_) {
       if (stage == stage_ && now - last_ < std::chrono::milliseconds(100)) return;
       last_ = now;

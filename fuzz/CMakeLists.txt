@@ -13,7 +13,8 @@ foreach(name IN LISTS _pare_fuzz_targets)
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
   target_link_libraries(fuzz_${name} PRIVATE pare_io pare_core)
 endforeach()
-# The streaming PLY parser is internal to io.
+# io/src/io_common.h is io's documented internal header: this target drives the
+# streaming PLY parser directly.
 target_include_directories(fuzz_ply_stream PRIVATE ${PROJECT_SOURCE_DIR}/io/src)
 target_link_libraries(fuzz_job_options PRIVATE pare_server)
 target_link_libraries(fuzz_job_request PRIVATE pare_server)

@@ -44,6 +44,7 @@ pare_install_deps() {
 pare_build() {
   local dir="$1"
   shift
-  cmake -S "$PARE_ROOT" -B "$dir" -G Ninja "$@"
+  # PARE_STRICT=ON (CI) makes every warning an error.
+  cmake -S "$PARE_ROOT" -B "$dir" -G Ninja -DPARE_STRICT="${PARE_STRICT:-OFF}" "$@"
   cmake --build "$dir" --parallel "$(nproc)"
 }

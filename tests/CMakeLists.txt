@@ -32,6 +32,12 @@ if(TARGET test_io)
   target_link_libraries(test_io PRIVATE ZLIB::ZLIB)
 endif()
 
+# The case table is internal to extract; extract/src/cube_table.h is its
+# documented internal header, for these tests only.
+if(TARGET test_extract)
+  target_include_directories(test_extract PRIVATE ${PROJECT_SOURCE_DIR}/extract/src)
+endif()
+
 # The .glb in the tools a viewer uses: the Khronos glTF validator, then three.js
 # (GLTFLoader + DRACOLoader) in headless Chromium, with a screenshot left in
 # tests/browser/ of the build dir. Node modules come from tests/browser's

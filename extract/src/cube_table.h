@@ -1,5 +1,7 @@
 // The Marching Cubes case table, built at first use from a rule rather than
 // typed in, so every entry is manifold by construction (see cube_table.cpp).
+// Internal to extract; tests/extract includes it to check every case (the one
+// internal header of extract that anything outside it may include).
 //
 // Cube numbering (cell corner (i + dx, j + dy, k + dz)):
 // - corner c = dx + 2 dy + 4 dz; bit c of a case is set when that corner is inside.

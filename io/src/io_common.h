@@ -1,6 +1,9 @@
 // Internal helpers shared by the format readers and writers: error messages,
 // endian-aware loads through memcpy (file bytes are never aligned), number
 // parsing and formatting, and the output buffer that streams to a sink.
+// Internal to io; fuzz/fuzz_ply_stream.cpp includes it to drive the streaming
+// PLY parser directly (the one io internal header anything outside io may
+// include).
 #pragma once
 
 #include <bit>

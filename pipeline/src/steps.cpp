@@ -20,7 +20,6 @@ namespace {
 using nlohmann::json;
 using partition::ChunkId;
 using partition::ChunkInput;
-using partition::ChunkPassStats;
 using partition::ChunkResult;
 using partition::Wave;
 namespace fs = std::filesystem;

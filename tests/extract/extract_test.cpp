@@ -10,7 +10,7 @@
 #include <functional>
 #include <vector>
 
-#include "../../extract/src/cube_table.h"
+#include "cube_table.h"  // extract's documented internal header
 #include "pare/core/volume.h"
 #include "pare/extract/extract.h"
 #include "pare/io/volume_io.h"

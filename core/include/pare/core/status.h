@@ -80,7 +80,10 @@ const Status& status_of(const Result<T>& r) {
 #define PARE_STATUS_CONCAT_(a, b) PARE_STATUS_CONCAT_INNER_(a, b)
 #define PARE_ASSIGN_OR_RETURN(lhs, expr) \
   PARE_ASSIGN_OR_RETURN_IMPL_(PARE_STATUS_CONCAT_(pare_result_, __LINE__), lhs, expr)
+// note: `lhs` may be a declaration ("Mesh m"), so it cannot be parenthesized.
+// NOLINTBEGIN(bugprone-macro-parentheses)
 #define PARE_ASSIGN_OR_RETURN_IMPL_(result, lhs, expr) \
   auto result = (expr);                                \
   if (!result) return result.status();                 \
   lhs = std::move(result).value()
+// NOLINTEND(bugprone-macro-parentheses)

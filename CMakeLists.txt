@@ -17,6 +17,10 @@ set(PARE_SANITIZE "" CACHE STRING "Sanitizers: '', 'address,undefined' or 'threa
 option(PARE_FUZZ "Build the libFuzzer targets in fuzz/" OFF)
 # CI builds with it: a new warning fails the build instead of scrolling past.
 option(PARE_STRICT "Treat warnings as errors" OFF)
+# Each target compiles its heavy third-party headers (CLI11, nlohmann_json,
+# spdlog, GoogleTest) once instead of in every file; the test command's two
+# builds from a fresh clone depend on it.
+option(PARE_PCH "Precompiled headers for the heavy third-party headers" ON)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(PARE_STRICT)
@@ -36,6 +40,13 @@ find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
 find_package(OpenMP COMPONENTS CXX)
 find_package(ZLIB REQUIRED)
+
+# pare_precompile(target header...): precompiled headers when PARE_PCH is on.
+function(pare_precompile target)
+  if(PARE_PCH)
+    target_precompile_headers(${target} PRIVATE ${ARGN})
+  endif()
+endfunction()
 
 # Dependencies run one way: core <- engine, io, metrics, extract; engine <-
 # partition; partition, io, metrics, extract <- pipeline <- server <- cli.

@@ -5,7 +5,10 @@ target_include_directories(pare_termination PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pare_termination PUBLIC pare_core)
 
 add_executable(pare main.cpp commands.cpp compare_command.cpp serve_command.cpp client_commands.cpp)
-target_link_libraries(pare PRIVATE pare_termination pare_server pare_pipeline pare_io pare_metrics pare_engine CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog)
+target_link_libraries(pare PRIVATE pare_termination pare_server pare_pipeline pare_io pare_metrics pare_engine CLI11::CLI11
+                                   nlohmann_json::nlohmann_json spdlog::spdlog)
+# CLI11 is header-only and the heaviest include in the tree.
+pare_precompile(pare <CLI/CLI.hpp> <nlohmann/json.hpp> <spdlog/spdlog.h>)
 target_sources(pare PRIVATE extract_command.cpp demo_command.cpp)
 target_link_libraries(pare PRIVATE pare_extract)
 # The separate steps, and MPI behind `pare decimate --mpi` where Open MPI is installed.

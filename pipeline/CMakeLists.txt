@@ -12,3 +12,4 @@ add_library(pare_pipeline STATIC
 target_include_directories(pare_pipeline PUBLIC include PRIVATE src)
 target_link_libraries(pare_pipeline PUBLIC pare_core pare_engine pare_io pare_extract pare_partition
                       PRIVATE pare_metrics TBB::tbb nlohmann_json::nlohmann_json)
+pare_precompile(pare_pipeline <nlohmann/json.hpp>)

@@ -17,3 +17,4 @@ if(_httplib_includes)
 endif()
 target_link_libraries(pare_server PUBLIC pare_pipeline pare_io pare_core
                       PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json spdlog::spdlog)
+pare_precompile(pare_server <nlohmann/json.hpp> <spdlog/spdlog.h>)

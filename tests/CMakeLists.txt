@@ -12,6 +12,7 @@ function(pare_module_tests module)
   target_include_directories(test_${module} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(test_${module} PRIVATE PARE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
                                                     PARE_BINARY="$<TARGET_FILE:pare>")
+  pare_precompile(test_${module} <gtest/gtest.h> <algorithm> <cmath> <filesystem> <fstream> <string> <vector>)
   gtest_discover_tests(test_${module} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 

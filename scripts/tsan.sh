@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# The parallel pipeline's tests (partition, pipeline) under TSan; CI's second leg.
+source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
+
+pare_install_deps
+
+echo "== TSan build and the parallel pipeline's tests (partition, pipeline)"
+cmake -S "$PARE_ROOT" -B "$PARE_BUILD-tsan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" -DPARE_BUILD_BENCH=OFF -DPARE_SANITIZE=thread -DPARE_STRICT="${PARE_STRICT:-OFF}"
+cmake --build "$PARE_BUILD-tsan" --parallel "$(nproc)" --target test_partition test_pipeline pare
+# note: Debian's libtbb.so is not built with TSan, so TSan cannot see oneTBB's
+# own synchronization and reports hand-overs between a task and its caller
+# (see scripts/tsan.supp). Those reports are counted and kept; a report with no
+# oneTBB frame or thread in it fails the run. The 1.3M-triangle thread-count
+# test is left to the other two runs (it takes many minutes under TSan).
+tsan_logs="$PARE_BUILD-tsan/tsan-logs"
+rm -rf "$tsan_logs" && mkdir -p "$tsan_logs"
+TSAN_OPTIONS="halt_on_error=0:exitcode=0:suppressions=$PARE_ROOT/scripts/tsan.supp:log_path=$tsan_logs/tsan" \
+  ctest --test-dir "$PARE_BUILD-tsan" --output-on-failure --parallel "$(nproc)" --timeout 1800 \
+  -R '^(Pipeline|DecimateChunks|PlanChunks|TriangleStore|Modes/StreamOutput)\.' -E 'DefaultChunkSizeDoesNotDependOnThreads'
+{ cat "$tsan_logs"/tsan.* 2>/dev/null || true; } | awk 'BEGIN { RS = "==================" }
+  /WARNING: ThreadSanitizer/ { n++; if ($0 !~ /tbb/) { bad++; print } }
+  END { printf "TSan: %d report(s) inside oneTBB task hand-overs, %d elsewhere\n", n - bad, bad; exit bad > 0 }'

@@ -8,6 +8,8 @@ add_library(pare_io STATIC
   src/mesh_stream.cpp
   src/obj.cpp
   src/ply.cpp
+  src/ply_reader.cpp
+  src/ply_writer.cpp
   src/stl.cpp)
 target_include_directories(pare_io PUBLIC include PRIVATE src)
 target_link_libraries(pare_io PUBLIC pare_core)

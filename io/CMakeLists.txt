@@ -2,7 +2,9 @@ add_library(pare_io STATIC
   src/atomic_file.cpp
   src/draco_codec.cpp
   src/draco_header.cpp
-  src/draco_stream.cpp
+  src/draco_stream_format.cpp
+  src/draco_stream_reader.cpp
+  src/draco_stream_writer.cpp
   src/glb.cpp
   src/mesh_io.cpp
   src/mesh_stream.cpp

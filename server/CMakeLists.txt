@@ -7,7 +7,9 @@ add_library(pare_server STATIC
   src/daemon.cpp
   src/http_api.cpp
   src/job_manager.cpp
+  src/job_record.cpp
   src/job_options.cpp
+  src/spool.cpp
   src/util.cpp)
 target_include_directories(pare_server PUBLIC include PRIVATE src)
 # httplib's header warns under -Wpedantic; it is not ours to fix, so it comes in as a system header.

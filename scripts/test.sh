@@ -2,8 +2,9 @@
 # The README's test command: installs what the tests need, builds, and runs
 # every test twice, in a Release build and in an ASan + UBSan build of the
 # same suite. At most 20 minutes on 2 cores from a fresh clone, builds
-# included: the sanitizer build carries line tables only (-g1), and every
-# target compiles its heavy third-party headers once (precompiled headers).
+# included: the sanitizer build is -O1 with line tables only (-g1, what the
+# sanitizers' reports need), and every target compiles its heavy third-party
+# headers once (precompiled headers).
 # CI (.ci/run) adds the TSan and fuzz legs after this.
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 
@@ -17,7 +18,7 @@ pare_build "$PARE_BUILD" -DCMAKE_BUILD_TYPE=Release -DPARE_BUILD_BENCH=OFF
 ctest --test-dir "$PARE_BUILD" --output-on-failure --parallel "$(nproc)" --timeout 900
 
 echo "== ASan + UBSan build and tests"
-pare_build "$PARE_BUILD-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" \
+pare_build "$PARE_BUILD-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
   -DPARE_BUILD_BENCH=OFF -DPARE_SANITIZE=address,undefined
 # note: alloc_dealloc_mismatch=0 because Debian's libdraco (not instrumented,
 # not ours) frees with free() a block it got from operator new inside

@@ -11,6 +11,7 @@
 #include <string>
 #include <thread>
 
+#include "command_impl.h"
 #include "pare/pipeline/options.h"
 #include "pare/server/client.h"
 #include "pare/server/daemon.h"
@@ -36,7 +37,11 @@ bool finished(const std::string& state) { return state == "done" || state == "fa
 
 }  // namespace
 
-struct ClientCommands::Args {
+struct ClientArgs {
+  explicit ClientArgs(CLI::App& app);
+  bool parsed() const;
+  int run();
+
   CLI::App *submit = nullptr, *status = nullptr, *jobs = nullptr, *wait = nullptr, *cancel = nullptr, *fetch = nullptr;
   std::string spool;
   std::string id, input, output, format;
@@ -57,8 +62,8 @@ struct ClientCommands::Args {
   int run_fetch(server::Client& c, const std::string& id, const std::string& out) const;
 };
 
-ClientCommands::ClientCommands(CLI::App& app) : args_(std::make_unique<Args>()) {
-  Args& a = *args_;
+ClientArgs::ClientArgs(CLI::App& app) {
+  ClientArgs& a = *this;
   a.submit = app.add_subcommand("submit", "Queue a decimation job on the daemon: pare submit IN --ratio 8.5 [--wait]");
   a.submit->add_option("input", a.input, "Input mesh (.ply, .stl, .obj), read by the daemon")->required();
   for (const pipeline::OptionInfo& o : pipeline::job_options()) {
@@ -98,15 +103,13 @@ ClientCommands::ClientCommands(CLI::App& app) : args_(std::make_unique<Args>()) 
   a.add_spool(a.fetch);
 }
 
-ClientCommands::~ClientCommands() = default;
-
-bool ClientCommands::parsed() const {
-  const Args& a = *args_;
+bool ClientArgs::parsed() const {
+  const ClientArgs& a = *this;
   return a.submit->parsed() || a.status->parsed() || a.jobs->parsed() || a.wait->parsed() || a.cancel->parsed() ||
          a.fetch->parsed();
 }
 
-int ClientCommands::Args::run_submit(server::Client& c) const {
+int ClientArgs::run_submit(server::Client& c) const {
   if (!output.empty() && !wait_flag) {
     spdlog::error("submit: -o needs --wait (or fetch the result later with `pare fetch ID -o OUT`)");
     return kExitUsage;
@@ -148,7 +151,7 @@ int ClientCommands::Args::run_submit(server::Client& c) const {
   return run_fetch(c, id, output);
 }
 
-int ClientCommands::Args::run_wait(server::Client& c, const std::string& job, bool print_json) const {
+int ClientArgs::run_wait(server::Client& c, const std::string& job, bool print_json) const {
   const auto start = std::chrono::steady_clock::now();
   auto pause = std::chrono::milliseconds(50);
   for (;;) {
@@ -180,7 +183,7 @@ int ClientCommands::Args::run_wait(server::Client& c, const std::string& job, bo
   }
 }
 
-int ClientCommands::Args::run_fetch(server::Client& c, const std::string& job, const std::string& out) const {
+int ClientArgs::run_fetch(server::Client& c, const std::string& job, const std::string& out) const {
   if (Status s = c.download("/jobs/" + job + "/result", out); !s) {
     spdlog::error("fetch {}: {}", job, s.message());
     return kExitFailure;
@@ -188,8 +191,8 @@ int ClientCommands::Args::run_fetch(server::Client& c, const std::string& job, c
   return 0;
 }
 
-int ClientCommands::run() const {
-  const Args& a = *args_;
+int ClientArgs::run() {
+  ClientArgs& a = *this;
   Result<server::DaemonAddress> address = a.daemon();
   if (!address) {
     spdlog::error("{}", address.status().message());
@@ -229,5 +232,7 @@ int ClientCommands::run() const {
     return kExitFailure;
   }
 }
+
+template class Command<ClientArgs>;
 
 }  // namespace pare::cli

@@ -4,11 +4,7 @@
 // the spool being --spool, else $PARE_SPOOL, else the per-user default.
 #pragma once
 
-#include <memory>
-
-namespace CLI {
-class App;
-}
+#include "command.h"
 
 namespace pare::cli {
 
@@ -16,19 +12,8 @@ namespace pare::cli {
 // the chosen one when parsed() says one of them was.
 // Exit codes of run(): 0 success (for submit --wait and wait: the job is
 // done), 1 failure (no daemon, HTTP error, job failed or cancelled), 2 bad usage.
-class ClientCommands {
- public:
-  explicit ClientCommands(CLI::App& app);
-  ~ClientCommands();
-  ClientCommands(const ClientCommands&) = delete;
-  ClientCommands& operator=(const ClientCommands&) = delete;
-
-  bool parsed() const;
-  int run() const;
-
- private:
-  struct Args;
-  std::unique_ptr<Args> args_;
-};
+struct ClientArgs;
+extern template class Command<ClientArgs>;
+using ClientCommands = Command<ClientArgs>;
 
 }  // namespace pare::cli

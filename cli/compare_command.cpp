@@ -8,6 +8,7 @@
 #include <string>
 #include <thread>
 
+#include "command_impl.h"
 #include "pare/io/mesh_io.h"
 #include "pare/metrics/compare.h"
 
@@ -22,7 +23,11 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 }  // namespace
 
-struct CompareCommand::Args {
+struct CompareArgs {
+  explicit CompareArgs(CLI::App& app);
+  bool parsed() const;
+  int run();
+
   CLI::App* sub = nullptr;
   std::string path_a, path_b;
   metrics::CompareOptions options;
@@ -30,8 +35,8 @@ struct CompareCommand::Args {
   bool no_vertices = false;
 };
 
-CompareCommand::CompareCommand(CLI::App& app) : args_(std::make_unique<Args>()) {
-  Args& a = *args_;
+CompareArgs::CompareArgs(CLI::App& app) {
+  CompareArgs& a = *this;
   a.sub = app.add_subcommand("compare",
                              "Surface distance (Hausdorff, mean, RMS), normal deviation and topology of two meshes");
   CLI::App* s = a.sub;
@@ -58,12 +63,10 @@ CompareCommand::CompareCommand(CLI::App& app) : args_(std::make_unique<Args>()) 
       "symmetric: the larger direction for Hausdorff and the normal p95, the average for the others.\n");
 }
 
-CompareCommand::~CompareCommand() = default;
+bool CompareArgs::parsed() const { return sub->parsed(); }
 
-bool CompareCommand::parsed() const { return args_->sub->parsed(); }
-
-int CompareCommand::run() const {
-  const Args& a = *args_;
+int CompareArgs::run() {
+  CompareArgs& a = *this;
   metrics::CompareOptions options = a.options;
   options.include_vertices = !a.no_vertices;
   options.name_a = a.path_a;
@@ -104,5 +107,7 @@ int CompareCommand::run() const {
               a.path_b.c_str(), mesh_b->value().triangle_count(), metrics::compare_to_text(result.value()).c_str());
   return 0;
 }
+
+template class Command<CompareArgs>;
 
 }  // namespace pare::cli

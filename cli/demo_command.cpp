@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "command_impl.h"
 #include "extract_command.h"
 #include "pare/io/mesh_io.h"
 #include "pare/metrics/topology.h"
@@ -24,7 +25,11 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 }  // namespace
 
-struct DemoCommand::Args {
+struct DemoArgs {
+  explicit DemoArgs(CLI::App& app);
+  bool parsed() const;
+  int run();
+
   CLI::App* sub = nullptr;
   std::string out_dir = "out";
   std::string volume = kDefaultVolume;
@@ -35,8 +40,8 @@ struct DemoCommand::Args {
   bool quiet = false;
 };
 
-DemoCommand::DemoCommand(CLI::App& app) : args_(std::make_unique<Args>()) {
-  Args& a = *args_;
+DemoArgs::DemoArgs(CLI::App& app) {
+  DemoArgs& a = *this;
   // The scalp of Colin27 (T1, 1 mm, 8-bit): skin and background part around 25.
   // The Gaussian sets how many noise tunnels join the skin to the skull under
   // it: at iso 25 on the native 1 mm grid, 0.7 mm gives 0.90M triangles of
@@ -62,12 +67,10 @@ DemoCommand::DemoCommand(CLI::App& app) : args_(std::make_unique<Args>()) {
   s->add_flag("-q,--quiet", a.quiet, "Only the report, no progress");
 }
 
-DemoCommand::~DemoCommand() = default;
+bool DemoArgs::parsed() const { return sub->parsed(); }
 
-bool DemoCommand::parsed() const { return args_->sub->parsed(); }
-
-int DemoCommand::run() const {
-  const Args& a = *args_;
+int DemoArgs::run() {
+  DemoArgs& a = *this;
   const auto t_start = std::chrono::steady_clock::now();
   if (a.quiet) spdlog::set_level(spdlog::level::warn);
   if (!std::filesystem::exists(a.volume)) {
@@ -153,5 +156,7 @@ int DemoCommand::run() const {
   std::printf("  result        %s (report %s)\n", output.c_str(), report_path.c_str());
   return 0;
 }
+
+template class Command<DemoArgs>;
 
 }  // namespace pare::cli

@@ -4,30 +4,15 @@
 // pipeline with the result measured against it, and a short report printed.
 #pragma once
 
-#include <memory>
-
-namespace CLI {
-class App;
-}
+#include "command.h"
 
 namespace pare::cli {
 
 // Registers the `demo` subcommand on `app` at construction; run() executes it
 // when parsed(). Exit codes of run(): 0 success, 1 a stage failed (the volume
 // is missing: the message says which package installs it).
-class DemoCommand {
- public:
-  explicit DemoCommand(CLI::App& app);
-  ~DemoCommand();
-  DemoCommand(const DemoCommand&) = delete;
-  DemoCommand& operator=(const DemoCommand&) = delete;
-
-  bool parsed() const;
-  int run() const;
-
- private:
-  struct Args;
-  std::unique_ptr<Args> args_;
-};
+struct DemoArgs;
+extern template class Command<DemoArgs>;
+using DemoCommand = Command<DemoArgs>;
 
 }  // namespace pare::cli

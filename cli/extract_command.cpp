@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 #include <chrono>
 
+#include "command_impl.h"
 #include "pare/io/mesh_io.h"
 #include "pare/pipeline/job.h"
 #include "progress.h"
@@ -15,15 +16,19 @@ constexpr int kExitFailure = 1;
 
 }  // namespace
 
-struct ExtractCommand::Args {
+struct ExtractArgs {
+  explicit ExtractArgs(CLI::App& app);
+  bool parsed() const;
+  int run();
+
   CLI::App* sub = nullptr;
   std::string input, output;
   extract::ExtractOptions options;
   bool ascii = false, quiet = false;
 };
 
-ExtractCommand::ExtractCommand(CLI::App& app) : args_(std::make_unique<Args>()) {
-  Args& a = *args_;
+ExtractArgs::ExtractArgs(CLI::App& app) {
+  ExtractArgs& a = *this;
   a.options.threads = 0;
   a.sub =
       app.add_subcommand("extract", "Isosurface of a CT/MRI volume: pare extract head.nii.gz --iso 300 -o skull.ply");
@@ -50,12 +55,10 @@ ExtractCommand::ExtractCommand(CLI::App& app) : args_(std::make_unique<Args>()) 
       "touching the edge close there.\n");
 }
 
-ExtractCommand::~ExtractCommand() = default;
+bool ExtractArgs::parsed() const { return sub->parsed(); }
 
-bool ExtractCommand::parsed() const { return args_->sub->parsed(); }
-
-int ExtractCommand::run() const {
-  const Args& a = *args_;
+int ExtractArgs::run() {
+  ExtractArgs& a = *this;
   if (a.quiet) spdlog::set_level(spdlog::level::warn);
   ProgressLine line(a.quiet);
   auto r = pipeline::extract_volume(a.input, a.options, [&](std::string_view st, double f) { line(st, f); });
@@ -86,5 +89,7 @@ int ExtractCommand::run() const {
                double(pipeline::peak_rss_bytes()) / double(1 << 20));
   return 0;
 }
+
+template class Command<ExtractArgs>;
 
 }  // namespace pare::cli

@@ -4,8 +4,8 @@
 
 #include <array>
 #include <cstdint>
-#include <memory>
 #include <string>
+#include "command.h"
 
 #include "pare/core/mesh.h"
 #include "pare/core/progress.h"
@@ -13,28 +13,13 @@
 #include "pare/extract/extract.h"
 #include "pare/io/volume_io.h"
 
-namespace CLI {
-class App;
-}
-
 namespace pare::cli {
 
 // Registers the `extract` subcommand on `app` at construction; after
 // app.parse(), run() executes it when parsed() says it was chosen.
 // Exit codes of run(): 0 success, 1 the volume could not be read or the mesh written.
-class ExtractCommand {
- public:
-  explicit ExtractCommand(CLI::App& app);
-  ~ExtractCommand();
-  ExtractCommand(const ExtractCommand&) = delete;
-  ExtractCommand& operator=(const ExtractCommand&) = delete;
-
-  bool parsed() const;
-  int run() const;
-
- private:
-  struct Args;
-  std::unique_ptr<Args> args_;
-};
+struct ExtractArgs;
+extern template class Command<ExtractArgs>;
+using ExtractCommand = Command<ExtractArgs>;
 
 }  // namespace pare::cli

@@ -4,18 +4,23 @@
 #include <CLI/CLI.hpp>
 #include <string>
 
+#include "command_impl.h"
 #include "pare/server/daemon.h"
 
 namespace pare::cli {
 
-struct ServeCommand::Args {
+struct ServeArgs {
+  explicit ServeArgs(CLI::App& app);
+  bool parsed() const;
+  int run();
+
   CLI::App* sub = nullptr;
   server::ServeOptions options;
   std::string spool, keep = "7d", max_upload = "4G";
 };
 
-ServeCommand::ServeCommand(CLI::App& app) : args_(std::make_unique<Args>()) {
-  Args& a = *args_;
+ServeArgs::ServeArgs(CLI::App& app) {
+  ServeArgs& a = *this;
   a.sub = app.add_subcommand("serve", "Run the local job daemon on 127.0.0.1 (HTTP/JSON API, see docs/api.md)");
   CLI::App* s = a.sub;
   s->add_option("--spool", a.spool,
@@ -39,12 +44,10 @@ ServeCommand::ServeCommand(CLI::App& app) : args_(std::make_unique<Args>()) {
       "in the queue, save every state and exit 0; the next `pare serve` on the spool runs them.\n");
 }
 
-ServeCommand::~ServeCommand() = default;
+bool ServeArgs::parsed() const { return sub->parsed(); }
 
-bool ServeCommand::parsed() const { return args_->sub->parsed(); }
-
-int ServeCommand::run() const {
-  Args& a = *args_;
+int ServeArgs::run() {
+  ServeArgs& a = *this;
   server::ServeOptions o = a.options;
   o.spool = server::resolve_spool_dir(a.spool);
   Result<double> keep = server::parse_duration(a.keep);
@@ -72,5 +75,7 @@ int ServeCommand::run() const {
   }
   return 0;
 }
+
+template class Command<ServeArgs>;
 
 }  // namespace pare::cli

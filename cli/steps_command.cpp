@@ -5,13 +5,18 @@
 
 #include <cstdio>
 
+#include "command_impl.h"
 #include "pare/io/mesh_io.h"
 #include "pare/pipeline/steps.h"
 #include "progress.h"
 
 namespace pare::cli {
 
-struct StepsCommands::Args {
+struct StepsArgs {
+  explicit StepsArgs(CLI::App& app);
+  bool parsed() const;
+  int run();
+
   CLI::App* chunk = nullptr;
   CLI::App* stitch = nullptr;
   std::string dir;
@@ -22,8 +27,8 @@ struct StepsCommands::Args {
   bool measure = false, ascii = false, quiet = false;
 };
 
-StepsCommands::StepsCommands(CLI::App& app) : args_(std::make_unique<Args>()) {
-  Args& a = *args_;
+StepsArgs::StepsArgs(CLI::App& app) {
+  StepsArgs& a = *this;
   a.chunk = app.add_subcommand("decimate-chunk",
                                "Step 2 of 3: decimate one task of a chunk directory (safe to rerun; docs/steps.md)");
   a.chunk->add_option("dir", a.dir, "Chunk directory written by `pare partition`")->required();
@@ -42,12 +47,10 @@ StepsCommands::StepsCommands(CLI::App& app) : args_(std::make_unique<Args>()) {
   a.stitch->add_flag("-q,--quiet", a.quiet, "No progress, only errors");
 }
 
-StepsCommands::~StepsCommands() = default;
+bool StepsArgs::parsed() const { return chunk->parsed() || stitch->parsed(); }
 
-bool StepsCommands::parsed() const { return args_->chunk->parsed() || args_->stitch->parsed(); }
-
-int StepsCommands::run() const {
-  const Args& a = *args_;
+int StepsArgs::run() {
+  StepsArgs& a = *this;
   if (a.chunk->parsed()) {
     std::vector<std::uint32_t> tasks;
     if (a.all) {
@@ -91,5 +94,7 @@ int StepsCommands::run() const {
                r.value().ratio);
   return 0;
 }
+
+template class Command<StepsArgs>;
 
 }  // namespace pare::cli

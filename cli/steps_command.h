@@ -4,31 +4,16 @@
 // `pare decimate --mpi`.
 #pragma once
 
-#include <memory>
 #include <string>
+#include "command.h"
 
 #include "pare/pipeline/job.h"
 
-namespace CLI {
-class App;
-}
-
 namespace pare::cli {
 
-class StepsCommands {
- public:
-  explicit StepsCommands(CLI::App& app);
-  ~StepsCommands();
-  StepsCommands(const StepsCommands&) = delete;
-  StepsCommands& operator=(const StepsCommands&) = delete;
-
-  bool parsed() const;
-  int run() const;
-
- private:
-  struct Args;
-  std::unique_ptr<Args> args_;
-};
+struct StepsArgs;
+extern template class Command<StepsArgs>;
+using StepsCommands = Command<StepsArgs>;
 
 // `pare decimate --mpi` under mpirun: rank 0 partitions into a directory under
 // --temp-dir (which every rank must see), all ranks take tasks from a shared

@@ -57,20 +57,25 @@ Status AtomicFile::open(const std::string& path) {
   return Status(ErrorCode::IoError, path_ + ": cannot find a free temporary file name in '" + dir_ + "'");
 }
 
-Status AtomicFile::write(std::string_view bytes) {
-  if (fd_ < 0) return Status(ErrorCode::Internal, path_ + ": write on a closed file");
+int write_fully(int fd, std::string_view bytes) {
   const char* p = bytes.data();
   std::size_t left = bytes.size();
   while (left > 0) {
-    const ssize_t n = ::write(fd_, p, left);
+    const ssize_t n = ::write(fd, p, left);
     if (n < 0) {
       if (errno == EINTR) continue;
-      return fail("write failed", errno);
+      return errno;
     }
-    if (n == 0) return fail("write failed", EIO);
+    if (n == 0) return EIO;
     p += n;
     left -= static_cast<std::size_t>(n);
   }
+  return 0;
+}
+
+Status AtomicFile::write(std::string_view bytes) {
+  if (fd_ < 0) return Status(ErrorCode::Internal, path_ + ": write on a closed file");
+  if (const int err = write_fully(fd_, bytes)) return fail("write failed", err);
   return Status::ok();
 }
 

@@ -12,6 +12,10 @@
 
 namespace pare::io::detail {
 
+// Writes all of `bytes` to `fd`, again after EINTR; 0, or the errno that
+// stopped it (EIO for a write that made no progress).
+int write_fully(int fd, std::string_view bytes);
+
 class AtomicFile final : public ByteSink {
  public:
   AtomicFile() = default;

@@ -36,17 +36,8 @@ class FdSink final : public detail::ByteSink {
  public:
   FdSink(int fd, std::string name) : fd_(fd), name_(std::move(name)) {}
   Status write(std::string_view bytes) override {
-    const char* p = bytes.data();
-    std::size_t left = bytes.size();
-    while (left > 0) {
-      const ssize_t n = ::write(fd_, p, left);
-      if (n < 0) {
-        if (errno == EINTR) continue;
-        return Status(ErrorCode::IoError, name_ + ": write failed: " + errno_text(errno));
-      }
-      p += n;
-      left -= static_cast<std::size_t>(n);
-    }
+    if (const int err = detail::write_fully(fd_, bytes))
+      return Status(ErrorCode::IoError, name_ + ": write failed: " + errno_text(err));
     return Status::ok();
   }
 

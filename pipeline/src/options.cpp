@@ -103,11 +103,11 @@ constexpr std::array kOptions = {
                  if (v.flag && j.write.encoding != io::Encoding::Ascii)
                    j.write.encoding = io::Encoding::BinaryBigEndian;
                }},
-    OptionInfo{"quantization", OptionType::Integer, "bits", "automatic", io::kMinQuantizationBits,
-               io::kMaxQuantizationBits, false,
-               "Draco outputs: position bits (default: the fewest bits whose error, sqrt(3)/2 of a step over the "
-               "longest side, stays below 0.00005 x diagonal, 1/20 of the --quality 3 distance)",
-               false, [](DecimateJob& j, const V& v) { j.write.quantization_bits = int(v.integer); }},
+    OptionInfo{"quantization", OptionType::Integer, "bits",
+               "the fewest bits whose error, sqrt(3)/2 of a step over the longest side, stays below 0.00005 x "
+               "diagonal (1/20 of the --quality 3 distance)",
+               io::kMinQuantizationBits, io::kMaxQuantizationBits, false, "Draco outputs: position bits", false,
+               [](DecimateJob& j, const V& v) { j.write.quantization_bits = int(v.integer); }},
     OptionInfo{"compression", OptionType::Integer, "", "7", 0, 10, false,
                "Draco outputs: 0 (fastest, keeps vertex order) to 10 (smallest); Draco speed = 10 - level", false,
                [](DecimateJob& j, const V& v) { j.write.compression_level = int(v.integer); }},

@@ -101,17 +101,20 @@ void add_decimate_options(CLI::App* app, DecimateArgs& a, bool with_output = tru
         ->required();
   for (const pipeline::OptionInfo& o : pipeline::job_options()) {
     const std::string name = "--" + std::string(o.name);
-    pipeline::DecimateJob& job = a.job;
+    // note: the callbacks outlive this loop; they hold the job and the
+    // table's entry by pointer.
+    pipeline::DecimateJob* job = &a.job;
+    const pipeline::OptionInfo* info = &o;
     if (o.type == pipeline::OptionType::Flag) {
       app->add_flag_function(
-          name, [&job, &o](std::int64_t) { (void)pipeline::set_option(job, o, "true"); }, help_text(o));
+          name, [job, info](std::int64_t) { (void)pipeline::set_option(*job, *info, "true"); }, help_text(o));
       continue;
     }
     app->add_option_function<std::string>(
-           name, [&job, &o](const std::string& v) { (void)pipeline::set_option(job, o, v); }, help_text(o))
+           name, [job, info](const std::string& v) { (void)pipeline::set_option(*job, *info, v); }, help_text(o))
         ->check(CLI::Validator(
-            [&o](std::string& v) {
-              const std::string wants = pipeline::check_option(o, v);
+            [info](std::string& v) {
+              const std::string wants = pipeline::check_option(*info, v);
               return wants.empty() ? wants : "'" + v + "' is not " + wants;
             },
             ""))

@@ -15,8 +15,17 @@ set(PARE_SANITIZE "" CACHE STRING "Sanitizers: '', 'address,undefined' or 'threa
 # libFuzzer targets (fuzz/, scripts/fuzz.sh); clang only. Every library is
 # instrumented for coverage so the fuzzers can steer by it.
 option(PARE_FUZZ "Build the libFuzzer targets in fuzz/" OFF)
+# CI builds with it: a new warning fails the build instead of scrolling past.
+option(PARE_STRICT "Treat warnings as errors" OFF)
+# Each target compiles its heavy third-party headers (CLI11, nlohmann_json,
+# spdlog, GoogleTest) once instead of in every file; the test command's two
+# builds from a fresh clone depend on it.
+option(PARE_PCH "Precompiled headers for the heavy third-party headers" ON)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+if(PARE_STRICT)
+  add_compile_options(-Werror)
+endif()
 if(PARE_SANITIZE)
   add_compile_options(-fsanitize=${PARE_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${PARE_SANITIZE})
@@ -32,13 +41,22 @@ find_package(nlohmann_json CONFIG REQUIRED)
 find_package(OpenMP COMPONENTS CXX)
 find_package(ZLIB REQUIRED)
 
-# Dependencies run one way: core <- engine, io, metrics <- partition <- server, cli.
+# pare_precompile(target header...): precompiled headers when PARE_PCH is on.
+function(pare_precompile target)
+  if(PARE_PCH)
+    target_precompile_headers(${target} PRIVATE ${ARGN})
+  endif()
+endfunction()
+
+# Dependencies run one way: core <- engine, io, metrics, extract; engine <-
+# partition; partition, io, metrics, extract <- pipeline <- server <- cli.
 add_subdirectory(core)
 add_subdirectory(engine)
 add_subdirectory(io)
 add_subdirectory(metrics)
 add_subdirectory(extract)
 add_subdirectory(partition)
+add_subdirectory(pipeline)
 add_subdirectory(server)
 add_subdirectory(cli)
 

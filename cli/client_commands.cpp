@@ -1,5 +1,6 @@
 #include "client_commands.h"
 
+#include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
@@ -7,10 +8,11 @@
 #include <filesystem>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <spdlog/spdlog.h>
 #include <string>
 #include <thread>
 
+#include "command_impl.h"
+#include "pare/pipeline/options.h"
 #include "pare/server/client.h"
 #include "pare/server/daemon.h"
 #include "pare/server/job_options.h"
@@ -35,9 +37,12 @@ bool finished(const std::string& state) { return state == "done" || state == "fa
 
 }  // namespace
 
-struct ClientCommands::Args {
-  CLI::App *submit = nullptr, *status = nullptr, *jobs = nullptr, *wait = nullptr, *cancel = nullptr,
-           *fetch = nullptr;
+struct ClientArgs {
+  explicit ClientArgs(CLI::App& app);
+  bool parsed() const;
+  int run();
+
+  CLI::App *submit = nullptr, *status = nullptr, *jobs = nullptr, *wait = nullptr, *cancel = nullptr, *fetch = nullptr;
   std::string spool;
   std::string id, input, output, format;
   bool wait_flag = false, json_flag = false;
@@ -57,14 +62,17 @@ struct ClientCommands::Args {
   int run_fetch(server::Client& c, const std::string& id, const std::string& out) const;
 };
 
-ClientCommands::ClientCommands(CLI::App& app) : args_(std::make_unique<Args>()) {
-  Args& a = *args_;
+ClientArgs::ClientArgs(CLI::App& app) {
+  ClientArgs& a = *this;
   a.submit = app.add_subcommand("submit", "Queue a decimation job on the daemon: pare submit IN --ratio 8.5 [--wait]");
   a.submit->add_option("input", a.input, "Input mesh (.ply, .stl, .obj), read by the daemon")->required();
-  for (const server::JobOptionInfo& o : server::job_options()) {
+  for (const pipeline::OptionInfo& o : pipeline::job_options()) {
+    if (!o.daemon) continue;
     const std::string name = "--" + std::string(o.name);
-    if (o.kind == server::OptionKind::Flag) a.submit->add_flag(name, a.flags[std::string(o.name)], std::string(o.help));
-    else a.submit->add_option(name, a.values[std::string(o.name)], std::string(o.help));
+    if (o.type == pipeline::OptionType::Flag)
+      a.submit->add_flag(name, a.flags[std::string(o.name)], std::string(o.help));
+    else
+      a.submit->add_option(name, a.values[std::string(o.name)], std::string(o.help));
   }
   a.submit->add_option("--format", a.format, "Result format: ply, stl or obj (default: the input's)");
   a.submit->add_flag("--wait", a.wait_flag, "Wait until the job ends; exit 0 only if it is done");
@@ -81,7 +89,8 @@ ClientCommands::ClientCommands(CLI::App& app) : args_(std::make_unique<Args>()) 
 
   a.wait = app.add_subcommand("wait", "Wait until a job ends; exit 0 if it is done, 1 if it failed or was cancelled");
   a.wait->add_option("id", a.id, "Job id")->required();
-  a.wait->add_option("--timeout", a.timeout, "Give up after this many seconds (0 = never)")->check(CLI::NonNegativeNumber);
+  a.wait->add_option("--timeout", a.timeout, "Give up after this many seconds (0 = never)")
+      ->check(CLI::NonNegativeNumber);
   a.add_spool(a.wait);
 
   a.cancel = app.add_subcommand("cancel", "Cancel a queued or running job (a finished one is deleted with its result)");
@@ -94,15 +103,13 @@ ClientCommands::ClientCommands(CLI::App& app) : args_(std::make_unique<Args>()) 
   a.add_spool(a.fetch);
 }
 
-ClientCommands::~ClientCommands() = default;
-
-bool ClientCommands::parsed() const {
-  const Args& a = *args_;
+bool ClientArgs::parsed() const {
+  const ClientArgs& a = *this;
   return a.submit->parsed() || a.status->parsed() || a.jobs->parsed() || a.wait->parsed() || a.cancel->parsed() ||
          a.fetch->parsed();
 }
 
-int ClientCommands::Args::run_submit(server::Client& c) const {
+int ClientArgs::run_submit(server::Client& c) const {
   if (!output.empty() && !wait_flag) {
     spdlog::error("submit: -o needs --wait (or fetch the result later with `pare fetch ID -o OUT`)");
     return kExitUsage;
@@ -122,7 +129,8 @@ int ClientCommands::Args::run_submit(server::Client& c) const {
     const double v = std::strtod(value.c_str(), &end);
     if (end == value.c_str() + value.size() && value.find_first_of("xXnN") == std::string::npos)
       options[name] = value.find_first_of(".eE") == std::string::npos ? json(std::stoll(value)) : json(v);
-    else options[name] = value;
+    else
+      options[name] = value;
   }
   body["options"] = options;
   Result<server::HttpReply> r = c.post_json("/jobs", body.dump());
@@ -143,7 +151,7 @@ int ClientCommands::Args::run_submit(server::Client& c) const {
   return run_fetch(c, id, output);
 }
 
-int ClientCommands::Args::run_wait(server::Client& c, const std::string& job, bool print_json) const {
+int ClientArgs::run_wait(server::Client& c, const std::string& job, bool print_json) const {
   const auto start = std::chrono::steady_clock::now();
   auto pause = std::chrono::milliseconds(50);
   for (;;) {
@@ -161,7 +169,8 @@ int ClientCommands::Args::run_wait(server::Client& c, const std::string& job, bo
     if (finished(state)) {
       if (print_json) std::printf("%s\n", j.dump(2).c_str());
       if (state == "done") return 0;
-      spdlog::error("job {} {}: {}", job, state, j.value("error", json("")).is_string() ? j["error"].get<std::string>() : "");
+      spdlog::error("job {} {}: {}", job, state,
+                    j.value("error", json("")).is_string() ? j["error"].get<std::string>() : "");
       return kExitFailure;
     }
     if (timeout > 0 && std::chrono::steady_clock::now() - start > std::chrono::duration<double>(timeout)) {
@@ -174,7 +183,7 @@ int ClientCommands::Args::run_wait(server::Client& c, const std::string& job, bo
   }
 }
 
-int ClientCommands::Args::run_fetch(server::Client& c, const std::string& job, const std::string& out) const {
+int ClientArgs::run_fetch(server::Client& c, const std::string& job, const std::string& out) const {
   if (Status s = c.download("/jobs/" + job + "/result", out); !s) {
     spdlog::error("fetch {}: {}", job, s.message());
     return kExitFailure;
@@ -182,8 +191,8 @@ int ClientCommands::Args::run_fetch(server::Client& c, const std::string& job, c
   return 0;
 }
 
-int ClientCommands::run() const {
-  const Args& a = *args_;
+int ClientArgs::run() {
+  ClientArgs& a = *this;
   Result<server::DaemonAddress> address = a.daemon();
   if (!address) {
     spdlog::error("{}", address.status().message());
@@ -223,5 +232,7 @@ int ClientCommands::run() const {
     return kExitFailure;
   }
 }
+
+template class Command<ClientArgs>;
 
 }  // namespace pare::cli

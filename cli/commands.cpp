@@ -7,23 +7,23 @@
 #include "steps_command.h"
 #include "volume_info.h"
 
+#include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <optional>
 #include <nlohmann/json.hpp>
-#include <spdlog/spdlog.h>
+#include <optional>
 
-#include "pare/extract/iso_names.h"
 #include "pare/io/draco_io.h"
 #include "pare/io/mesh_io.h"
-#include "pare/io/temp_files.h"
 #include "pare/io/volume_io.h"
 #include "pare/metrics/topology.h"
-#include "pare/partition/pipeline.h"
-#include "pare/partition/steps.h"
+#include "pare/pipeline/job.h"
+#include "pare/pipeline/options.h"
+#include "pare/pipeline/steps.h"
 #include "progress.h"
+#include "termination.h"
 
 namespace pare::cli {
 namespace {
@@ -42,175 +42,120 @@ std::string quality_table() {
                      p.distance_to_plane, p.feature_angle, p.aspect_ratio, p.normal_variation, p.iterations,
                      level == 3 ? "   (default)" : "");
   }
-  t +=
-      "Explicit options override the level. With --ratio or --target-triangles the\n"
-      "distance thresholds rise from --initial-error by --error-increment up to\n"
-      "--max-error until the target is met; the report says whether it was.\n"
-      "Vertex decimation never creates or moves a vertex, so per-vertex attributes\n"
-      "(PLY colours and properties, OBJ texture coordinates and normals) pass through\n"
-      "to the output exactly.\n";
+  t += "Explicit options override the level. With --ratio or --target-triangles the\n"
+       "distance thresholds rise from --initial-error by --error-increment up to\n"
+       "--max-error until the target is met; the report says whether it was.\n"
+       "Vertex decimation never creates or moves a vertex, so per-vertex attributes\n"
+       "(PLY colours and properties, OBJ texture coordinates and normals) pass through\n"
+       "to the output exactly.\n";
   return t;
-}
-
-bool parse_size(const std::string& s, std::uint64_t& out) {
-  if (s.empty()) return false;
-  char* end = nullptr;
-  const double v = std::strtod(s.c_str(), &end);
-  if (end == s.c_str() || !(v >= 0)) return false;
-  double mult = 1;
-  const std::string suffix(end);
-  if (suffix == "" || suffix == "B") mult = 1;
-  else if (suffix == "K" || suffix == "KiB" || suffix == "k") mult = 1024.0;
-  else if (suffix == "M" || suffix == "MiB") mult = 1024.0 * 1024;
-  else if (suffix == "G" || suffix == "GiB") mult = 1024.0 * 1024 * 1024;
-  else return false;
-  out = std::uint64_t(v * mult);
-  return true;
 }
 
 std::string human_bytes(std::uint64_t b) {
   char buf[32];
-  if (b >= (1ull << 30)) std::snprintf(buf, sizeof buf, "%.2f GiB", double(b) / double(1ull << 30));
-  else std::snprintf(buf, sizeof buf, "%.1f MiB", double(b) / double(1ull << 20));
+  if (b >= (1ull << 30))
+    std::snprintf(buf, sizeof buf, "%.2f GiB", double(b) / double(1ull << 30));
+  else
+    std::snprintf(buf, sizeof buf, "%.1f MiB", double(b) / double(1ull << 20));
   return buf;
 }
 
 struct DecimateArgs {
-  partition::DecimateJob job;
+  pipeline::DecimateJob job;
   std::string report_path;
-  std::string memory;
-  bool ascii = false, big_endian = false, quiet = false, no_normal = false, mpi = false;
-  std::optional<std::string> iso;
+  bool quiet = false, mpi = false;
 };
 
+// "[mm; default 3]"-style tail of an option's help, from the table.
+std::string help_text(const pipeline::OptionInfo& o) {
+  std::string h(o.help);
+  std::string tail;
+  if (!o.unit.empty() && o.unit != "bytes") tail += std::string(o.unit) + "; ";
+  if (o.type == pipeline::OptionType::Number || o.type == pipeline::OptionType::Integer)
+    tail += pipeline::option_range_text(o) + "; ";
+  tail += "default: " + std::string(o.default_text);
+  return h + " (" + tail + ")";
+}
+
+std::string type_label(pipeline::OptionType t) {
+  switch (t) {
+    case pipeline::OptionType::Number: return "FLOAT";
+    case pipeline::OptionType::Integer: return "INT";
+    case pipeline::OptionType::Size: return "SIZE";
+    case pipeline::OptionType::Text: return "PATH";
+    case pipeline::OptionType::Isovalue: return "ISO";
+    case pipeline::OptionType::Flag: break;
+  }
+  return "";
+}
+
 // `pare decimate` and `pare partition` (which writes a chunk directory
-// instead of a mesh) take the same options.
+// instead of a mesh) take the same options: the job's, from its one table
+// (pare/pipeline/options.h), which also validates them, as the daemon does.
 void add_decimate_options(CLI::App* app, DecimateArgs& a, bool with_output = true) {
-  auto& s = a.job.spec;
-  app->add_option("input", a.job.input, "Input mesh (.ply, .stl, .obj, .drc, .pdrc, .glb)")->required();
-  if (with_output) app->add_option("-o,--output", a.job.output,
-                  "Output mesh; format by extension (.ply, .stl, .obj, .drc Draco, .pdrc chunked Draco stream, "
-                  ".glb glTF with Draco); '-' streams the chunked Draco form to standard output")
+  app->add_option("input", a.job.input,
+                  "Input mesh (.ply, .stl, .obj, .drc, .pdrc, .glb) or volume (.nii, .nii.gz, "
+                  ".nrrd, .nhdr)")
       ->required();
-  app->add_option("--ratio", s.ratio, "Target: input/output triangle ratio, e.g. 8.5")->check(CLI::PositiveNumber);
-  app->add_option("--target-triangles", s.target_triangles, "Target: output triangle count")
-      ->check(CLI::PositiveNumber);
-  app->add_option("--quality", s.quality, "OVERALL QUALITY LEVEL, 1 (coarsest) to 5 (finest)")
-      ->check(CLI::Range(1, 5))
-      ->capture_default_str();
-  app->add_option("--distance-to-plane", s.distance_to_plane,
-                  "DISTANCE TO PLANE in mm: SIMPLE vertices farther from their average plane stay "
-                  "(default: from --quality)");
-  app->add_option("--distance-to-edge", s.distance_to_edge,
-                  "DISTANCE TO EDGE in mm: INTERIOR_EDGE/BOUNDARY vertices farther from their edge stay "
-                  "(default: from --quality)");
-  app->add_option("--feature-angle", s.feature_angle,
-                  "FEATURE EDGE ANGLE in degrees: a dihedral angle above it is a feature edge "
-                  "(default: from --quality)")
-      ->check(CLI::Range(0.0, 180.0));
-  app->add_option("--aspect-ratio", s.aspect_ratio,
-                  "TRIANGLE ASPECT RATIO: splits worse than split length / min distance = this are refused "
-                  "(default: from --quality)")
-      ->check(CLI::PositiveNumber);
-  app->add_option("--normal-variation", s.normal_variation,
-                  "NORMAL VARIATION ANGLE in degrees: a vertex whose normal differs more from a neighbour's "
-                  "stays (default: from --quality)")
-      ->check(CLI::Range(0.0, 180.0));
-  app->add_option("--iterations", s.iterations, "NUMBER OF ITERATIONS: sweeps over all vertices (default: from --quality)")
-      ->check(CLI::PositiveNumber);
-  app->add_flag("--no-normal-criterion", a.no_normal, "Turn off the normal variation test (Schroeder's original)");
-  app->add_flag("--relative", s.relative, "Distances are fractions of the bounding-box diagonal, not mm");
-  app->add_option("--initial-error", s.initial_error, "Target mode: first threshold in mm (default 0.0005 x diagonal)");
-  app->add_option("--error-increment", s.error_increment, "Target mode: threshold step in mm (default 0.0005 x diagonal)");
-  app->add_option("--max-error", s.max_error,
-                  "Target mode: largest threshold in mm (default --distance-to-plane if given, else 0.05 x diagonal)");
-  app->add_option("--threads", a.job.threads, "Worker threads (0 = all cores)")->capture_default_str();
-  app->add_option("--memory", a.memory, "Memory budget, e.g. 1G or 512M: caps the chunk size (default: no limit)");
-  app->add_option("--chunk-triangles", a.job.chunk_triangles,
-                  "Triangles per spatial chunk (0 = one chunk; default: one chunk under 1M triangles, "
-                  "else about eight chunks of 250k-2M, capped by --memory; never from --threads)");
-  app->add_option("--iso", a.iso,
-                  "Volume inputs (.nii, .nii.gz, .nrrd, .nhdr, a DICOM folder or DICOMDIR): the isovalue of the "
-                  "surface to decimate; CT in HU also takes a name: " + extract::named_iso_list());
-  app->add_option("--series", a.job.dicom_series, "DICOM folder: the SeriesInstanceUID to read (default: most slices)");
-  app->add_option("--smooth", a.job.smooth_sigma_mm, "Volume inputs: Gaussian pre-smoothing, sigma in mm");
-  app->add_flag("--largest", a.job.largest_component, "Volume inputs: keep the largest connected component only");
-  app->add_option("--wave-triangles", a.job.wave_triangles,
-                  "Target mode: chunks that climb the threshold schedule together, in input triangles "
-                  "(default: all, or what --memory allows; the separate steps and --mpi: one chunk each)");
+  if (with_output)
+    app->add_option("-o,--output", a.job.output,
+                    "Output mesh; format by extension (.ply, .stl, .obj, .drc Draco, .pdrc chunked Draco stream, "
+                    ".glb glTF with Draco); '-' streams the chunked Draco form to standard output")
+        ->required();
+  for (const pipeline::OptionInfo& o : pipeline::job_options()) {
+    const std::string name = "--" + std::string(o.name);
+    // note: the callbacks outlive this loop; they hold the job and the
+    // table's entry by pointer.
+    pipeline::DecimateJob* job = &a.job;
+    const pipeline::OptionInfo* info = &o;
+    if (o.type == pipeline::OptionType::Flag) {
+      app->add_flag_function(
+          name, [job, info](std::int64_t) { (void)pipeline::set_option(*job, *info, "true"); }, help_text(o));
+      continue;
+    }
+    app->add_option_function<std::string>(
+           name, [job, info](const std::string& v) { (void)pipeline::set_option(*job, *info, v); }, help_text(o))
+        ->check(CLI::Validator(
+            [info](std::string& v) {
+              const std::string wants = pipeline::check_option(*info, v);
+              return wants.empty() ? wants : "'" + v + "' is not " + wants;
+            },
+            ""))
+        ->type_name(type_label(o.type));
+  }
   if (with_output)
     app->add_flag("--mpi", a.mpi,
                   "Run under mpirun: rank 0 partitions into --temp-dir (shared by the ranks), every rank "
                   "decimates tasks as it frees up, rank 0 stitches");
-  app->add_option("--temp-dir", a.job.temp_dir,
-                  "Where chunks are spilled under --memory (default: $TMPDIR, else /tmp); removed when done");
   app->add_option("--report", a.report_path, "Write a JSON report to this file");
-  app->add_flag("--measure", a.job.measure, "Measure the result against the input (Hausdorff, normals) in the report");
-  app->add_flag("--ascii", a.ascii, "Write ASCII PLY/STL instead of binary");
-  app->add_flag("--big-endian", a.big_endian, "Write binary big-endian PLY");
-  app->add_option("--quantization", a.job.write.quantization_bits,
-                  "Draco outputs: position bits, 8-30 (default: the fewest bits whose error, sqrt(3)/2 of a step "
-                  "over the longest side, stays below 0.00005 x diagonal, 1/20 of the --quality 3 distance)")
-      ->check(CLI::Range(io::kMinQuantizationBits, io::kMaxQuantizationBits));
-  app->add_option("--compression", a.job.write.compression_level,
-                  "Draco outputs: 0 (fastest, keeps vertex order) to 10 (smallest); Draco speed = 10 - level")
-      ->check(CLI::Range(0, 10))
-      ->capture_default_str();
   app->add_flag("-q,--quiet", a.quiet, "No progress, only errors");
   app->footer(quality_table());
 }
 
-// The options that decimate and partition share: false (with the exit code)
-// when one is invalid.
-bool finish_options(DecimateArgs& a, int& code) {
-  a.job.spec.normal_criterion = !a.no_normal;
-  if (a.iso) {
-    double iso = 0;
-    std::string error;
-    if (!parse_iso_arg(*a.iso, iso, a.job.iso_name, error)) {
-      spdlog::error("{}", error);
-      code = kExitUsage;
-      return false;
-    }
-    if (a.job.iso_name.empty()) a.job.iso = iso;
-  }
-  if (a.ascii) a.job.write.encoding = io::Encoding::Ascii;
-  else if (a.big_endian) a.job.write.encoding = io::Encoding::BinaryBigEndian;
-  if (!a.memory.empty() && !parse_size(a.memory, a.job.memory_bytes)) {
-    spdlog::error("--memory: '{}' is not a size (e.g. 512M, 1G)", a.memory);
-    code = kExitUsage;
-    return false;
-  }
+void apply_quiet(const DecimateArgs& a) {
   if (a.quiet) spdlog::set_level(spdlog::level::warn);
-  return true;
 }
 
 int run_partition(DecimateArgs& a, const std::string& dir) {
-  int code = 0;
-  if (!finish_options(a, code)) return code;
+  apply_quiet(a);
   ProgressLine line(a.quiet);
-  auto r = partition::partition_step(a.job, dir, [&](std::string_view st, double f) { line(st, f); });
+  auto r = pipeline::partition_step(a.job, dir, [&](std::string_view st, double f) { line(st, f); });
   line.finish();
   if (!r) {
     spdlog::error("{}", r.status().message());
     return kExitFailure;
   }
-  spdlog::info("{}: {} triangles in {} chunks, {} task{} (run `pare decimate-chunk {} --chunk K` for K = 0..{})",
-               dir, r.value().triangles, r.value().chunks, r.value().tasks, r.value().tasks == 1 ? "" : "s", dir,
+  spdlog::info("{}: {} triangles in {} chunks, {} task{} (run `pare decimate-chunk {} --task K` for K = 0..{})", dir,
+               r.value().triangles, r.value().chunks, r.value().tasks, r.value().tasks == 1 ? "" : "s", dir,
                r.value().tasks - 1);
   return 0;
 }
 
 int run_decimate(DecimateArgs& a) {
-  if (a.mpi) {
-    int code = 0;
-    if (!finish_options(a, code)) return code;
-    return run_mpi_decimate(a.job, a.report_path);
-  }
-  int code = 0;
-  if (!finish_options(a, code)) return code;
+  apply_quiet(a);
+  if (a.mpi) return run_mpi_decimate(a.job, a.report_path);
   ProgressLine line(a.quiet);
-  auto result = partition::run_decimate(
+  auto result = pipeline::run_decimate(
       a.job, [&](std::string_view st, double f) { line(st, f); }, nullptr,
       [&](const ProgressCounts& c) { line.counts(c); });
   line.finish();
@@ -218,9 +163,9 @@ int run_decimate(DecimateArgs& a) {
     spdlog::error("{}", result.status().message());
     return kExitFailure;
   }
-  const partition::JobReport& r = result.value();
+  const pipeline::JobReport& r = result.value();
   if (!a.report_path.empty()) {
-    if (Status s = io::write_file_atomically(a.report_path, partition::report_to_json(r) + "\n"); !s) {
+    if (Status s = io::write_file_atomically(a.report_path, pipeline::report_to_json(r) + "\n"); !s) {
       spdlog::error("{}", s.message());
       return kExitFailure;
     }
@@ -233,9 +178,10 @@ int run_decimate(DecimateArgs& a) {
   if (!r.stats.target_met) {
     // Say what held the rest back, so the user knows which criterion to relax.
     const auto& k = r.stats.kept;
-    spdlog::warn("target not met: stopped at a {:.4g} mm threshold; vertices kept by the normal test {}, "
-                 "triangulation (aspect ratio, folds) {}, class (complex, corner) {}, distance {}, topology {}",
-                 r.stats.final_threshold, k.normal, k.triangulation, k.classification, k.distance, k.topology);
+    spdlog::warn(
+        "target not met: stopped at a {:.4g} mm threshold; vertices kept by the normal test {}, "
+        "triangulation (aspect ratio, folds) {}, class (complex, corner) {}, distance {}, topology {}",
+        r.stats.final_threshold, k.normal, k.triangulation, k.classification, k.distance, k.topology);
   }
   if (r.measured)
     spdlog::info("error: Hausdorff {:.4g} mm ({:.3g}% of diagonal), mean {:.4g} mm, normals {:.2f} deg mean",
@@ -362,7 +308,8 @@ int run_info(const std::string& path, bool json, const std::string& series) {
 }  // namespace
 
 int run(int argc, char** argv) {
-  CLI::App app{"pare: parallel, out-of-core mesh decimation (Schroeder vertex decimation with Keeve's normal criterion)"};
+  CLI::App app{
+      "pare: parallel, out-of-core mesh decimation (Schroeder vertex decimation with Keeve's normal criterion)"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "pare 0.1.0");
 
@@ -397,7 +344,7 @@ int run(int argc, char** argv) {
     return code == 0 ? 0 : kExitUsage;
   }
   // The daemon takes SIGTERM itself (it re-queues its running jobs).
-  if (!serve.parsed()) io::remove_temporaries_on_termination();
+  if (!serve.parsed()) remove_temporaries_on_termination();
   if (decimate->parsed()) return run_decimate(dec);
   if (partition_cmd->parsed()) return run_partition(part, part_dir);
   if (steps.parsed()) return steps.run();

@@ -1,15 +1,16 @@
 #include "demo_command.h"
 
+#include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <spdlog/spdlog.h>
 
+#include "command_impl.h"
 #include "extract_command.h"
 #include "pare/io/mesh_io.h"
 #include "pare/metrics/topology.h"
-#include "pare/partition/pipeline.h"
+#include "pare/pipeline/job.h"
 #include "progress.h"
 
 namespace pare::cli {
@@ -24,7 +25,11 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 }  // namespace
 
-struct DemoCommand::Args {
+struct DemoArgs {
+  explicit DemoArgs(CLI::App& app);
+  bool parsed() const;
+  int run();
+
   CLI::App* sub = nullptr;
   std::string out_dir = "out";
   std::string volume = kDefaultVolume;
@@ -35,8 +40,8 @@ struct DemoCommand::Args {
   bool quiet = false;
 };
 
-DemoCommand::DemoCommand(CLI::App& app) : args_(std::make_unique<Args>()) {
-  Args& a = *args_;
+DemoArgs::DemoArgs(CLI::App& app) {
+  DemoArgs& a = *this;
   // The scalp of Colin27 (T1, 1 mm, 8-bit): skin and background part around 25.
   // The Gaussian sets how many noise tunnels join the skin to the skull under
   // it: at iso 25 on the native 1 mm grid, 0.7 mm gives 0.90M triangles of
@@ -62,17 +67,16 @@ DemoCommand::DemoCommand(CLI::App& app) : args_(std::make_unique<Args>()) {
   s->add_flag("-q,--quiet", a.quiet, "Only the report, no progress");
 }
 
-DemoCommand::~DemoCommand() = default;
+bool DemoArgs::parsed() const { return sub->parsed(); }
 
-bool DemoCommand::parsed() const { return args_->sub->parsed(); }
-
-int DemoCommand::run() const {
-  const Args& a = *args_;
+int DemoArgs::run() {
+  DemoArgs& a = *this;
   const auto t_start = std::chrono::steady_clock::now();
   if (a.quiet) spdlog::set_level(spdlog::level::warn);
   if (!std::filesystem::exists(a.volume)) {
-    spdlog::error("{}: not found{}", a.volume,
-                  a.volume == kDefaultVolume ? " (Debian's mricron-data installs it: apt-get install mricron-data)" : "");
+    spdlog::error(
+        "{}: not found{}", a.volume,
+        a.volume == kDefaultVolume ? " (Debian's mricron-data installs it: apt-get install mricron-data)" : "");
     return kExitFailure;
   }
   std::error_code ec;
@@ -89,13 +93,14 @@ int DemoCommand::run() const {
   auto progress = [&](std::string_view st, double f) { line(st, f); };
   extract::ExtractOptions options = a.options;
   options.threads = a.threads;
-  auto extracted = read_and_extract(a.volume, options, progress);
+  auto extracted = pipeline::extract_volume(a.volume, options, progress);
   if (!extracted) {
     line.finish();
     spdlog::error("{}", extracted.status().message());
     return kExitFailure;
   }
-  const ExtractedSurface& e = extracted.value();
+  const pipeline::ExtractedSurface& e = extracted.value();
+  if (!e.read_info.warnings.empty()) spdlog::warn("{}: {}", a.volume, e.read_info.warnings);
   const auto t_write = std::chrono::steady_clock::now();
   if (Status s = io::write_mesh(e.mesh, skin); !s) {
     line.finish();
@@ -105,20 +110,20 @@ int DemoCommand::run() const {
   const double seconds_write_skin = seconds_since(t_write);
   const auto topo_in = metrics::analyze_topology(e.mesh);
 
-  partition::DecimateJob job;
+  pipeline::DecimateJob job;
   job.input = skin;
   job.output = output;
   job.spec.ratio = a.ratio;
   job.threads = a.threads;
   job.measure = true;
-  auto result = partition::run_decimate(job, progress);
+  auto result = pipeline::run_decimate(job, progress);
   line.finish();
   if (!result) {
     spdlog::error("{}", result.status().message());
     return kExitFailure;
   }
-  const partition::JobReport& r = result.value();
-  if (Status s = io::write_file_atomically(report_path, partition::report_to_json(r) + "\n"); !s) {
+  const pipeline::JobReport& r = result.value();
+  if (Status s = io::write_file_atomically(report_path, pipeline::report_to_json(r) + "\n"); !s) {
     spdlog::error("{}", s.message());
     return kExitFailure;
   }
@@ -142,13 +147,16 @@ int DemoCommand::run() const {
     std::printf("  error         Hausdorff %.3f mm (%.3f%% of the diagonal), mean %.4f mm, RMS %.4f mm\n",
                 r.measurement.hausdorff, r.measurement.hausdorff_percent_of_diagonal, r.measurement.mean_distance,
                 r.measurement.rms_distance);
-  std::printf("  time          read volume %.2f s, extract %.2f s, write skin %.2f s, decimate job %.2f s "
-              "(read %.2f, decimate %.2f, write %.2f, measure %.2f), total %.2f s\n",
-              e.seconds_read, e.seconds_extract, seconds_write_skin, r.seconds, r.seconds_read, r.seconds_decimate,
-              r.seconds_write, measure_s > 0 ? measure_s : 0.0, total);
-  std::printf("  peak memory   %.1f MiB\n", double(partition::peak_rss_bytes()) / double(1 << 20));
+  std::printf(
+      "  time          read volume %.2f s, extract %.2f s, write skin %.2f s, decimate job %.2f s "
+      "(read %.2f, decimate %.2f, write %.2f, measure %.2f), total %.2f s\n",
+      e.seconds_read, e.seconds_extract, seconds_write_skin, r.seconds, r.seconds_read, r.seconds_decimate,
+      r.seconds_write, measure_s > 0 ? measure_s : 0.0, total);
+  std::printf("  peak memory   %.1f MiB\n", double(pipeline::peak_rss_bytes()) / double(1 << 20));
   std::printf("  result        %s (report %s)\n", output.c_str(), report_path.c_str());
   return 0;
 }
+
+template class Command<DemoArgs>;
 
 }  // namespace pare::cli

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <mutex>
 #include <string>
@@ -24,7 +25,7 @@ class ProgressLine {
     if (quiet_) return;
     std::lock_guard lock(mu_);
     const auto now = std::chrono::steady_clock::now();
-    const int pct = int(fraction * 100.0 + 0.5);
+    const int pct = int(std::lround(fraction * 100.0));
     if (tty_) {
       if (stage == stage_ && now - last_ < std::chrono::milliseconds(100)) return;
       last_ = now;
@@ -54,8 +55,10 @@ class ProgressLine {
  private:
   static std::string millions(std::uint64_t n) {
     char b[32];
-    if (n >= 1'000'000) std::snprintf(b, sizeof b, "%.2fM", double(n) / 1e6);
-    else std::snprintf(b, sizeof b, "%.0fk", double(n) / 1e3);
+    if (n >= 1'000'000)
+      std::snprintf(b, sizeof b, "%.2fM", double(n) / 1e6);
+    else
+      std::snprintf(b, sizeof b, "%.0fk", double(n) / 1e3);
     return b;
   }
   std::string detail() const {

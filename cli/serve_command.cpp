@@ -1,21 +1,26 @@
 #include "serve_command.h"
 
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 #include <string>
 
+#include "command_impl.h"
 #include "pare/server/daemon.h"
 
 namespace pare::cli {
 
-struct ServeCommand::Args {
+struct ServeArgs {
+  explicit ServeArgs(CLI::App& app);
+  bool parsed() const;
+  int run();
+
   CLI::App* sub = nullptr;
   server::ServeOptions options;
   std::string spool, keep = "7d", max_upload = "4G";
 };
 
-ServeCommand::ServeCommand(CLI::App& app) : args_(std::make_unique<Args>()) {
-  Args& a = *args_;
+ServeArgs::ServeArgs(CLI::App& app) {
+  ServeArgs& a = *this;
   a.sub = app.add_subcommand("serve", "Run the local job daemon on 127.0.0.1 (HTTP/JSON API, see docs/api.md)");
   CLI::App* s = a.sub;
   s->add_option("--spool", a.spool,
@@ -28,8 +33,9 @@ ServeCommand::ServeCommand(CLI::App& app) : args_(std::make_unique<Args>()) {
   s->add_option("--queue", a.options.queue, "Jobs waiting beyond the running ones; more get HTTP 503")
       ->check(CLI::Range(0, 1000000))
       ->capture_default_str();
-  s->add_option("--keep-results", a.keep, "Delete finished jobs and their results this long after they end "
-                                          "(e.g. 90s, 15m, 12h, 7d; 0 or forever = keep)")
+  s->add_option("--keep-results", a.keep,
+                "Delete finished jobs and their results this long after they end "
+                "(e.g. 90s, 15m, 12h, 7d; 0 or forever = keep)")
       ->capture_default_str();
   s->add_option("--max-upload", a.max_upload, "Largest mesh accepted as a request body (e.g. 512M, 4G)")
       ->capture_default_str();
@@ -38,12 +44,10 @@ ServeCommand::ServeCommand(CLI::App& app) : args_(std::make_unique<Args>()) {
       "in the queue, save every state and exit 0; the next `pare serve` on the spool runs them.\n");
 }
 
-ServeCommand::~ServeCommand() = default;
+bool ServeArgs::parsed() const { return sub->parsed(); }
 
-bool ServeCommand::parsed() const { return args_->sub->parsed(); }
-
-int ServeCommand::run() const {
-  Args& a = *args_;
+int ServeArgs::run() {
+  ServeArgs& a = *this;
   server::ServeOptions o = a.options;
   o.spool = server::resolve_spool_dir(a.spool);
   Result<double> keep = server::parse_duration(a.keep);
@@ -55,7 +59,11 @@ int ServeCommand::run() const {
   double n = 0;
   char unit = 0;
   const int got = std::sscanf(a.max_upload.c_str(), "%lf%c", &n, &unit);
-  const double mult = got == 1 ? 1 : unit == 'K' || unit == 'k' ? 1024.0 : unit == 'M' ? 1048576.0 : unit == 'G' ? 1073741824.0 : 0;
+  const double mult = got == 1                     ? 1
+                      : unit == 'K' || unit == 'k' ? 1024.0
+                      : unit == 'M'                ? 1048576.0
+                      : unit == 'G'                ? 1073741824.0
+                                                   : 0;
   if (got < 1 || !(n > 0) || mult == 0) {
     spdlog::error("--max-upload: '{}' is not a size (e.g. 512M, 4G)", a.max_upload);
     return 2;
@@ -67,5 +75,7 @@ int ServeCommand::run() const {
   }
   return 0;
 }
+
+template class Command<ServeArgs>;
 
 }  // namespace pare::cli

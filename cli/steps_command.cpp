@@ -1,17 +1,22 @@
 #include "steps_command.h"
 
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include <cstdio>
 
+#include "command_impl.h"
 #include "pare/io/mesh_io.h"
-#include "pare/partition/steps.h"
+#include "pare/pipeline/steps.h"
 #include "progress.h"
 
 namespace pare::cli {
 
-struct StepsCommands::Args {
+struct StepsArgs {
+  explicit StepsArgs(CLI::App& app);
+  bool parsed() const;
+  int run();
+
   CLI::App* chunk = nullptr;
   CLI::App* stitch = nullptr;
   std::string dir;
@@ -22,12 +27,14 @@ struct StepsCommands::Args {
   bool measure = false, ascii = false, quiet = false;
 };
 
-StepsCommands::StepsCommands(CLI::App& app) : args_(std::make_unique<Args>()) {
-  Args& a = *args_;
+StepsArgs::StepsArgs(CLI::App& app) {
+  StepsArgs& a = *this;
   a.chunk = app.add_subcommand("decimate-chunk",
                                "Step 2 of 3: decimate one task of a chunk directory (safe to rerun; docs/steps.md)");
   a.chunk->add_option("dir", a.dir, "Chunk directory written by `pare partition`")->required();
-  a.chunk->add_option("--chunk", a.task, "Task K (0 .. tasks-1; the manifest's `tasks`)");
+  // note: a task is a wave of one or more chunks; --chunk is the name it had
+  // when each task was one chunk, kept so that existing job scripts still run.
+  a.chunk->add_option("--task,--chunk", a.task, "Task K (0 .. tasks-1; the manifest's `tasks`; --chunk is an alias)");
   a.chunk->add_flag("--all", a.all, "Every task, one after another");
   a.chunk->add_option("--threads", a.threads, "Worker threads for the task's chunks")->capture_default_str();
   a.stitch = app.add_subcommand("stitch", "Step 3 of 3: join the tasks' results, decimate the seams, write the mesh");
@@ -40,16 +47,14 @@ StepsCommands::StepsCommands(CLI::App& app) : args_(std::make_unique<Args>()) {
   a.stitch->add_flag("-q,--quiet", a.quiet, "No progress, only errors");
 }
 
-StepsCommands::~StepsCommands() = default;
+bool StepsArgs::parsed() const { return chunk->parsed() || stitch->parsed(); }
 
-bool StepsCommands::parsed() const { return args_->chunk->parsed() || args_->stitch->parsed(); }
-
-int StepsCommands::run() const {
-  const Args& a = *args_;
+int StepsArgs::run() {
+  StepsArgs& a = *this;
   if (a.chunk->parsed()) {
     std::vector<std::uint32_t> tasks;
     if (a.all) {
-      auto n = partition::task_count(a.dir);
+      auto n = pipeline::task_count(a.dir);
       if (!n) {
         spdlog::error("{}", n.status().message());
         return 1;
@@ -58,11 +63,11 @@ int StepsCommands::run() const {
     } else if (a.task >= 0) {
       tasks.push_back(std::uint32_t(a.task));
     } else {
-      spdlog::error("decimate-chunk: give --chunk K or --all");
+      spdlog::error("decimate-chunk: give --task K or --all");
       return 2;
     }
     for (std::uint32_t t : tasks) {
-      if (Status s = partition::decimate_task_step(a.dir, t, a.threads); !s) {
+      if (Status s = pipeline::decimate_task_step(a.dir, t, a.threads); !s) {
         spdlog::error("{}", s.message());
         return 1;
       }
@@ -73,21 +78,23 @@ int StepsCommands::run() const {
   io::WriteOptions w;
   if (a.ascii) w.encoding = io::Encoding::Ascii;
   ProgressLine line(a.quiet);
-  auto r = partition::stitch_step(a.dir, a.output, w, a.threads, a.measure,
-                                  [&](std::string_view st, double f) { line(st, f); });
+  auto r = pipeline::stitch_step(a.dir, a.output, w, a.threads, a.measure,
+                                 [&](std::string_view st, double f) { line(st, f); });
   line.finish();
   if (!r) {
     spdlog::error("{}", r.status().message());
     return 1;
   }
   if (!a.report.empty())
-    if (Status s = io::write_file_atomically(a.report, partition::report_to_json(r.value()) + "\n"); !s) {
+    if (Status s = io::write_file_atomically(a.report, pipeline::report_to_json(r.value()) + "\n"); !s) {
       spdlog::error("{}", s.message());
       return 1;
     }
-  spdlog::info("{}: {} -> {} triangles (ratio {:.2f})", a.output, r.value().input_triangles,
-               r.value().output_triangles, r.value().ratio);
+  spdlog::info("{}: {} -> {} triangles (ratio {:.2f})", a.output, r.value().input_triangles, r.value().output_triangles,
+               r.value().ratio);
   return 0;
 }
+
+template class Command<StepsArgs>;
 
 }  // namespace pare::cli

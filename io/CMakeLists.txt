@@ -2,14 +2,17 @@ add_library(pare_io STATIC
   src/atomic_file.cpp
   src/draco_codec.cpp
   src/draco_header.cpp
-  src/draco_stream.cpp
+  src/draco_stream_format.cpp
+  src/draco_stream_reader.cpp
+  src/draco_stream_writer.cpp
   src/glb.cpp
   src/mesh_io.cpp
   src/mesh_stream.cpp
   src/obj.cpp
   src/ply.cpp
-  src/stl.cpp
-  src/temp_files.cpp)
+  src/ply_reader.cpp
+  src/ply_writer.cpp
+  src/stl.cpp)
 target_include_directories(pare_io PUBLIC include PRIVATE src)
 target_link_libraries(pare_io PUBLIC pare_core)
 # Volumes (NIfTI-1, NRRD) for isosurface extraction; zlib inflates .nii.gz and gzip NRRD.

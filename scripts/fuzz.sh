@@ -7,7 +7,8 @@
 # SECONDS per target (default 60); TARGETs without the fuzz_ prefix (default
 # all). Environment: PARE_FUZZ_BUILD (build dir, default ./build-fuzz),
 # PARE_FUZZ_JOBS (targets run at once, default 1), PARE_FUZZ_NICE (default 15),
-# PARE_FUZZ_EXTRA (more libFuzzer flags).
+# PARE_FUZZ_EXTRA (more libFuzzer flags), PARE_FUZZ_SKIP (targets left out of
+# the default all, space-separated).
 # The corpus grows in $PARE_FUZZ_BUILD/corpus/<target>, crash reproducers land
 # in $PARE_FUZZ_BUILD/artifacts/<target>/, logs in $PARE_FUZZ_BUILD/logs/.
 # Exits 1 if any target found a crash, leak, timeout or out-of-memory.
@@ -20,7 +21,11 @@ jobs="${PARE_FUZZ_JOBS:-1}"
 nice_level="${PARE_FUZZ_NICE:-15}"
 all_targets=(ply ply_stream stl obj drc draco_stream glb nifti nrrd dicom job_options job_request)
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=("${all_targets[@]}")
+if [ ${#targets[@]} -eq 0 ]; then
+  for t in "${all_targets[@]}"; do
+    case " ${PARE_FUZZ_SKIP:-} " in *" $t "*) echo "skipping fuzz_$t (PARE_FUZZ_SKIP)" ;; *) targets+=("$t") ;; esac
+  done
+fi
 
 pare_install_deps "${PARE_FUZZ_PACKAGES[@]}"
 

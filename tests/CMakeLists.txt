@@ -12,6 +12,7 @@ function(pare_module_tests module)
   target_include_directories(test_${module} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_definitions(test_${module} PRIVATE PARE_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
                                                     PARE_BINARY="$<TARGET_FILE:pare>")
+  pare_precompile(test_${module} <gtest/gtest.h> <algorithm> <cmath> <filesystem> <fstream> <string> <vector>)
   gtest_discover_tests(test_${module} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
@@ -28,16 +29,19 @@ pare_module_tests(engine pare_engine pare_metrics pare_io pare_testutil)
 pare_module_tests(io pare_io pare_metrics pare_testutil pare_test_dicom)
 pare_module_tests(metrics pare_metrics pare_io pare_testutil)
 pare_module_tests(partition pare_partition pare_metrics pare_io pare_testutil)
-pare_module_tests(cli pare_io pare_metrics pare_testutil)
-pare_module_tests(extract pare_extract pare_io pare_metrics pare_testutil pare_test_dicom)
-pare_module_tests(server pare_server pare_io pare_testutil PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
+pare_module_tests(pipeline pare_pipeline pare_metrics pare_io pare_testutil)
+pare_module_tests(cli pare_termination pare_io pare_metrics pare_testutil)
+pare_module_tests(extract pare_extract pare_pipeline pare_io pare_metrics pare_testutil pare_test_dicom)
+pare_module_tests(server pare_server pare_pipeline pare_io pare_testutil PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 # The io tests write .nii.gz and gzip NRRD files with zlib.
 if(TARGET test_io)
   target_link_libraries(test_io PRIVATE ZLIB::ZLIB)
 endif()
-# The chunk stages are internal to partition; their tests reach in.
-if(TARGET test_partition)
-  target_include_directories(test_partition PRIVATE ${PROJECT_SOURCE_DIR}/partition/src)
+
+# The case table is internal to extract; extract/src/cube_table.h is its
+# documented internal header, for these tests only.
+if(TARGET test_extract)
+  target_include_directories(test_extract PRIVATE ${PROJECT_SOURCE_DIR}/extract/src)
 endif()
 
 # The .glb in the tools a viewer uses: the Khronos glTF validator, then three.js

@@ -2,6 +2,7 @@
 // directory (rename is only atomic within one filesystem), fsync it so the
 // data is on disk before the name points at it, then rename(2) over the target.
 #include "atomic_file.h"
+#include "pare/core/errno_text.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -12,17 +13,7 @@
 #include <cstring>
 
 namespace pare::io::detail {
-namespace {
-
-std::string errno_text(int err) {
-  // strerror is not thread-safe; strerror_r (GNU form, which _GNU_SOURCE gives us
-  // with g++) returns a pointer that may or may not be into our buffer.
-  char buf[256];
-  const char* s = strerror_r(err, buf, sizeof buf);
-  return s ? std::string(s) : std::string("errno ") + std::to_string(err);
-}
-
-}  // namespace
+namespace {}  // namespace
 
 AtomicFile::~AtomicFile() {
   if (!committed_) abort();
@@ -45,8 +36,8 @@ Status AtomicFile::open(const std::string& path) {
     return Status(ErrorCode::InvalidArgument, path + ": output path names a directory");
 
   for (int attempt = 0; attempt < 100; ++attempt) {
-    std::string tmp = (slash == std::string::npos ? std::string() : path.substr(0, slash + 1)) + "." + base +
-                      ".tmp-" + unique_temp_suffix();
+    std::string tmp = (slash == std::string::npos ? std::string() : path.substr(0, slash + 1)) + "." + base + ".tmp-" +
+                      unique_temp_suffix();
     // Registered before it exists, so no signal can fall between the two.
     registration_ = TempRegistration(tmp, TempKind::File);
     const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
@@ -66,20 +57,25 @@ Status AtomicFile::open(const std::string& path) {
   return Status(ErrorCode::IoError, path_ + ": cannot find a free temporary file name in '" + dir_ + "'");
 }
 
-Status AtomicFile::write(std::string_view bytes) {
-  if (fd_ < 0) return Status(ErrorCode::Internal, path_ + ": write on a closed file");
+int write_fully(int fd, std::string_view bytes) {
   const char* p = bytes.data();
   std::size_t left = bytes.size();
   while (left > 0) {
-    const ssize_t n = ::write(fd_, p, left);
+    const ssize_t n = ::write(fd, p, left);
     if (n < 0) {
       if (errno == EINTR) continue;
-      return fail("write failed", errno);
+      return errno;
     }
-    if (n == 0) return fail("write failed", EIO);
+    if (n == 0) return EIO;
     p += n;
     left -= static_cast<std::size_t>(n);
   }
+  return 0;
+}
+
+Status AtomicFile::write(std::string_view bytes) {
+  if (fd_ < 0) return Status(ErrorCode::Internal, path_ + ": write on a closed file");
+  if (const int err = write_fully(fd_, bytes)) return fail("write failed", err);
   return Status::ok();
 }
 

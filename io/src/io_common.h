@@ -1,6 +1,9 @@
 // Internal helpers shared by the format readers and writers: error messages,
 // endian-aware loads through memcpy (file bytes are never aligned), number
 // parsing and formatting, and the output buffer that streams to a sink.
+// Internal to io; fuzz/fuzz_ply_stream.cpp includes it to drive the streaming
+// PLY parser directly (the one io internal header anything outside io may
+// include).
 #pragma once
 
 #include <bit>
@@ -20,6 +23,8 @@
 #include "pare/core/mesh.h"
 #include "pare/core/status.h"
 #include "pare/io/mesh_io.h"
+
+#include "pare/core/bytes.h"
 
 namespace pare::io::detail {
 
@@ -41,8 +46,7 @@ inline Status error_at_line(std::string_view file, std::size_t line, std::string
   return Status(ErrorCode::InvalidInput, std::move(m));
 }
 
-inline Status error_in_file(std::string_view file, std::string_view what,
-                            ErrorCode code = ErrorCode::InvalidInput) {
+inline Status error_in_file(std::string_view file, std::string_view what, ErrorCode code = ErrorCode::InvalidInput) {
   std::string m(file);
   m.append(": ").append(what);
   return Status(code, std::move(m));
@@ -60,36 +64,9 @@ inline void add_note(std::string& list, std::string_view note) {
 
 // ---- byte loads ----------------------------------------------------------
 
-template <typename T>
-inline T load(const std::byte* p) {
-  T v;
-  std::memcpy(&v, p, sizeof(T));
-  return v;
-}
-
-template <typename T>
-inline T byteswap(T v) {
-  static_assert(std::is_trivially_copyable_v<T>);
-  if constexpr (sizeof(T) == 1) {
-    return v;
-  } else {
-    using U = std::conditional_t<sizeof(T) == 2, std::uint16_t,
-                                 std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint64_t>>;
-    U u;
-    std::memcpy(&u, &v, sizeof(T));
-    if constexpr (sizeof(T) == 2) u = __builtin_bswap16(u);
-    if constexpr (sizeof(T) == 4) u = __builtin_bswap32(u);
-    if constexpr (sizeof(T) == 8) u = __builtin_bswap64(u);
-    std::memcpy(&v, &u, sizeof(T));
-    return v;
-  }
-}
-
-template <typename T>
-inline T load_endian(const std::byte* p, bool swap) {
-  T v = load<T>(p);
-  return swap ? byteswap(v) : v;
-}
+using bytes::byteswap;
+using bytes::load;
+using bytes::load_endian;
 
 // Reverses `size` bytes in place (size 1, 2, 4 or 8).
 inline void swap_bytes_inplace(std::byte* p, std::size_t size) {
@@ -214,9 +191,7 @@ class LineReader {
   std::size_t line_no_ = 0;
 };
 
-inline std::string_view as_text(Bytes b) {
-  return {reinterpret_cast<const char*>(b.data()), b.size()};
-}
+inline std::string_view as_text(Bytes b) { return {reinterpret_cast<const char*>(b.data()), b.size()}; }
 
 // ---- output --------------------------------------------------------------
 

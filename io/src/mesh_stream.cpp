@@ -10,6 +10,7 @@
 #include <cstring>
 
 #include "io_common.h"
+#include "pare/core/errno_text.h"
 
 namespace pare::io {
 namespace {
@@ -64,11 +65,11 @@ class MappedFile {
 Status hand_over(Mesh& mesh, const MeshStreamSink& sink) {
   std::vector<VertexIndex> tris = std::move(mesh.triangles);
   mesh.triangles = {};
-  if (Status s = sink.vertices(mesh); !s) return s;
+  PARE_RETURN_IF_ERROR(sink.vertices(mesh));
   const std::size_t block = 3 * std::max<std::size_t>(1, sink.block_triangles);
   for (std::size_t i = 0; i < tris.size(); i += block) {
     const std::size_t n = std::min(block, tris.size() - i);
-    if (Status s = sink.triangles(std::span<const VertexIndex>(tris.data() + i, n)); !s) return s;
+    PARE_RETURN_IF_ERROR(sink.triangles(std::span<const VertexIndex>(tris.data() + i, n)));
   }
   return Status::ok();
 }
@@ -81,14 +82,12 @@ Status stream_mesh(const std::string& path, const MeshStreamSink& sink, ReadInfo
   Format format = format_from_path(path);
   MappedFile file;
   bool mappable = false;
-  if (!file.open(path, mappable))
-    return Status(ErrorCode::IoError, path + ": cannot open: " + std::strerror(errno));
+  if (!file.open(path, mappable)) return Status(ErrorCode::IoError, path + ": cannot open: " + errno_text(errno));
   if (mappable && format == Format::Unknown && detail::looks_like_ply(file.bytes())) format = Format::Ply;
   if (!mappable || format != Format::Ply) {
-    Result<Mesh> m = read_mesh(path, &ri);
-    if (!m) return m.status();
+    PARE_ASSIGN_OR_RETURN(Mesh m, read_mesh(path, &ri));
     if (sink.progress) sink.progress(1.0);
-    return hand_over(m.value(), sink);
+    return hand_over(m, sink);
   }
   ri = ReadInfo{};
   ri.format = Format::Ply;
@@ -102,8 +101,7 @@ Status stream_mesh(const std::string& path, const MeshStreamSink& sink, ReadInfo
     file.release_before(offset);
     if (sink.progress) sink.progress(double(offset) / total);
   };
-  Result<Mesh> m = detail::read_ply(file.bytes(), path, ri, &stream);
-  if (!m) return m.status();
+  PARE_ASSIGN_OR_RETURN(Mesh m, detail::read_ply(file.bytes(), path, ri, &stream));
   if (sink.progress) sink.progress(1.0);
   return Status::ok();
 }

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <limits>
 
+#include "pare/core/errno_text.h"
 #include "pare/io/volume_io.h"
 #include "volume_common.h"
 
@@ -24,14 +25,14 @@ Result<std::unique_ptr<FileSource>> FileSource::open(const std::string& path, st
   std::unique_ptr<FileSource> s(new FileSource());
   s->path_ = path;
   s->f_ = std::fopen(path.c_str(), "rb");
-  if (!s->f_) return Status(ErrorCode::IoError, path + ": cannot open: " + std::strerror(errno));
+  if (!s->f_) return Status(ErrorCode::IoError, path + ": cannot open: " + errno_text(errno));
   std::error_code ec;
   const auto size = std::filesystem::file_size(path, ec);
   if (ec) return Status(ErrorCode::IoError, path + ": cannot stat: " + ec.message());
   s->size_ = size;
   if (start > size) return error_in_file(path, "data starts at byte " + std::to_string(start) + " past the end");
   if (start && std::fseek(s->f_, long(start), SEEK_SET) != 0)
-    return Status(ErrorCode::IoError, path + ": cannot seek: " + std::strerror(errno));
+    return Status(ErrorCode::IoError, path + ": cannot seek: " + errno_text(errno));
   s->pos_ = start;
   return s;
 }
@@ -42,7 +43,7 @@ FileSource::~FileSource() {
 
 Status FileSource::read(std::byte* dst, std::size_t n, std::size_t* got) {
   const std::size_t k = std::fread(dst, 1, n, f_);
-  if (k < n && std::ferror(f_)) return Status(ErrorCode::IoError, path_ + ": read failed: " + std::strerror(errno));
+  if (k < n && std::ferror(f_)) return Status(ErrorCode::IoError, path_ + ": read failed: " + errno_text(errno));
   pos_ += k;
   *got = k;
   return Status::ok();
@@ -55,7 +56,8 @@ struct GzipSource::Impl {
   std::vector<std::byte> inbuf = std::vector<std::byte>(1 << 16);
 };
 
-GzipSource::GzipSource(ByteSource& in, std::string name) : impl_(std::make_unique<Impl>()), in_(in), name_(std::move(name)) {
+GzipSource::GzipSource(ByteSource& in, std::string name)
+    : impl_(std::make_unique<Impl>()), in_(in), name_(std::move(name)) {
   // note: 15 + 32 lets zlib detect gzip or zlib framing by itself.
   impl_->ok = inflateInit2(&impl_->z, 15 + 32) == Z_OK;
 }
@@ -67,8 +69,9 @@ GzipSource::~GzipSource() {
 std::uint64_t GzipSource::bound() const {
   const std::uint64_t pending = impl_->z.avail_in + in_.bound();
   if (impl_->ended) return 0;
-  return pending > std::numeric_limits<std::uint64_t>::max() / kMaxDeflateRatio ? std::numeric_limits<std::uint64_t>::max()
-                                                                                 : pending * kMaxDeflateRatio + 64;
+  return pending > std::numeric_limits<std::uint64_t>::max() / kMaxDeflateRatio
+             ? std::numeric_limits<std::uint64_t>::max()
+             : pending * kMaxDeflateRatio + 64;
 }
 
 Status GzipSource::read(std::byte* dst, std::size_t n, std::size_t* got) {
@@ -78,7 +81,7 @@ Status GzipSource::read(std::byte* dst, std::size_t n, std::size_t* got) {
   while (*got < n && !s.ended) {
     if (s.z.avail_in == 0) {
       std::size_t k = 0;
-      if (Status st = in_.read(s.inbuf.data(), s.inbuf.size(), &k); !st) return st;
+      PARE_RETURN_IF_ERROR(in_.read(s.inbuf.data(), s.inbuf.size(), &k));
       if (k == 0)
         return error_at_byte(name_, produced_ + *got,
                              "gzip data ends early (truncated file): the decompressed data stops here");
@@ -94,7 +97,7 @@ Status GzipSource::read(std::byte* dst, std::size_t n, std::size_t* got) {
       // Another member may follow (concatenated gzip); trailing zeros are padding.
       if (s.z.avail_in == 0) {
         std::size_t k = 0;
-        if (Status st = in_.read(s.inbuf.data(), s.inbuf.size(), &k); !st) return st;
+        PARE_RETURN_IF_ERROR(in_.read(s.inbuf.data(), s.inbuf.size(), &k));
         s.z.next_in = reinterpret_cast<Bytef*>(s.inbuf.data());
         s.z.avail_in = static_cast<uInt>(k);
       }
@@ -117,7 +120,7 @@ Status GzipSource::read(std::byte* dst, std::size_t n, std::size_t* got) {
 Status read_exact(ByteSource& src, std::byte* dst, std::size_t n, std::string_view name, std::string_view what) {
   const std::uint64_t at = src.offset();
   std::size_t got = 0;
-  if (Status s = src.read(dst, n, &got); !s) return s;
+  PARE_RETURN_IF_ERROR(src.read(dst, n, &got));
   if (got < n)
     return error_at_byte(name, at + got,
                          "file ends early (truncated): " + std::string(what) + " needs " + std::to_string(n) +
@@ -129,7 +132,7 @@ Status skip_bytes(ByteSource& src, std::uint64_t n, std::string_view name, std::
   std::vector<std::byte> buf(std::min<std::uint64_t>(n, 1 << 16));
   while (n) {
     const std::size_t k = std::min<std::uint64_t>(n, buf.size());
-    if (Status s = read_exact(src, buf.data(), k, name, what); !s) return s;
+    PARE_RETURN_IF_ERROR(read_exact(src, buf.data(), k, name, what));
     n -= k;
   }
   return Status::ok();
@@ -140,7 +143,8 @@ Status check_claim(const ByteSource& src, std::uint64_t bytes, std::string_view 
   std::string m = std::string(what) + " claims " + std::to_string(bytes) + " bytes from byte " +
                   std::to_string(src.offset()) + ", but ";
   if (src.compressed())
-    m += "the compressed data left can expand to at most " + std::to_string(src.bound()) + " bytes (truncated or hostile header)";
+    m += "the compressed data left can expand to at most " + std::to_string(src.bound()) +
+         " bytes (truncated or hostile header)";
   else
     m += "only " + std::to_string(src.bound()) + " bytes are left (truncated file or wrong header)";
   return error_at_byte(name, src.offset(), m);
@@ -172,9 +176,9 @@ Status read_voxels(ByteSource& src, Volume& v, bool file_big_endian, std::string
   if (!checked_volume_bytes(v.dims, v.voxel_bytes(), bytes))
     return error_in_file(name, "the dimensions' product overflows (hostile header)");
   if (bytes == 0) return error_in_file(name, "the volume has no voxels (a dimension is 0)");
-  if (Status s = check_claim(src, bytes, name, "the voxel data"); !s) return s;
+  PARE_RETURN_IF_ERROR(check_claim(src, bytes, name, "the voxel data"));
   v.data.resize(bytes);
-  if (Status s = read_exact(src, v.data.data(), bytes, name, "the voxel data"); !s) return s;
+  PARE_RETURN_IF_ERROR(read_exact(src, v.data.data(), bytes, name, "the voxel data"));
   if (file_big_endian != (std::endian::native == std::endian::big)) swap_volume_bytes(v);
   return Status::ok();
 }
@@ -263,7 +267,7 @@ Result<Volume> read_volume(const std::string& path, VolumeReadInfo* info, const 
   // Peek at the magic, then start over: the sources are sequential.
   std::byte head[4] = {};
   std::size_t got = 0;
-  if (Status s = file.read(head, sizeof head, &got); !s) return s;
+  PARE_RETURN_IF_ERROR(file.read(head, sizeof head, &got));
   VolumeFormat format = volume_format_from_path(path);
   if (format == VolumeFormat::Unknown) format = sniff({head, got});
   inf.format = format;

@@ -1,4 +1,4 @@
-#include "chunks.h"
+#include "pare/partition/chunks.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -11,8 +11,25 @@
 #include <memory>
 #include <mutex>
 
+#include "pare/core/kd_split.h"
+
 namespace pare::partition {
 namespace {
+
+// Runs f(i) for i in [0, n), at most `threads` at once in `arena`; with one
+// thread, in order on the caller's (the serial switch every parallel stage has).
+template <typename F>
+void for_each_index(tbb::task_arena& arena, int threads, std::size_t n, F&& f) {
+  if (threads <= 1) {
+    for (std::size_t i = 0; i < n; ++i) f(i);
+    return;
+  }
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1), [&](const tbb::blocked_range<std::size_t>& r) {
+      for (std::size_t i = r.begin(); i < r.end(); ++i) f(i);
+    });
+  });
+}
 
 std::uint32_t build_tree(ChunkTree& tree, std::span<const float> pos, std::vector<VertexIndex>& order,
                          std::size_t begin, std::size_t end, std::uint64_t max_vertices, bool shifted) {
@@ -23,28 +40,12 @@ std::uint32_t build_tree(ChunkTree& tree, std::span<const float> pos, std::vecto
     tree.nodes[id].chunk = tree.chunk_count++;
     return id;
   }
-  float lo[3], hi[3];
-  for (int k = 0; k < 3; ++k) lo[k] = hi[k] = pos[3 * std::size_t(order[begin]) + std::size_t(k)];
-  for (std::size_t i = begin; i < end; ++i)
-    for (int k = 0; k < 3; ++k) {
-      const float x = pos[3 * std::size_t(order[i]) + std::size_t(k)];
-      lo[k] = std::min(lo[k], x);
-      hi[k] = std::max(hi[k], x);
-    }
-  int axis = 0;
-  for (int k = 1; k < 3; ++k)
-    if (hi[k] - lo[k] > hi[axis] - lo[axis]) axis = k;
   // note: the shifted plan cuts every node at its tercile, not its median:
   // below the root, a median cut of a symmetric part tends to fall where
   // the first plan's did, a tercile cut does not.
   const std::size_t at = begin + (shifted ? count / 3 : count / 2);
-  const auto a = std::size_t(axis);
-  std::nth_element(order.begin() + std::ptrdiff_t(begin), order.begin() + std::ptrdiff_t(at),
-                   order.begin() + std::ptrdiff_t(end), [&](VertexIndex u, VertexIndex v) {
-                     const float cu = pos[3 * std::size_t(u) + a], cv = pos[3 * std::size_t(v) + a];
-                     return cu < cv || (cu == cv && u < v);
-                   });
-  const float cut = pos[3 * std::size_t(order[at]) + a];
+  const int axis = kd_split_longest_axis(order, begin, end, at, pos);
+  const float cut = pos[3 * std::size_t(order[at]) + std::size_t(axis)];
   const std::uint32_t left = build_tree(tree, pos, order, begin, at, max_vertices, shifted);
   const std::uint32_t right = build_tree(tree, pos, order, at, end, max_vertices, shifted);
   ChunkTree::Node& n = tree.nodes[id];
@@ -89,8 +90,8 @@ ChunkPlan plan_chunks(const Mesh& mesh, std::uint64_t max_triangles, bool shifte
   plan.triangle_chunk.assign(nt, 0);
   if (nt == 0) return plan;
   const std::uint64_t max_vertices = max_triangles == 0 ? 0 : std::max<std::uint64_t>(1, max_triangles / 2);
-  const ChunkTree tree = plan_tree(mesh.positions, max_triangles == 0 || nt <= max_triangles ? 0 : max_vertices,
-                                   shifted);
+  const ChunkTree tree =
+      plan_tree(mesh.positions, max_triangles == 0 || nt <= max_triangles ? 0 : max_vertices, shifted);
   plan.chunk_count = tree.chunk_count;
   for (std::size_t t = 0; t < nt; ++t) plan.triangle_chunk[t] = chunk_of(tree, mesh.positions, &mesh.triangles[3 * t]);
   return plan;
@@ -110,15 +111,17 @@ Status Partitioner::add(std::span<const VertexIndex> tris) {
     const ChunkId c = chunk_of(tree_, positions_, &tris[i]);
     for (int j = 0; j < 3; ++j) {
       const VertexIndex v = tris[i + std::size_t(j)];
-      if (owner_[v] == kNone) owner_[v] = c;
-      else if (owner_[v] != c) shared_[v] = 1;
+      if (owner_[v] == kNone)
+        owner_[v] = c;
+      else if (owner_[v] != c)
+        shared_[v] = 1;
     }
     batch_[c].insert(batch_[c].end(), &tris[i], &tris[i] + 3);
   }
   triangles_ += tris.size() / 3;
   for (ChunkId c = 0; c < batch_.size(); ++c) {
     if (batch_[c].empty()) continue;
-    if (Status s = store_.append(c, batch_[c]); !s) return s;
+    PARE_RETURN_IF_ERROR(store_.append(c, batch_[c]));
     batch_[c].clear();
   }
   return Status::ok();
@@ -139,8 +142,10 @@ std::vector<std::uint8_t> shared_vertices(const Mesh& mesh, const ChunkPlan& pla
     const ChunkId c = plan.triangle_chunk[t];
     for (int j = 0; j < 3; ++j) {
       const VertexIndex v = mesh.triangles[3 * t + j];
-      if (owner[v] == kNone) owner[v] = c;
-      else if (owner[v] != c) shared[v] = 1;
+      if (owner[v] == kNone)
+        owner[v] = c;
+      else if (owner[v] != c)
+        shared[v] = 1;
     }
   }
   return shared;
@@ -193,7 +198,7 @@ engine::Input ChunkInput::input() const {
 Status make_chunk_input(const TriangleStore& store, ChunkId c, const Mesh& vertices,
                         const std::vector<std::uint8_t>& locked, const std::vector<float>& error, ChunkInput& ci) {
   std::vector<VertexIndex> tris;
-  if (Status s = store.load(c, tris); !s) return s;
+  PARE_RETURN_IF_ERROR(store.load(c, tris));
   ci.global = tris;
   std::sort(ci.global.begin(), ci.global.end());
   ci.global.erase(std::unique(ci.global.begin(), ci.global.end()), ci.global.end());
@@ -226,7 +231,8 @@ std::vector<Wave> plan_waves(const TriangleStore& store, std::uint64_t target, s
   for (std::size_t w0 = 0; w0 < nc;) {
     Wave w;
     std::size_t w1 = w0;
-    while (w1 < nc && (w1 == w0 || wave_triangles == 0 || w.triangles + store.triangles(ChunkId(w1)) <= wave_triangles)) {
+    while (w1 < nc &&
+           (w1 == w0 || wave_triangles == 0 || w.triangles + store.triangles(ChunkId(w1)) <= wave_triangles)) {
       w.triangles += store.triangles(ChunkId(w1));
       w.chunks.push_back(ChunkId(w1++));
     }
@@ -243,8 +249,7 @@ std::vector<Wave> plan_waves(const TriangleStore& store, std::uint64_t target, s
 
 std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wave& wave,
                                        const engine::Parameters& params, double diagonal, int threads,
-                                       const std::function<void(std::uint64_t)>& on_level,
-                                       const CancelToken* cancel) {
+                                       const std::function<void(std::uint64_t)>& on_level, const CancelToken* cancel) {
   const std::size_t wn = inputs.size();
   std::vector<ChunkResult> results(wn);
   auto collect = [&](std::size_t i, engine::Output&& out) {
@@ -263,18 +268,8 @@ std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wa
   };
   threads = std::max(1, threads);
   tbb::task_arena arena(threads);
-  // Runs f(i) for every i in `which`, at most `threads` at once.
   auto for_each = [&](const std::vector<std::uint32_t>& which, auto&& f) {
-    if (threads == 1) {
-      for (std::uint32_t i : which) f(std::size_t(i));
-      return;
-    }
-    arena.execute([&] {
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, which.size(), 1),
-                        [&](const tbb::blocked_range<std::size_t>& r) {
-                          for (std::size_t k = r.begin(); k < r.end(); ++k) f(std::size_t(which[k]));
-                        });
-    });
+    for_each_index(arena, threads, which.size(), [&](std::size_t k) { f(std::size_t(which[k])); });
   };
   std::vector<std::uint32_t> all(wn);
   for (std::size_t i = 0; i < wn; ++i) all[i] = std::uint32_t(i);
@@ -422,8 +417,8 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
   std::uint64_t chunks_done = 0, removed = 0;
   auto report = [&](std::uint64_t triangles_now) {
     std::lock_guard<std::mutex> lock(mutex);
-    const std::uint64_t surplus = pass.target_triangles > 0 && nt > pass.target_triangles
-                                      ? nt - pass.target_triangles : 0;
+    const std::uint64_t surplus =
+        pass.target_triangles > 0 && nt > pass.target_triangles ? nt - pass.target_triangles : 0;
     if (progress)
       progress("decimate", surplus > 0 ? std::min(1.0, double(nt - triangles_now) / double(surplus))
                                        : double(chunks_done) / double(std::max<std::size_t>(1, nc)));
@@ -439,19 +434,19 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
   std::vector<std::uint8_t> finished;
   std::size_t emitted = 0;
   bool emitting = false;
-  Status emit_failure = Status::ok();
+  Status emit_status = Status::ok();  // the first on_final error
   auto emit_ready = [&] {
     std::unique_lock<std::mutex> lock(emit_mutex);
     if (emitting) return;  // the active emitter will see this chunk too
     emitting = true;
-    while (emit_failure) {
+    while (emit_status.is_ok()) {
       std::size_t end = emitted;
       while (end < finished.size() && finished[end]) ++end;
       if (end == emitted) break;
       lock.unlock();
       Status s = pass.on_final(std::span<const ChunkResult>(results.data() + emitted, end - emitted));
       lock.lock();
-      if (!s) emit_failure = s;
+      if (!s.is_ok()) emit_status = s;
       emitted = end;
     }
     emitting = false;
@@ -463,19 +458,19 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
     // most `threads` at once.
     results.resize(nc);
     if (pass.on_final) finished.assign(nc, 0);
-    Status failure = Status::ok();
+    Status load_status = Status::ok();  // the first chunk that could not be loaded
     auto one = [&](std::size_t c) {
       if (cancel && cancel->cancelled()) return;
       if (pass.on_final) {
         std::lock_guard<std::mutex> lock(emit_mutex);
-        if (!emit_failure) return;
+        if (!emit_status.is_ok()) return;
       }
       std::vector<ChunkInput> in(1);
       Status s = make_chunk_input(store, ChunkId(c), mesh, locked, error, in[0]);
       {
         std::lock_guard<std::mutex> lock(mutex);
-        if (!s && failure) failure = s;
-        if (!s || !failure) return;
+        if (!s.is_ok() && load_status.is_ok()) load_status = s;
+        if (!load_status.is_ok()) return;
       }
       store.drop(ChunkId(c));
       const Wave w{{ChunkId(c)}, 0, 0};
@@ -505,20 +500,12 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
         emit_ready();
       }
     };
-    if (threads == 1) {
-      for (std::size_t c = 0; c < nc; ++c) one(c);
-    } else {
-      arena.execute([&] {
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nc, 1), [&](const tbb::blocked_range<std::size_t>& r) {
-          for (std::size_t c = r.begin(); c < r.end(); ++c) one(c);
-        });
-      });
-    }
-    if (!failure) return failure;
+    for_each_index(arena, threads, nc, one);
+    PARE_RETURN_IF_ERROR(load_status);
     if (pass.on_final && !(cancel && cancel->cancelled())) {
       // A chunk that finished while another emitted is still waiting.
       emit_ready();
-      if (!emit_failure) return emit_failure;
+      PARE_RETURN_IF_ERROR(emit_status);
     }
   } else {
     for (const Wave& w : plan_waves(store, pass.target_triangles, pass.wave_triangles)) {
@@ -547,7 +534,7 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
       if (pass.on_final && !(cancel && cancel->cancelled())) {
         finished.resize(results.size(), 1);
         emit_ready();
-        if (!emit_failure) return emit_failure;
+        PARE_RETURN_IF_ERROR(emit_status);
       }
     }
   }

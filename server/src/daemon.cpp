@@ -8,14 +8,14 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <spdlog/sinks/rotating_file_sink.h>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <nlohmann/json.hpp>
-#include <spdlog/sinks/rotating_file_sink.h>
-#include <spdlog/sinks/stdout_color_sinks.h>
-#include <spdlog/spdlog.h>
 #include <thread>
 
 #include "http_api.h"
@@ -90,10 +90,14 @@ Result<double> parse_duration(std::string_view text) {
   char* end = nullptr;
   const double v = number.empty() ? -1 : std::strtod(number.c_str(), &end);
   double mult = 0;
-  if (unit.empty() || unit == "s") mult = 1;
-  else if (unit == "m") mult = 60;
-  else if (unit == "h") mult = 3600;
-  else if (unit == "d") mult = 86400;
+  if (unit.empty() || unit == "s")
+    mult = 1;
+  else if (unit == "m")
+    mult = 60;
+  else if (unit == "h")
+    mult = 3600;
+  else if (unit == "d")
+    mult = 86400;
   if (number.empty() || end != number.c_str() + number.size() || !(v >= 0) || mult == 0 || !std::isfinite(v * mult))
     return Status(ErrorCode::InvalidArgument,
                   "'" + std::string(text) + "' is not a duration (e.g. 90s, 15m, 12h, 7d, 0 or forever)");
@@ -108,7 +112,7 @@ Status serve(const ServeOptions& options) {
   fs::create_directories(spool, ec);
   if (ec) return Status(ErrorCode::IoError, spool + ": " + ec.message());
   SpoolLock lock;
-  if (Status s = lock.acquire(spool + "/daemon.lock"); !s) return s;
+  PARE_RETURN_IF_ERROR(lock.acquire(spool + "/daemon.lock"));
   set_up_logging(spool);
 
   // The signals are taken by one thread with sigwait, so every other thread
@@ -121,7 +125,7 @@ Status serve(const ServeOptions& options) {
   ::signal(SIGPIPE, SIG_IGN);
 
   detail::JobManager jobs(detail::ManagerOptions{spool, options.jobs, options.queue, options.keep_results_seconds});
-  if (Status s = jobs.start(); !s) return s;
+  PARE_RETURN_IF_ERROR(jobs.start());
 
   httplib::Server http;
   const int pool = std::max(2, options.http_threads);
@@ -144,11 +148,15 @@ Status serve(const ServeOptions& options) {
     return Status(ErrorCode::IoError, "cannot listen on " + host + ":" + std::to_string(port) + " (in use?)");
   }
   const std::string url = "http://" + host + ":" + std::to_string(port);
-  nlohmann::ordered_json info{{"url", url},       {"token", config.token}, {"pid", long(::getpid())},
-                              {"port", port},     {"spool", spool},        {"version", "0.1.0"},
+  nlohmann::ordered_json info{{"url", url},
+                              {"token", config.token},
+                              {"pid", long(::getpid())},
+                              {"port", port},
+                              {"spool", spool},
+                              {"version", "0.1.0"},
                               {"started", detail::iso_utc(detail::now_ms())}};
   const std::string info_path = spool + "/daemon.json";
-  if (Status s = io::write_file_atomically(info_path, info.dump(2) + "\n"); !s) return s;
+  PARE_RETURN_IF_ERROR(io::write_file_atomically(info_path, info.dump(2) + "\n"));
   ::chmod(info_path.c_str(), 0600);
 
   std::atomic<bool> listening_done{false};

@@ -60,12 +60,6 @@ std::string iso_utc(std::int64_t ms) {
   return buf;
 }
 
-std::string errno_text(int err) {
-  char buf[256];
-  const char* s = strerror_r(err, buf, sizeof buf);
-  return s ? std::string(s) : "errno " + std::to_string(err);
-}
-
 Result<std::string> checked_input_path(const std::string& path) {
   if (path.empty() || path[0] != '/')
     return Status(ErrorCode::InvalidArgument, "input '" + path + "': must be an absolute path");
@@ -76,8 +70,7 @@ Result<std::string> checked_input_path(const std::string& path) {
   struct stat st {};
   if (::stat(resolved, &st) != 0)
     return Status(ErrorCode::InvalidArgument, "input '" + path + "': " + errno_text(errno));
-  if (!S_ISREG(st.st_mode))
-    return Status(ErrorCode::InvalidArgument, "input '" + path + "': not a regular file");
+  if (!S_ISREG(st.st_mode)) return Status(ErrorCode::InvalidArgument, "input '" + path + "': not a regular file");
   // note: O_NONBLOCK so that a FIFO swapped in after the stat cannot hang the open.
   const int fd = ::open(resolved, O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY);
   if (fd < 0) return Status(ErrorCode::InvalidArgument, "input '" + path + "': " + errno_text(errno));

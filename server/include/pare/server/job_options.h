@@ -2,9 +2,10 @@
 // ("ratio", "distance-to-plane", "no-normal-criterion", ...), given as text by
 // a JSON body, a query string or `pare submit`'s command line.
 //
-// Contract: this is the one validator of job options. A job the daemon accepts
-// runs the same partition::DecimateJob the CLI would build from the same
-// options, so its output bytes are the CLI's. Options that name files
+// Contract: the options are the job's one table (pare/pipeline/options.h),
+// those marked `daemon`, checked by the same code as the CLI's. A job the
+// daemon accepts runs the same pipeline::DecimateJob the CLI would build from
+// the same options, so its output bytes are the CLI's. Options that name files
 // (--output, --report) or only steer the terminal (--quiet) are refused: the
 // daemon names its results and keeps the report in the job's status.
 #pragma once
@@ -16,25 +17,9 @@
 #include <vector>
 
 #include "pare/core/status.h"
-#include "pare/partition/pipeline.h"
+#include "pare/pipeline/job.h"
 
 namespace pare::server {
-
-enum class OptionKind {
-  Flag,     // "true"/"false" (or "1"/"0"; an empty value in a query means true)
-  Number,   // a finite decimal, checked against the option's range
-  Integer,  // a whole number, checked against the option's range
-  Size,     // bytes with an optional K/M/G suffix, as --memory takes
-};
-
-struct JobOptionInfo {
-  std::string_view name;  // without the leading "--"
-  OptionKind kind;
-  std::string_view help;
-};
-
-// Every option a job accepts, in `pare decimate --help` order.
-std::span<const JobOptionInfo> job_options();
 
 // Output formats a job can write, by the name used in "format" (also the
 // result file's extension).
@@ -45,7 +30,7 @@ using OptionList = std::vector<std::pair<std::string, std::string>>;
 // Builds the job's decimation settings (everything but input and output) from
 // (name, value) pairs. Unknown names, repeated names, and values out of range
 // are an InvalidArgument whose message names the option and says what it takes.
-Result<partition::DecimateJob> job_from_options(const OptionList& options);
+Result<pipeline::DecimateJob> job_from_options(const OptionList& options);
 
 bool is_output_format(std::string_view format);
 std::string output_formats_text();  // "ply, stl, ..." for messages
@@ -53,11 +38,11 @@ std::string output_formats_text();  // "ply, stl, ..." for messages
 // A submission as the daemon receives it, parsed and validated but with its
 // input not yet looked at on disk.
 struct JobRequest {
-  std::string input;         // JSON: the path as sent; an upload: empty
-  std::string format;        // the output format; empty when not given
-  std::string input_format;  // an upload's declared input format, or empty
-  OptionList options;        // as sent, for the job's record
-  partition::DecimateJob job;  // what the options mean
+  std::string input;          // JSON: the path as sent; an upload: empty
+  std::string format;         // the output format; empty when not given
+  std::string input_format;   // an upload's declared input format, or empty
+  OptionList options;         // as sent, for the job's record
+  pipeline::DecimateJob job;  // what the options mean
 };
 
 // A POST /jobs JSON body: {"input": PATH, "format": F, "options": {...}}.

@@ -1,8 +1,11 @@
-// The decimation job from file to file: read, decimate, write, report. The
-// only module that knows io feeds engine. The same path serves a 10k-triangle
+// The decimation job from file to file, in named stages: read (and cut into
+// chunks), first pass, seam pass, write, measure. The CLI, the cluster steps
+// (steps.h) and the daemon all run it. The same path serves a 10k-triangle
 // test mesh and a scan too large for memory (chunked; see docs/pipeline.md).
+// The options that build a DecimateJob are one table: options.h.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -11,24 +14,26 @@
 #include "pare/core/progress.h"
 #include "pare/core/status.h"
 #include "pare/engine/decimate.h"
+#include "pare/extract/extract.h"
 #include "pare/io/mesh_io.h"
+#include "pare/io/volume_io.h"
 
-namespace pare::partition {
+namespace pare::pipeline {
 
 struct DecimateJob {
   std::string input;
   std::string output;
   engine::ParameterSpec spec;
   io::WriteOptions write;
-  int threads = 0;                  // 0 = all cores
-  std::uint64_t memory_bytes = 0;   // 0 = no limit given
+  int threads = 0;                    // 0 = all cores
+  std::uint64_t memory_bytes = 0;     // 0 = no limit given
   std::int64_t chunk_triangles = -1;  // -1 = from the input's size and memory; 0 = one chunk
   // Target mode: chunks that climb the threshold schedule together, at most
   // this many input triangles' worth (whole chunks). -1 = what --memory
   // allows (all chunks without a budget); the separate steps default to one
   // chunk per wave, the unit of work they hand out.
   std::int64_t wave_triangles = -1;
-  bool measure = false;             // compare output against input (Hausdorff, normals)
+  bool measure = false;  // compare output against input (Hausdorff, normals)
   // Under a memory budget, chunks are spilled to a directory made here
   // (removed at the end, whatever happens); empty: $TMPDIR, else /tmp.
   std::string temp_dir;
@@ -67,7 +72,7 @@ struct JobReport {
   double seconds = 0, seconds_read = 0, seconds_decimate = 0, seconds_write = 0;
   std::uint64_t peak_rss_bytes = 0;
   int threads = 1;
-  std::uint64_t chunks = 1;  // chunks of the first pass
+  std::uint64_t chunks = 1;           // chunks of the first pass
   std::uint64_t chunk_triangles = 0;  // the chunk size used (0: one chunk)
   std::vector<PassReport> passes;
   engine::Parameters parameters;
@@ -88,7 +93,22 @@ Result<JobReport> run_decimate(const DecimateJob& job, const ProgressFn& progres
 
 std::string report_to_json(const JobReport& r);
 
+// A volume read and its isosurface extracted, whole: `pare extract`, `pare
+// demo`, and a volume job's --largest and --measure all take this one path.
+struct ExtractedSurface {
+  Mesh mesh;
+  extract::ExtractStats stats;
+  io::VolumeReadInfo read_info;
+  std::array<std::uint64_t, 3> dims{};
+  std::array<double, 3> spacing{};  // mm
+  double seconds_read = 0, seconds_extract = 0;
+};
+// `dicom` chooses among a DICOM folder's series; read_info says what was read.
+Result<ExtractedSurface> extract_volume(const std::string& path, const extract::ExtractOptions& options,
+                                        const ProgressFn& progress = {}, const CancelToken* cancel = nullptr,
+                                        const io::DicomReadOptions& dicom = {});
+
 // Peak resident set size of this process so far (VmHWM), in bytes.
 std::uint64_t peak_rss_bytes();
 
-}  // namespace pare::partition
+}  // namespace pare::pipeline

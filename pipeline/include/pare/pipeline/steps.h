@@ -2,7 +2,7 @@
 // own scheduler (a Slurm job array, MPI ranks, a shell loop) runs them:
 //
 //   pare partition IN --out DIR [decimate options]   read, plan, cut: writes DIR
-//   pare decimate-chunk DIR --chunk K                 decimates task K
+//   pare decimate-chunk DIR --task K                  decimates task K
 //   pare stitch DIR -o OUT                            joins, seam pass, writes OUT
 //
 // The in-process `pare decimate` runs the same stages in one process; given
@@ -16,11 +16,12 @@
 
 #include "pare/core/progress.h"
 #include "pare/core/status.h"
-#include "pare/partition/pipeline.h"
+#include "pare/pipeline/job.h"
 
-namespace pare::partition {
+namespace pare::pipeline {
 
-inline constexpr int kStepsFormatVersion = 1;
+// 2: the manifest's parameters are keyed as the report's (with their units).
+inline constexpr int kStepsFormatVersion = 2;
 
 struct StepsSummary {
   std::uint32_t chunks = 0, tasks = 0;
@@ -52,4 +53,4 @@ Result<JobReport> stitch_step(const std::string& dir, const std::string& output,
                               int threads = 0, bool measure = false, const ProgressFn& progress = {},
                               const CancelToken* cancel = nullptr);
 
-}  // namespace pare::partition
+}  // namespace pare::pipeline

@@ -4,10 +4,10 @@
 // from the table fails here.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <regex>
 #include <set>
 #include <sstream>
 #include <string>
@@ -36,12 +36,33 @@ std::string slurp(const std::string& path) {
   return s.str();
 }
 
-// Every "--long-option" a help text names.
+bool name_char(char c) { return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-'; }
+
+// Every "--long-option" a help text names (after a start of line, a space or
+// a comma, as CLI11 lists them).
+// note: scanned by hand; GCC 12's <regex> warns (maybe-uninitialized) under
+// the sanitizer build, which PARE_STRICT turns into an error.
 std::set<std::string> long_options(const std::string& help) {
   std::set<std::string> names;
-  const std::regex re("(^|[\\s,])--([a-z][a-z0-9-]*)");
-  for (auto it = std::sregex_iterator(help.begin(), help.end(), re); it != std::sregex_iterator(); ++it)
-    names.insert((*it)[2].str());
+  for (std::size_t at = help.find("--"); at != std::string::npos; at = help.find("--", at + 2)) {
+    if (at > 0 && help[at - 1] != ' ' && help[at - 1] != ',' && help[at - 1] != '\n') continue;
+    std::size_t end = at + 2;
+    while (end < help.size() && name_char(help[end])) ++end;
+    if (end > at + 2 && help[at + 2] >= 'a' && help[at + 2] <= 'z') names.insert(help.substr(at + 2, end - at - 2));
+  }
+  return names;
+}
+
+// The `backquoted` names in `text`.
+std::set<std::string> quoted_names(const std::string& text) {
+  std::set<std::string> names;
+  for (std::size_t at = text.find('`'); at != std::string::npos;) {
+    const std::size_t end = text.find('`', at + 1);
+    if (end == std::string::npos) break;
+    const std::string n = text.substr(at + 1, end - at - 1);
+    if (!n.empty() && n[0] >= 'a' && n[0] <= 'z' && std::all_of(n.begin(), n.end(), name_char)) names.insert(n);
+    at = text.find('`', end + 1);
+  }
   return names;
 }
 
@@ -127,9 +148,7 @@ TEST(OptionTable, CliDaemonAndDocsFollowTheTable) {
   ASSERT_NE(begin, std::string::npos) << "docs/api.md: the options list moved";
   ASSERT_NE(end, std::string::npos);
   const std::string list = api.substr(begin, end - begin);
-  std::set<std::string> documented;
-  const std::regex name_re("`([a-z][a-z-]*)`");
-  for (auto it = std::sregex_iterator(list.begin(), list.end(), name_re); it != std::sregex_iterator(); ++it)
-    if ((*it)[1].str() != "options") documented.insert((*it)[1].str());
+  std::set<std::string> documented = quoted_names(list);
+  documented.erase("options");
   EXPECT_EQ(documented, daemon) << "docs/api.md's list of job options is not the table's daemon options";
 }

@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # The README's test command: installs what the tests need, builds, and runs
 # every test twice, in a Release build and in an ASan + UBSan build of the
-# same suite. At most 20 minutes on 2 cores from a fresh clone, builds
-# included: the sanitizer build is -O1 with line tables only (-g1, what the
-# sanitizers' reports need), and every target compiles its heavy third-party
-# headers once (precompiled headers).
+# same suite, meant to take at most 20 minutes on 2 idle cores from a fresh
+# clone, builds included: the sanitizer build is -O1 with line tables only
+# (-g1, what the sanitizers' reports need), and every target compiles its
+# heavy third-party headers once (precompiled headers).
 # CI (.ci/run) adds the TSan and fuzz legs after this.
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 

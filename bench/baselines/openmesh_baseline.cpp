@@ -35,13 +35,13 @@
 //   min_s=... max_s=... cpu_s=... mtris_per_s=... collapses=... faces_rejected=... build_s=...
 //   rss_before_mb=... peak_rss_mb=... call_peak_rss_mb=...
 
-#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
-#include <OpenMesh/Tools/Decimater/DecimaterT.hh>
-#include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
 #include <malloc.h>
 #include <sys/resource.h>
 #include <time.h>
 #include <unistd.h>
+#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+#include <OpenMesh/Tools/Decimater/DecimaterT.hh>
+#include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
 
 #include <algorithm>
 #include <chrono>
@@ -93,8 +93,7 @@ bool reset_peak_rss() {
 
 [[noreturn]] void usage(const char* msg) {
   if (msg) std::fprintf(stderr, "openmesh_baseline: %s\n", msg);
-  std::fprintf(stderr,
-               "usage: openmesh_baseline IN.ply --ratio R | --target-triangles N [--runs N] [-o OUT.ply]\n");
+  std::fprintf(stderr, "usage: openmesh_baseline IN.ply --ratio R | --target-triangles N [--runs N] [-o OUT.ply]\n");
   std::exit(2);
 }
 
@@ -134,14 +133,22 @@ int main(int argc, char** argv) {
       if (i + 1 >= argc) usage("missing value");
       return argv[++i];
     };
-    if (a == "-h" || a == "--help") usage(nullptr);
-    else if (a == "--ratio") ratio = number(value(), "--ratio wants a number");
-    else if (a == "--target-triangles") target_arg = std::llround(number(value(), "--target-triangles wants a number"));
-    else if (a == "--runs") runs = static_cast<int>(number(value(), "--runs wants a number"));
-    else if (a == "-o" || a == "--output") output = value();
-    else if (!a.empty() && a[0] == '-') usage("unknown option");
-    else if (input.empty()) input = a;
-    else usage("one input file only");
+    if (a == "-h" || a == "--help")
+      usage(nullptr);
+    else if (a == "--ratio")
+      ratio = number(value(), "--ratio wants a number");
+    else if (a == "--target-triangles")
+      target_arg = std::llround(number(value(), "--target-triangles wants a number"));
+    else if (a == "--runs")
+      runs = static_cast<int>(number(value(), "--runs wants a number"));
+    else if (a == "-o" || a == "--output")
+      output = value();
+    else if (!a.empty() && a[0] == '-')
+      usage("unknown option");
+    else if (input.empty())
+      input = a;
+    else
+      usage("one input file only");
   }
   if (input.empty() || runs < 1) usage("IN.ply and --runs >= 1 are required");
   if ((ratio > 0) == (target_arg >= 0)) usage("give one of --ratio R (>= 1) and --target-triangles N");
@@ -154,9 +161,9 @@ int main(int argc, char** argv) {
   }
   const pare::Mesh mesh = std::move(read).value();
   const std::size_t tris_in = mesh.triangle_count();
-  const std::size_t target =
-      target_arg >= 0 ? static_cast<std::size_t>(target_arg)
-                      : static_cast<std::size_t>(std::llround(static_cast<double>(tris_in) / ratio));
+  const std::size_t target = target_arg >= 0
+                                 ? static_cast<std::size_t>(target_arg)
+                                 : static_cast<std::size_t>(std::llround(static_cast<double>(tris_in) / ratio));
 
   const double process_peak_before_mb = peak_rss_mb();
   std::vector<double> seconds, cpu;
@@ -235,8 +242,8 @@ int main(int argc, char** argv) {
       "tool=openmesh setting=quadric,halfedge_collapse tris_in=%zu tris_out=%zu target_tris=%zu ratio=%.3f "
       "median_s=%.4f min_s=%.4f max_s=%.4f cpu_s=%.4f mtris_per_s=%.3f collapses=%zu faces_rejected=%zu "
       "build_s=%.4f rss_before_mb=%.1f peak_rss_mb=%.1f call_peak_rss_mb=%s\n",
-      tris_in, tris_out, target, tris_out ? static_cast<double>(tris_in) / static_cast<double>(tris_out) : 0.0,
-      median, seconds.front(), seconds.back(), cpu_median, static_cast<double>(tris_in) / median / 1e6, collapses,
-      rejected, build_s, rss_before_mb, peak_mb, call_peak_text);
+      tris_in, tris_out, target, tris_out ? static_cast<double>(tris_in) / static_cast<double>(tris_out) : 0.0, median,
+      seconds.front(), seconds.back(), cpu_median, static_cast<double>(tris_in) / median / 1e6, collapses, rejected,
+      build_s, rss_before_mb, peak_mb, call_peak_text);
   return 0;
 }

@@ -20,12 +20,12 @@ struct Fan {
   // boundary fan has one more loop vertex than triangles.
   Scratch<VertexIndex> loop;
   Scratch<TriIndex> tris;
-  Scratch<Vec3> pts;       // positions of the loop vertices
-  Scratch<Vec3> tri_cross;  // cross product of each fan triangle (2 x area x normal)
-  Scratch<double> tri_len;  // |tri_cross|
-  int feature[2] = {-1, -1};    // loop positions of the two feature edges (INTERIOR_EDGE)
-  Vec3 normal;                  // unit, area-weighted: the average plane's normal
-  Vec3 centroid;                // area-weighted centroid: a point of the average plane
+  Scratch<Vec3> pts;          // positions of the loop vertices
+  Scratch<Vec3> tri_cross;    // cross product of each fan triangle (2 x area x normal)
+  Scratch<double> tri_len;    // |tri_cross|
+  int feature[2] = {-1, -1};  // loop positions of the two feature edges (INTERIOR_EDGE)
+  Vec3 normal;                // unit, area-weighted: the average plane's normal
+  Vec3 centroid;              // area-weighted centroid: a point of the average plane
 
   void clear() {
     loop.clear();

@@ -50,9 +50,9 @@ constexpr float kNever = std::numeric_limits<float>::infinity();
 constexpr double kPi = 3.14159265358979323846;
 
 enum VertexFlag : std::uint8_t {
-  kDead = 1,      // removed, or never used by a triangle
-  kLocked = 2,    // the caller's lock: never removed
-  kDirty = 4,     // neighbourhood changed since the cached cost was computed
+  kDead = 1,    // removed, or never used by a triangle
+  kLocked = 2,  // the caller's lock: never removed
+  kDirty = 4,   // neighbourhood changed since the cached cost was computed
 };
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
@@ -82,8 +82,7 @@ class Decimator {
 
   Output run(const ProgressFn& progress, const CancelToken* cancel);
   void start(double initial_level);
-  std::uint64_t run_level(double level, std::uint64_t stop_at, const ProgressFn& progress,
-                          const CancelToken* cancel);
+  std::uint64_t run_level(double level, std::uint64_t stop_at, const ProgressFn& progress, const CancelToken* cancel);
   Output finish();
   std::uint64_t live_triangles() const { return m_.live_triangles; }
   double next_candidate_cost() const;
@@ -128,9 +127,9 @@ class Decimator {
 
   MeshState m_;
   LargeVector<std::uint8_t> flags_;
-  LargeVector<float> cost_;   // lower bound of the threshold at which the vertex can go
-  LargeVector<float> error_;  // accumulated error bound carried by the vertex
-  LargeVector<float> normal_; // cached unit vertex normals, 3 per vertex
+  LargeVector<float> cost_;    // lower bound of the threshold at which the vertex can go
+  LargeVector<float> error_;   // accumulated error bound carried by the vertex
+  LargeVector<float> normal_;  // cached unit vertex normals, 3 per vertex
   // Per vertex, the sums that define its average plane (3.4) over its current
   // triangles: sum of cross products (2 x area x normal), sum of corner sums
   // weighted by |cross|, and sum of |cross|. Kept up to date by apply().
@@ -140,14 +139,14 @@ class Decimator {
   };
   LargeVector<PlaneSums> plane_;
   LargeVector<VertexClass> class_;  // the class found by the last evaluation
-  LargeVector<Verdict> verdict_;  // the last evaluation's verdict
+  LargeVector<Verdict> verdict_;    // the last evaluation's verdict
   Stats stats_;
 
   // Target mode.
-  VertexHeap heap_;                    // live, unlocked vertices with a finite cost
-  double angle_ref_ = 1.0;             // mm: the level up to which the angles hold as given
-  double watermark_ = 0;               // the highest level a removal has reached
-  std::span<const float> carried_;     // Input::carried_error, or empty
+  VertexHeap heap_;                 // live, unlocked vertices with a finite cost
+  double angle_ref_ = 1.0;          // mm: the level up to which the angles hold as given
+  double watermark_ = 0;            // the highest level a removal has reached
+  std::span<const float> carried_;  // Input::carried_error, or empty
   // The removed vertices attached to each triangle slot, as singly linked
   // lists through the (dead) vertices: Klein et al.'s exact error.
   LargeVector<std::uint32_t> pt_head_;  // per slot
@@ -160,7 +159,7 @@ class Decimator {
   Scratch<Vec3> attached_pts_;
   VertexIndex attached_for_ = kInvalidVertex;  // the fan attached_ was gathered for
   std::size_t worst_at_ = 0;
-  Scratch<Vec3> tri_pts_;  // corners of the new triangles
+  Scratch<Vec3> tri_pts_;       // corners of the new triangles
   double normal_weight_ = 1.0;  // target mode: the normal test's factor on the cost
   std::vector<VertexIndex> best_tris_, fan_tris_;
 
@@ -182,8 +181,10 @@ void Decimator::build() {
   flags_.assign(nv, kDirty);
   cost_.assign(nv, 0.0f);
   verdict_.assign(nv, Verdict::TooFar);
-  if (in_.carried_error.size() == nv) error_.assign(in_.carried_error.begin(), in_.carried_error.end());
-  else error_.assign(nv, 0.0f);
+  if (in_.carried_error.size() == nv)
+    error_.assign(in_.carried_error.begin(), in_.carried_error.end());
+  else
+    error_.assign(nv, 0.0f);
   if (target_mode_) {
     if (in_.carried_error.size() == nv) carried_ = in_.carried_error;
     heap_.reset(nv);
@@ -825,9 +826,9 @@ void Decimator::start(double initial_level) {
 }
 
 void Decimator::note_peak() {
-  peak_bytes_ = std::max(peak_bytes_, m_.tris.capacity() * 4 + m_.rings.bytes() + heap_.bytes() +
-                                          pt_head_.capacity() * 4 + pt_next_.capacity() * 4 +
-                                          flags_.size() * (1 + 4 + 4 + 12 + 1 + 1 + sizeof(PlaneSums)));
+  peak_bytes_ =
+      std::max(peak_bytes_, m_.tris.capacity() * 4 + m_.rings.bytes() + heap_.bytes() + pt_head_.capacity() * 4 +
+                                pt_next_.capacity() * 4 + flags_.size() * (1 + 4 + 4 + 12 + 1 + 1 + sizeof(PlaneSums)));
 }
 
 std::uint64_t Decimator::run_level(double level, std::uint64_t stop_at, const ProgressFn& progress,
@@ -844,9 +845,8 @@ std::uint64_t Decimator::run_level(double level, std::uint64_t stop_at, const Pr
       if ((++steps & 0xFFF) == 0) {
         if (cancel && cancel->cancelled()) break;
         if (progress)
-          progress("decimate", input_tris_ > target ? double(input_tris_ - m_.live_triangles) /
-                                                          double(input_tris_ - target)
-                                                    : 1.0);
+          progress("decimate",
+                   input_tris_ > target ? double(input_tris_ - m_.live_triangles) / double(input_tris_ - target) : 1.0);
       }
       pop_and_evaluate(level);
     }
@@ -872,8 +872,8 @@ Output Decimator::finish() {
   const auto t0 = std::chrono::steady_clock::now();
   Output out = compact();
   stats_.seconds_compact = seconds_since(t0);
-  stats_.peak_engine_bytes = peak_bytes_ + out.positions.capacity() * 4 + out.triangles.capacity() * 4 +
-                             out.vertex_map.capacity() * 4;
+  stats_.peak_engine_bytes =
+      peak_bytes_ + out.positions.capacity() * 4 + out.triangles.capacity() * 4 + out.vertex_map.capacity() * 4;
   out.stats = stats_;
   return out;
 }

@@ -10,8 +10,8 @@ namespace pare::engine {
 
 namespace {
 struct Preset {
-  double distance;          // fraction of the diagonal, for both distance criteria
-  double feature_angle;     // degrees
+  double distance;       // fraction of the diagonal, for both distance criteria
+  double feature_angle;  // degrees
   double aspect_ratio;
   double normal_variation;  // degrees
   int iterations;
@@ -69,8 +69,10 @@ Parameters resolve(const ParameterSpec& s, double diagonal, std::uint64_t input_
     p.target_triangles = std::max<std::uint64_t>(target, 1);
     if (s.initial_error > 0) p.initial_error = s.initial_error * unit;
     if (s.error_increment > 0) p.error_increment = s.error_increment * unit;
-    if (s.max_error > 0) p.max_error = s.max_error * unit;
-    else if (s.distance_to_plane >= 0) p.max_error = p.distance_to_plane;
+    if (s.max_error > 0)
+      p.max_error = s.max_error * unit;
+    else if (s.distance_to_plane >= 0)
+      p.max_error = p.distance_to_plane;
   }
   return p;
 }

@@ -63,8 +63,7 @@ Retri Retriangulator::run(const MeshState& m, const Fan& fan, double min_ratio) 
   return Retri::NoSplit;
 }
 
-Retri Retriangulator::fill(const MeshState& m, const VertexIndex* verts, const Vec3* pts, std::size_t k,
-                           Vec3 normal) {
+Retri Retriangulator::fill(const MeshState& m, const VertexIndex* verts, const Vec3* pts, std::size_t k, Vec3 normal) {
   pool_.clear();
   for (std::size_t i = 0; i < k; ++i) pool_.push_back({pts[i], verts[i]});
   const Retri r = split(m, 0, k, normal);

@@ -144,9 +144,9 @@ TEST(TargetMode, TheReportedErrorBoundsEveryOriginalVertex) {
   for (std::size_t v = 0; v < in.vertex_count(); ++v) {
     double best = std::numeric_limits<double>::infinity();
     for (std::size_t t = 0; t < o.triangles.size(); t += 3)
-      best = std::min(best, distance2_to_triangle(&in.positions[3 * v], &o.positions[3 * o.triangles[t]],
-                                                  &o.positions[3 * o.triangles[t + 1]],
-                                                  &o.positions[3 * o.triangles[t + 2]]));
+      best = std::min(
+          best, distance2_to_triangle(&in.positions[3 * v], &o.positions[3 * o.triangles[t]],
+                                      &o.positions[3 * o.triangles[t + 1]], &o.positions[3 * o.triangles[t + 2]]));
     worst = std::max(worst, std::sqrt(best));
   }
   EXPECT_LE(worst, bound * (1 + 1e-6) + 1e-7);

@@ -26,13 +26,13 @@ const char* vertex_class_name(VertexClass c);
 
 struct Parameters {
   // The paper's six (section 3.7).
-  double distance_to_plane = 0.1;     // mm; SIMPLE vertices farther from their average plane stay
-  double distance_to_edge = 0.1;      // mm; INTERIOR_EDGE/BOUNDARY vertices farther from their edge line stay
-  double feature_angle = 60.0;        // degrees; a dihedral angle above it makes a feature edge
-  double aspect_ratio = 25.0;         // a split is rejected when split length / min distance exceeds it
-  double normal_variation = 60.0;     // degrees; keep a vertex whose normal deviates more from a neighbour's
-  int iterations = 10;                // sweeps over all vertices (fixed-threshold mode)
-  bool normal_criterion = true;       // Keeve's extra test; off gives Schroeder's original algorithm
+  double distance_to_plane = 0.1;  // mm; SIMPLE vertices farther from their average plane stay
+  double distance_to_edge = 0.1;   // mm; INTERIOR_EDGE/BOUNDARY vertices farther from their edge line stay
+  double feature_angle = 60.0;     // degrees; a dihedral angle above it makes a feature edge
+  double aspect_ratio = 25.0;      // a split is rejected when split length / min distance exceeds it
+  double normal_variation = 60.0;  // degrees; keep a vertex whose normal deviates more from a neighbour's
+  int iterations = 10;             // sweeps over all vertices (fixed-threshold mode)
+  bool normal_criterion = true;    // Keeve's extra test; off gives Schroeder's original algorithm
 
   // Target mode: when target_triangles > 0 the cheapest vertex goes first
   // until the triangle count is at or below the target. A vertex's cost is
@@ -45,9 +45,9 @@ struct Parameters {
   // several chunks can share it (Stepper); removals within and across steps
   // are in cost order.
   std::uint64_t target_triangles = 0;
-  double initial_error = 0.0;     // mm; 0 = derived: 0.0005 x bounding-box diagonal
-  double error_increment = 0.0;   // mm; 0 = derived: 0.0005 x bounding-box diagonal
-  double max_error = 0.0;         // mm; 0 = derived: 0.05 x bounding-box diagonal
+  double initial_error = 0.0;    // mm; 0 = derived: 0.0005 x bounding-box diagonal
+  double error_increment = 0.0;  // mm; 0 = derived: 0.0005 x bounding-box diagonal
+  double max_error = 0.0;        // mm; 0 = derived: 0.05 x bounding-box diagonal
   // Fixed-threshold sweeps allowed at each level (a sweep that removes
   // nothing moves on at once); target mode does not sweep.
   int sweeps_per_level = 2;
@@ -73,8 +73,8 @@ struct ParameterSpec {
   int iterations = -1;
   bool relative = false;
   bool normal_criterion = true;
-  double ratio = 0;                    // input/output triangles; 0 = no ratio target
-  std::uint64_t target_triangles = 0;  // 0 = no count target
+  double ratio = 0;                                                 // input/output triangles; 0 = no ratio target
+  std::uint64_t target_triangles = 0;                               // 0 = no count target
   double initial_error = -1, error_increment = -1, max_error = -1;  // mm (or relative)
 };
 
@@ -84,22 +84,22 @@ struct ParameterSpec {
 Parameters resolve(const ParameterSpec& spec, double diagonal, std::uint64_t input_triangles);
 
 struct SweepStats {
-  double threshold = 0;              // the distance threshold of this sweep
+  double threshold = 0;  // the distance threshold of this sweep
   std::uint64_t removed = 0;
   std::uint64_t triangles_after = 0;
 };
 
 struct Stats {
   std::array<std::uint64_t, kVertexClassCount> initial_classes{};  // before the first sweep
-  std::uint64_t rejected_normal = 0;        // kept by the normal variation test
-  std::uint64_t rejected_distance = 0;      // kept by distance to plane/edge
-  std::uint64_t rejected_triangulation = 0; // no split met the aspect ratio, or it would fold
-  std::uint64_t rejected_topology = 0;      // would create an existing edge or triangle
+  std::uint64_t rejected_normal = 0;                               // kept by the normal variation test
+  std::uint64_t rejected_distance = 0;                             // kept by distance to plane/edge
+  std::uint64_t rejected_triangulation = 0;                        // no split met the aspect ratio, or it would fold
+  std::uint64_t rejected_topology = 0;                             // would create an existing edge or triangle
   // Why the surviving vertices survived, by their last verdict: what to relax
   // when a target is not met.
   struct Kept {
-    std::uint64_t locked = 0;         // the caller's lock (or a ring too large to edit)
-    std::uint64_t classification = 0; // COMPLEX or CORNER
+    std::uint64_t locked = 0;          // the caller's lock (or a ring too large to edit)
+    std::uint64_t classification = 0;  // COMPLEX or CORNER
     std::uint64_t normal = 0;
     std::uint64_t distance = 0;
     std::uint64_t triangulation = 0;
@@ -107,17 +107,17 @@ struct Stats {
   } kept;
   std::vector<SweepStats> sweeps;
   double seconds_build = 0, seconds_classify = 0, seconds_decimate = 0, seconds_compact = 0;
-  bool target_met = true;                   // false when max_error stopped target mode first
-  double final_threshold = 0;               // target mode: the highest level a removal reached
+  bool target_met = true;      // false when max_error stopped target mode first
+  double final_threshold = 0;  // target mode: the highest level a removal reached
   // Fixed-threshold mode: the largest error bound held by a vertex at the
   // end. Target mode: the largest cost of a removal, which bounds the
   // distance of every input vertex to the output (plus any carried error).
   double max_accumulated_error = 0;
-  std::size_t peak_engine_bytes = 0;        // the engine's own arrays at their largest
+  std::size_t peak_engine_bytes = 0;  // the engine's own arrays at their largest
 };
 
 struct Output {
-  std::vector<float> positions;          // surviving vertices, in input order
+  std::vector<float> positions;  // surviving vertices, in input order
   std::vector<VertexIndex> triangles;
   // For each input vertex, its index in the output or kInvalidVertex if removed
   // (unreferenced input vertices are dropped too). Used to carry attributes.
@@ -129,7 +129,7 @@ struct Output {
 };
 
 struct Input {
-  std::span<const float> positions;      // 3 per vertex
+  std::span<const float> positions;        // 3 per vertex
   std::span<const VertexIndex> triangles;  // 3 per triangle
   // Optional, one byte per vertex: non-zero means the vertex is locked, i.e.
   // never removed and never moved (chunk boundaries rely on this).

@@ -14,12 +14,14 @@ echo "== Node modules for the browser test (tests/browser, pinned by package-loc
 (cd "$PARE_ROOT/tests/browser" && npm ci --no-audit --no-fund)
 
 echo "== Release build and tests"
-pare_build "$PARE_BUILD" -DCMAKE_BUILD_TYPE=Release -DPARE_BUILD_BENCH=OFF
+# note: the tests are asked for explicitly: scripts/demo.sh configures the
+# same ./build without them, and a cached OFF would build and run nothing.
+pare_build "$PARE_BUILD" -DCMAKE_BUILD_TYPE=Release -DPARE_BUILD_TESTS=ON -DPARE_BUILD_BENCH=OFF
 ctest --test-dir "$PARE_BUILD" --output-on-failure --parallel "$(nproc)" --timeout 900
 
 echo "== ASan + UBSan build and tests"
 pare_build "$PARE_BUILD-asan" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
-  -DPARE_BUILD_BENCH=OFF -DPARE_SANITIZE=address,undefined
+  -DPARE_BUILD_TESTS=ON -DPARE_BUILD_BENCH=OFF -DPARE_SANITIZE=address,undefined
 # note: alloc_dealloc_mismatch=0 because Debian's libdraco (not instrumented,
 # not ours) frees with free() a block it got from operator new inside
 # draco::EncodeRawSymbolsInternal; ASan's suppression files cannot name that report.

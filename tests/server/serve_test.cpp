@@ -301,11 +301,20 @@ TEST_F(ServeTest, CancelRunningJobAndFollowAResult) {
     auto r = c.Get(("/jobs/" + followed + "/result").c_str());
     if (r) streamed_status = r->status, streamed = r->body;
   });
+  // note: joined on every way out, so a failed assertion reports instead of
+  // ending the process through std::terminate (as it once did in CI).
+  struct Joiner {
+    std::thread& t;
+    ~Joiner() {
+      if (t.joinable()) t.join();
+    }
+  } joiner{reader};
 
   auto c = client();
+  const json before = get_json("/jobs/" + slow);
   auto del = c.Delete(("/jobs/" + slow).c_str());
   ASSERT_TRUE(del);
-  EXPECT_EQ(del->status, 202) << del->body;
+  EXPECT_EQ(del->status, 202) << del->body << "; the job just before: " << before.dump();
   ASSERT_TRUE(finishes(slow));
   const json j = get_json("/jobs/" + slow);
   EXPECT_EQ(j.at("state"), "cancelled") << j.dump();

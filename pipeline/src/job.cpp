@@ -136,6 +136,10 @@ Result<FirstPass> first_pass(JobRun& run, Partitioned& p) {
   const ProgressFn progress =
       run.progress ? ProgressFn([&](std::string_view, double f) { run.progress("decimate", chunks > 1 ? 0.8 * f : f); })
                    : ProgressFn{};
+  // note: the stage is "decimate" from its first moment: target mode reports
+  // progress only as its chunks finish a threshold level, and one level can
+  // hold most of the work.
+  if (progress) progress("decimate", 0.0);
   FirstPass first;
   first.chunks = chunks;
   first.chunk_triangles = p.chunk_triangles;

@@ -5,8 +5,13 @@ source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 pare_install_deps
 
 echo "== TSan build and the parallel pipeline's tests (partition, pipeline)"
+# note: -Wno-error=tsan because GCC warns that TSan cannot model
+# std::atomic_thread_fence, which the temporaries registry's seqlock read
+# (core/src/temp_files.cpp, the signal handler's side) needs; the warning
+# stays visible, and the fence stays, under PARE_STRICT.
 cmake -S "$PARE_ROOT" -B "$PARE_BUILD-tsan" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DPARE_BUILD_BENCH=OFF -DPARE_SANITIZE=thread -DPARE_STRICT="${PARE_STRICT:-OFF}"
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DCMAKE_CXX_FLAGS="-Wno-error=tsan" -DPARE_BUILD_BENCH=OFF \
+  -DPARE_SANITIZE=thread -DPARE_STRICT="${PARE_STRICT:-OFF}"
 cmake --build "$PARE_BUILD-tsan" --parallel "$(nproc)" --target test_partition test_pipeline pare
 # note: Debian's libtbb.so is not built with TSan, so TSan cannot see oneTBB's
 # own synchronization and reports hand-overs between a task and its caller

@@ -17,12 +17,15 @@ cmake --build "$PARE_BUILD-tsan" --parallel "$(nproc)" --target test_partition t
 # own synchronization and reports hand-overs between a task and its caller
 # (see scripts/tsan.supp). Those reports are counted and kept; a report with no
 # oneTBB frame or thread in it fails the run. The 1.3M-triangle thread-count
-# test is left to the other two runs (it takes many minutes under TSan).
+# test is left to the other two runs (it takes many minutes under TSan), and
+# so is the spilled-chunks byte test: 1.5 s in Release, but over 7 minutes
+# under TSan, nearly all inside TSan's own race bookkeeping
+# (__tsan::FindRacyAddress) for the oneTBB hand-overs it cannot see.
 tsan_logs="$PARE_BUILD-tsan/tsan-logs"
 rm -rf "$tsan_logs" && mkdir -p "$tsan_logs"
 TSAN_OPTIONS="halt_on_error=0:exitcode=0:suppressions=$PARE_ROOT/scripts/tsan.supp:log_path=$tsan_logs/tsan" \
   ctest --test-dir "$PARE_BUILD-tsan" --output-on-failure --parallel "$(nproc)" --timeout 1800 \
-  -R '^(Pipeline|DecimateChunks|PlanChunks|TriangleStore|Modes/StreamOutput)\.' -E 'DefaultChunkSizeDoesNotDependOnThreads'
+  -R '^(Pipeline|DecimateChunks|PlanChunks|TriangleStore|Modes/StreamOutput)\.' -E 'DefaultChunkSizeDoesNotDependOnThreads|SpilledChunksGiveTheSameBytesAsChunksInMemory'
 { cat "$tsan_logs"/tsan.* 2>/dev/null || true; } | awk 'BEGIN { RS = "==================" }
   /WARNING: ThreadSanitizer/ { n++; if ($0 !~ /tbb/) { bad++; print } }
   END { printf "TSan: %d report(s) inside oneTBB task hand-overs, %d elsewhere\n", n - bad, bad; exit bad > 0 }'

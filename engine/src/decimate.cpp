@@ -65,6 +65,7 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 enum class Verdict : std::uint8_t { Removed, Never, Held, TooFar, Normal, NoSplit, Topology, Candidate };
 
 constexpr std::uint32_t kNoPoint = 0xFFFFFFFFu;
+constexpr std::uint8_t kNoHint = 0xFF, kSplitFill = 0xFE;
 
 double cos_degrees(double deg) {
   // note: at 180 degrees or more nothing may exceed the angle; -2 is below
@@ -91,8 +92,11 @@ class Decimator {
   void build();
   void classify_all(double level);
   Verdict screen(VertexIndex v, double level, double& d, double& carried);
-  double attached_error2(double give_up2 = std::numeric_limits<double>::infinity());
+  double attached_error2(double give_up2 = std::numeric_limits<double>::infinity(), bool assign = false);
   double best_fill(double d, double e);
+  bool fan_fill(std::size_t j, std::vector<VertexIndex>& out) const;
+  bool fan_edges_free(std::size_t j) const;
+  double hinted_fill(VertexIndex v, double d, double min_ratio);
   void relink_points();
   void rekey_after_removal();
   double plane_distance(VertexIndex v) const;
@@ -161,6 +165,11 @@ class Decimator {
   std::size_t worst_at_ = 0;
   Scratch<Vec3> tri_pts_;       // corners of the new triangles
   double normal_weight_ = 1.0;  // target mode: the normal test's factor on the cost
+  // Target mode: which fill won a vertex's last evaluation that kept it
+  // (kSplitFill, or the loop position a fan starts from), while its fan is
+  // unchanged; kNoHint once a removal changes the fan.
+  LargeVector<std::uint8_t> hint_;
+  int winner_ = -1;  // best_fill's winner: -1 the split fill, else the fan's loop position
   std::vector<VertexIndex> best_tris_, fan_tris_;
 
   Fan fan_;
@@ -190,6 +199,7 @@ void Decimator::build() {
     heap_.reset(nv);
     pt_head_.assign(m_.tris.size() / 3, kNoPoint);
     pt_next_.assign(nv, kNoPoint);
+    hint_.assign(nv, kNoHint);
   }
   normal_.assign(3 * nv, 0.0f);
   plane_.assign(nv, PlaneSums{});
@@ -402,56 +412,53 @@ Verdict Decimator::screen(VertexIndex v, double level, double& d, double& carrie
 Verdict Decimator::evaluate(VertexIndex v, double level) {
   attached_for_ = kInvalidVertex;  // a new fan: its points are gathered afresh
   double d = 0, carried = 0;
+  const VertexClass class_before = class_[v];
   const Verdict screened = screen(v, level, d, carried);
   if (screened != Verdict::Candidate) return screened;
   const VertexClass c = fan_.cls;
   const Vec3 p = m_.pos(v);
   const double limit = c == VertexClass::Simple ? plane_threshold(level) : edge_threshold(level);
-
   const double relaxed = relax(level);
-  const Retri r = retri_.run(m_, fan_, min_ratio_ / relaxed);
-  // note: in target mode a fan may fill a hole that no split plane can (the
-  // split planes fail on loops with near-coincident vertices, and 70% of the
-  // vertices left on a scalp at 8.5:1 were held so).
-  const bool fans_only = target_mode_ && r != Retri::Ok && r != Retri::Blocked;
-  double fan_error = std::numeric_limits<double>::infinity();
-  if (fans_only) {
-    retri_.mutable_triangles().clear();
-    fan_error = best_fill(d, fan_error);
-    if (fan_error < std::numeric_limits<double>::infinity()) {
-      // a fan took it: on to the error test below
-    } else if (r == Retri::Topology) {
+
+  double e = std::numeric_limits<double>::infinity();
+  // note: a relaxed feature angle can change the class, and with it which fills are allowed.
+  if (target_mode_ && hint_[v] != kNoHint && c == class_before) e = hinted_fill(v, d, min_ratio_ / relaxed);
+  if (target_mode_) hint_[v] = kNoHint;
+  if (!(e < std::numeric_limits<double>::infinity())) {
+    const Retri r = retri_.run(m_, fan_, min_ratio_ / relaxed);
+    // note: in target mode a fan may fill a hole that no split plane can (the
+    // split planes fail on loops with near-coincident vertices, and 70% of the
+    // vertices left on a scalp at 8.5:1 were held so).
+    const bool fans_only = target_mode_ && r != Retri::Ok && r != Retri::Blocked;
+    if (fans_only) {
+      retri_.mutable_triangles().clear();
+      e = best_fill(d, e);
+      if (!(e < std::numeric_limits<double>::infinity())) {
+        cost_[v] = kNever;
+        if (r == Retri::Topology) return Verdict::Topology;
+        // The level whose aspect ratio admits the best split fill there is.
+        if (min_ratio_ > 0 && retri_.run(m_, fan_, 0.0) == Retri::Ok && retri_.worst_ratio() > 0)
+          cost_[v] = float(std::max(level, angle_ref_ * min_ratio_ / retri_.worst_ratio()) * (1.0 + 1e-6));
+        return Verdict::NoSplit;
+      }
+    } else if (r == Retri::Topology || r == Retri::Blocked) {
       cost_[v] = kNever;
       return Verdict::Topology;
-    } else {
+    } else if (r != Retri::Ok) {
       cost_[v] = kNever;
-      // The level whose aspect ratio admits the best split fill there is.
-      if (min_ratio_ > 0 && retri_.run(m_, fan_, 0.0) == Retri::Ok && retri_.worst_ratio() > 0)
-        cost_[v] = float(std::max(level, angle_ref_ * min_ratio_ / retri_.worst_ratio()) * (1.0 + 1e-6));
       return Verdict::NoSplit;
+    } else if (target_mode_) {
+      e = best_fill(d, std::max(d, std::sqrt(attached_error2())));
     }
-  } else if (r == Retri::Topology || r == Retri::Blocked) {
-    cost_[v] = kNever;
-    return Verdict::Topology;
-  } else if (r != Retri::Ok) {
-    cost_[v] = kNever;
-    return Verdict::NoSplit;
   }
 
-  const auto& nt = retri_.triangles();
-  double e;
   if (target_mode_) {
-    if (fans_only) {
-      e = fan_error;
-    } else {
-      e = std::max(d, std::sqrt(attached_error2()));
-      e = best_fill(d, e);
-    }
     e = std::max(e * normal_weight_, carried);
   } else {
     // Schroeder's implementation: the error of the removal is how far the
     // vertex ends up from the new triangles, which can exceed its plane
     // distance.
+    const auto& nt = retri_.triangles();
     double d2 = std::numeric_limits<double>::infinity();
     for (std::size_t i = 0; i < nt.size(); i += 3)
       d2 = std::min(d2, distance2_to_triangle(p, m_.pos(nt[i]), m_.pos(nt[i + 1]), m_.pos(nt[i + 2])));
@@ -465,6 +472,7 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   if (e <= limit) e = std::max(e, std::sqrt(new_edge_distance2(limit - base)) + base);
   if (e > limit) {
     cost_[v] = float(e);
+    if (target_mode_) hint_[v] = winner_ < 0 ? kSplitFill : winner_ < kSplitFill ? std::uint8_t(winner_) : kNoHint;
     return Verdict::TooFar;
   }
   apply(v, float(e));
@@ -473,10 +481,10 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
 
 // Klein et al.'s error: the vertex and every original vertex attached to the
 // fan go to their nearest new triangle; returns the largest squared distance.
-// The assignment is kept in attached_ for relink_points(). With a finite
-// give_up2 it only measures: the assignment is left unusable, and once the
-// maximum reaches give_up2 it returns early.
-double Decimator::attached_error2(double give_up2) {
+// Unless `assign` asks for the assignment (kept in attached_ for
+// relink_points()), it only measures: a point's search stops once it cannot
+// raise the maximum, and once the maximum reaches give_up2 it returns early.
+double Decimator::attached_error2(double give_up2, bool assign) {
   const auto& nt = retri_.triangles();
   const std::size_t k = nt.size() / 3;
   tri_pts_.resize(3 * k);
@@ -493,7 +501,7 @@ double Decimator::attached_error2(double give_up2) {
     worst_at_ = 0;
   }
   double worst = 0;
-  const bool measure_only = give_up2 < std::numeric_limits<double>::infinity();
+  const bool measure_only = !assign;
   const std::size_t n = attached_.size();
   // The point farthest from the last fill tried goes first: the likeliest to
   // end a losing fill's measure at once.
@@ -535,50 +543,84 @@ double Decimator::attached_error2(double give_up2) {
 // value, `e` the split fill's error;
 // returns the winner's, with retri_ and attached_ holding its fill.
 double Decimator::best_fill(double d, double e) {
+  winner_ = -1;
   const std::size_t k = fan_.loop.size();
   if (k < 4) return e;  // a triangle has one fill
   auto& out = retri_.mutable_triangles();
   best_tris_.assign(out.begin(), out.end());
   double best = e;
-  bool split_wins = true;  // then attached_ still holds the split fill's assignment
   const bool crease = fan_.cls == VertexClass::InteriorEdge;
   for (std::size_t j = 0; j < k; ++j) {
     // note: on a crease only a fan from one end of the feature edges keeps
     // the crease as an edge (the line between its two ends).
     if (crease && int(j) != fan_.feature[0] && int(j) != fan_.feature[1]) continue;
-    fan_tris_.clear();
-    bool ok = true;
-    for (std::size_t i = 1; i + 1 < k && ok; ++i) {
-      const std::size_t b = (j + i) % k, c = (j + i + 1) % k;
-      const Vec3 cr = cross(fan_.pts[b] - fan_.pts[j], fan_.pts[c] - fan_.pts[j]);
-      ok = dot(cr, fan_.normal) > 0;
-      fan_tris_.insert(fan_tris_.end(), {fan_.loop[j], fan_.loop[b], fan_.loop[c]});
-    }
-    if (!ok) continue;
+    if (!fan_fill(j, fan_tris_)) continue;
     out.assign(fan_tris_.begin(), fan_tris_.end());
     // A fan wins only below the best error so far: past it, stop measuring.
     const double fe = std::max(d, std::sqrt(attached_error2(best * best)));
-    bool wins = fe < best;
     // note: the mesh is read for existing edges only for a fan that would
     // win; those reads were a quarter of the engine's time.
-    for (std::size_t i = 2; i + 1 < k && wins; ++i) {
-      const VertexIndex b = fan_.loop[(j + i) % k];
-      if (m_.edge_exists(fan_.loop[j], b) || m_.seam_edge(fan_.loop[j], b)) wins = false;
-    }
-    if (wins) {
-      split_wins = false;
+    if (fe < best && fan_edges_free(j)) {
+      winner_ = int(j);
       best = fe;
       best_tris_.swap(fan_tris_);
     }
   }
   out.assign(best_tris_.begin(), best_tris_.end());
-  if (!split_wins) attached_error2();  // note: attached_ must hold the winner's assignment for relink_points()
   return best;
+}
+
+// The fan from loop position j: false if a triangle of it would face
+// against the average plane.
+bool Decimator::fan_fill(std::size_t j, std::vector<VertexIndex>& out) const {
+  const std::size_t k = fan_.loop.size();
+  out.clear();
+  for (std::size_t i = 1; i + 1 < k; ++i) {
+    const std::size_t b = (j + i) % k, c = (j + i + 1) % k;
+    const Vec3 cr = cross(fan_.pts[b] - fan_.pts[j], fan_.pts[c] - fan_.pts[j]);
+    if (!(dot(cr, fan_.normal) > 0)) return false;
+    out.insert(out.end(), {fan_.loop[j], fan_.loop[b], fan_.loop[c]});
+  }
+  return true;
+}
+
+// No new edge of the fan from loop position j exists already or joins two seam vertices.
+bool Decimator::fan_edges_free(std::size_t j) const {
+  const std::size_t k = fan_.loop.size();
+  for (std::size_t i = 2; i + 1 < k; ++i) {
+    const VertexIndex b = fan_.loop[(j + i) % k];
+    if (m_.edge_exists(fan_.loop[j], b) || m_.seam_edge(fan_.loop[j], b)) return false;
+  }
+  return true;
+}
+
+// A vertex whose fan is unchanged since an evaluation kept it is measured
+// again on that evaluation's winning fill alone: the other fills lost on the
+// same fan, and only the level has risen since. Returns the fill's error with
+// retri_ and attached_ holding it, or infinity when the fill is no longer
+// allowed (an edge it needs has appeared elsewhere) and the full evaluation
+// must run.
+double Decimator::hinted_fill(VertexIndex v, double d, double min_ratio) {
+  const std::uint8_t h = hint_[v];
+  if (h == kSplitFill) {
+    if (retri_.run(m_, fan_, min_ratio) != Retri::Ok) return std::numeric_limits<double>::infinity();
+  } else {
+    auto& out = retri_.mutable_triangles();
+    if (h >= fan_.loop.size() || !fan_fill(h, out) || !fan_edges_free(h)) {
+      out.clear();
+      return std::numeric_limits<double>::infinity();
+    }
+  }
+  winner_ = h == kSplitFill ? -1 : int(h);
+  return std::max(d, std::sqrt(attached_error2()));
 }
 
 // After apply() put new triangle i into slot fan_.tris[i]: each attached
 // vertex joins the list of its nearest new triangle.
 void Decimator::relink_points() {
+  // note: only the removal's own fill needs each point's nearest triangle;
+  // the evaluations measured their fills' maxima alone.
+  attached_error2(std::numeric_limits<double>::infinity(), true);
   for (TriIndex t : fan_.tris) pt_head_[t] = kNoPoint;
   for (const Attached& a : attached_) {
     const TriIndex slot = fan_.tris[a.tri];
@@ -600,6 +642,7 @@ void Decimator::rekey_after_removal() {
     // note: a stale key (the cost before this removal) would save most
     // evaluations but misorders removals: 7% more mean error on a cortex.
     key[u] = class_[u] == VertexClass::Simple ? float(std::max(plane_distance(u), carried_in(u))) : now;
+    hint_[u] = kNoHint;
     heap_.update(u, key);
   }
   if (!p_.normal_criterion) return;

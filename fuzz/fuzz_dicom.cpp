@@ -1,6 +1,10 @@
 // Fuzz target: read_dicom_from_memory over a folder of slices. The input is
 // cut at each "PARE-SLICE" into up to 8 files (the seeds are series drawn so),
 // so the sorting, spacing and consistency checks run, not only the parser.
+// This is the reader pare runs: GDCM in its separate process, so an input on
+// which GDCM aborts or crashes must come back as an error naming the file,
+// never as a crash here. (Coverage counts pare's side only: the child's
+// counters die with it, and Debian's GDCM is not instrumented anyway.)
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -25,7 +29,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     at = cut + kCut.size();
   }
   io::DicomInfo info;
-  Result<Volume> v = io::read_dicom_from_memory(files, fuzz::kName, {}, &info);
+  io::DicomReadOptions options;
+  options.file_timeout_seconds = 10;  // under libFuzzer's -timeout, so an overrun is pare's error, not a finding
+  Result<Volume> v = io::read_dicom_from_memory(files, fuzz::kName, options, &info);
   if (v) fuzz::check_volume(v.value());
   else fuzz::check_error(v.status());
   return 0;

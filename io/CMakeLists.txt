@@ -26,5 +26,5 @@ find_package(nlohmann_json CONFIG REQUIRED)
 target_link_libraries(pare_io PRIVATE draco::draco TBB::tbb nlohmann_json::nlohmann_json)
 # DICOM series (Debian libgdcm-dev): GDCM parses and decodes, private to io.
 find_package(GDCM CONFIG REQUIRED)
-target_sources(pare_io PRIVATE src/dicom.cpp)
+target_sources(pare_io PRIVATE src/dicom.cpp src/isolated.cpp)
 target_link_libraries(pare_io PRIVATE gdcmMSFF)

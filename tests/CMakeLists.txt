@@ -36,6 +36,8 @@ pare_module_tests(server pare_server pare_pipeline pare_io pare_testutil PkgConf
 # The io tests write .nii.gz and gzip NRRD files with zlib.
 if(TARGET test_io)
   target_link_libraries(test_io PRIVATE ZLIB::ZLIB)
+  # The DICOM isolation tests drive io's internal worker process (io/src/isolated.h).
+  target_include_directories(test_io PRIVATE ${PROJECT_SOURCE_DIR}/io/src)
 endif()
 
 # The case table is internal to extract; extract/src/cube_table.h is its

@@ -1,8 +1,8 @@
 // DICOM series through GDCM (PS3.3 C.7.6.2 Image Plane Module for the
 // geometry, C.11.1 Modality LUT for the rescale, PS3.10 for DICOMDIR). GDCM
-// parses and decodes; everything it reports is checked here before it is
-// trusted, and every GDCM call sits inside a try so its exceptions become
-// errors naming the file.
+// parses and decodes, in a separate process (isolated.h), after pare's own
+// walk of the bytes; everything it reports is checked here before it is
+// trusted, and its exceptions, crashes and overruns become errors naming the file.
 #include "pare/io/dicom.h"
 
 #include <gdcmDataSet.h>
@@ -26,6 +26,7 @@
 #include <sstream>
 
 #include "io_common.h"
+#include "isolated.h"
 
 namespace pare::io {
 namespace {
@@ -83,23 +84,95 @@ std::string trimmed(std::string s) {
   return s.substr(b);
 }
 
-std::optional<std::string> get_string(const gdcm::DataSet& ds, std::uint16_t g, std::uint16_t e) {
+// GDCM runs in a separate process (isolated.h): Debian builds it with its
+// asserts on, and a hostile file must not abort or crash pare. The parent
+// walks the bytes, sends them, and gets back only facts: the header elements
+// below, or the decoded pixels. Everything it is told is checked here.
+
+// The elements the series is built from, sent back raw (GDCM's bytes, untrimmed).
+constexpr std::array<std::pair<std::uint16_t, std::uint16_t>, 17> kHeaderTags = {{
+    {0x0028, 0x0010}, {0x0028, 0x0011}, {0x0020, 0x000e}, {0x0008, 0x0060}, {0x0008, 0x103e}, {0x0028, 0x1054},
+    {0x0028, 0x0100}, {0x0028, 0x0101}, {0x0028, 0x0103}, {0x0028, 0x0002}, {0x0028, 0x0008}, {0x0020, 0x0032},
+    {0x0020, 0x0037}, {0x0028, 0x0030}, {0x0018, 0x0050}, {0x0028, 0x1053}, {0x0028, 0x1052},
+}};
+
+// An element as GDCM read it: absent, present without a value (a sequence, an
+// empty element), or its value's bytes.
+struct RawElement {
+  bool present = false, has_value = false;
+  std::string value;
+};
+
+struct Header {
+  std::string transfer_syntax;
+  bool big_endian = false, encapsulated = false;
+  std::array<RawElement, kHeaderTags.size()> elements;
+};
+
+const RawElement& element(const Header& h, std::uint16_t g, std::uint16_t e) {
+  std::size_t k = 0;
+  while (kHeaderTags[k] != std::pair{g, e}) ++k;  // every caller names a listed tag
+  return h.elements[k];
+}
+
+std::optional<std::string> get_string(const Header& h, std::uint16_t g, std::uint16_t e) {
+  const RawElement& el = element(h, g, e);
+  if (!el.present) return std::nullopt;
+  return trimmed(el.has_value ? el.value : std::string());
+}
+
+// A US value. note: GDCM's reader has already swapped the values of a big endian
+// dataset into host (little endian) order, so no swap here.
+std::optional<unsigned> get_us(const Header& h, std::uint16_t g, std::uint16_t e) {
+  const RawElement& el = element(h, g, e);
+  if (!el.present || !el.has_value || el.value.size() != 2) return std::nullopt;
+  const auto* p = reinterpret_cast<const unsigned char*>(el.value.data());
+  return unsigned(p[1]) << 8 | p[0];
+}
+
+// Requests and replies between pare and its GDCM process: little-endian
+// integers and length-prefixed strings. A reply that does not parse is an error.
+struct WireOut {
+  std::string s;
+  void u8(unsigned v) { s.push_back(char(v)); }
+  void u64(std::uint64_t v) {
+    for (int k = 0; k < 8; ++k) s.push_back(char(v >> (8 * k) & 0xff));
+  }
+  void str(std::string_view v) { u64(v.size()), s.append(v); }
+};
+
+struct WireIn {
+  std::string_view s;
+  bool ok = true;
+  unsigned u8() {
+    if (s.empty()) return ok = false, 0;
+    const unsigned v = std::uint8_t(s[0]);
+    s.remove_prefix(1);
+    return v;
+  }
+  std::uint64_t u64() {
+    if (s.size() < 8) return ok = false, 0;
+    std::uint64_t v = 0;
+    for (int k = 0; k < 8; ++k) v |= std::uint64_t(std::uint8_t(s[std::size_t(k)])) << (8 * k);
+    s.remove_prefix(8);
+    return v;
+  }
+  std::string_view str() {
+    const std::uint64_t n = u64();
+    if (!ok || n > s.size()) return ok = false, std::string_view();
+    const std::string_view v = s.substr(0, n);
+    s.remove_prefix(n);
+    return v;
+  }
+};
+
+// GDCM's element as a string (child side), for the DICOMDIR's records.
+std::optional<std::string> gdcm_string(const gdcm::DataSet& ds, std::uint16_t g, std::uint16_t e) {
   const gdcm::Tag t(g, e);
   if (!ds.FindDataElement(t)) return std::nullopt;
   const gdcm::ByteValue* bv = ds.GetDataElement(t).GetByteValue();
   if (!bv || !bv->GetPointer()) return std::string();
   return trimmed(std::string(bv->GetPointer(), bv->GetLength()));
-}
-
-// A US value. note: GDCM's reader has already swapped the values of a big endian
-// dataset into host (little endian) order, so no swap here.
-std::optional<unsigned> get_us(const gdcm::DataSet& ds, std::uint16_t g, std::uint16_t e) {
-  const gdcm::Tag t(g, e);
-  if (!ds.FindDataElement(t)) return std::nullopt;
-  const gdcm::ByteValue* bv = ds.GetDataElement(t).GetByteValue();
-  if (!bv || !bv->GetPointer() || bv->GetLength() != 2) return std::nullopt;
-  const auto* p = reinterpret_cast<const unsigned char*>(bv->GetPointer());
-  return unsigned(p[1]) << 8 | p[0];
 }
 
 // A DS or IS value with exactly `n` backslash-separated numbers; nullopt if absent, false in ok if malformed.
@@ -345,8 +418,8 @@ class Walker {
   bool explicit_ = true, big_ = false;
 };
 
-// The bytes of a source, checked by the Walker; a stream over them for GDCM.
-Result<std::unique_ptr<std::istream>> open_checked(const Source& src) {
+// The bytes of a source, checked by the Walker.
+Result<std::string> checked_bytes(const Source& src) {
   std::string bytes;
   if (src.in_memory) {
     bytes.assign(reinterpret_cast<const char*>(src.bytes.data()), src.bytes.size());
@@ -358,7 +431,171 @@ Result<std::unique_ptr<std::istream>> open_checked(const Source& src) {
     if (std::size_t(f.gcount()) != bytes.size()) return Status(ErrorCode::IoError, src.name + ": cannot read");
   }
   if (Status s = Walker(bytes, src.name).file(); !s) return s;
-  return std::unique_ptr<std::istream>(std::make_unique<std::istringstream>(std::move(bytes), std::ios::binary));
+  return bytes;
+}
+
+// ---- In GDCM's process: one function per request, bytes in, facts out. ----
+
+enum Op : char { kHeaderOp = 'H', kPixelsOp = 'P', kDicomdirOp = 'D' };
+enum PixelOutcome : unsigned {
+  kPixelsOk,
+  kUnreadable,
+  kNoPixelData,
+  kRawLength,
+  kDecodedSize,
+  kBufferLength,
+  kNoDecode,
+  kException,
+  kUnknownException
+};
+enum DicomdirOutcome : unsigned { kDirOk, kDirUnreadable, kNoRecords, kRecordsUnreadable, kDirException };
+
+// Up to the pixel data: 0 (GDCM does not read it as DICOM), or 1, the syntax and kHeaderTags.
+std::string serve_header(std::string_view bytes) {
+  std::istringstream in{std::string(bytes), std::ios::binary};
+  gdcm::Reader r;
+  r.SetStream(in);
+  WireOut out;
+  try {
+    if (!r.ReadUpToTag(gdcm::Tag(0x7fe0, 0x0010))) return out.u8(0), out.s;
+    const gdcm::File& file = r.GetFile();
+    const gdcm::DataSet& ds = file.GetDataSet();
+    const gdcm::TransferSyntax& ts = file.GetHeader().GetDataSetTransferSyntax();
+    const char* tss = ts.GetString();
+    out.u8(1);
+    out.str(tss ? tss : "unknown");
+    out.u8(ts == gdcm::TransferSyntax::ExplicitVRBigEndian);
+    out.u8(ts.IsEncapsulated());
+    for (const auto& [g, e] : kHeaderTags) {
+      const gdcm::Tag t(g, e);
+      if (!ds.FindDataElement(t)) {
+        out.u8(0);
+        continue;
+      }
+      const gdcm::ByteValue* bv = ds.GetDataElement(t).GetByteValue();
+      if (!bv || !bv->GetPointer()) {
+        out.u8(1);
+        continue;
+      }
+      out.u8(2);
+      out.str(std::string_view(bv->GetPointer(), bv->GetLength()));
+    }
+  } catch (...) {
+    WireOut no;
+    no.u8(0);
+    return no.s;
+  }
+  return out.s;
+}
+
+// Request: expected bytes, encapsulated, rows, columns, then the file.
+// Reply: an outcome, two numbers, and the pixels (kPixelsOk) or GDCM's message (kException).
+std::string serve_pixels(std::string_view request) {
+  WireIn in{request};
+  const std::uint64_t bytes = in.u64();
+  const bool encapsulated = in.u8() != 0;
+  const std::uint64_t rows = in.u64(), cols = in.u64();
+  std::istringstream file{std::string(in.str()), std::ios::binary};
+  WireOut out;
+  auto outcome = [&](PixelOutcome o, std::uint64_t a = 0, std::uint64_t b = 0) {
+    out.u8(o), out.u64(a), out.u64(b);
+    return out.s;
+  };
+  if (!in.ok) return outcome(kUnreadable);
+  gdcm::ImageReader r;
+  r.SetStream(file);
+  try {
+    if (!r.Read()) return outcome(kUnreadable);
+    const gdcm::DataSet& ds = r.GetFile().GetDataSet();
+    const gdcm::Tag pixel_tag(0x7fe0, 0x0010);
+    if (!ds.FindDataElement(pixel_tag)) return outcome(kNoPixelData);
+    const gdcm::DataElement& pd = ds.GetDataElement(pixel_tag);
+    // note: only raw pixel data has a length to check; DICOM pads odd lengths by one byte.
+    if (const gdcm::ByteValue* bv = pd.GetByteValue(); bv && !encapsulated) {
+      const std::uint64_t have = bv->GetLength();
+      if (have != bytes && have != bytes + 1) return outcome(kRawLength, have);
+    }
+    const gdcm::Image& img = r.GetImage();
+    if (img.GetColumns() != cols || img.GetRows() != rows) return outcome(kDecodedSize, img.GetColumns(), img.GetRows());
+    if (img.GetBufferLength() != bytes) return outcome(kBufferLength, img.GetBufferLength());
+    outcome(kPixelsOk, bytes);
+    const std::size_t at = out.s.size();
+    out.s.resize(at + bytes);
+    if (!img.GetBuffer(out.s.data() + at)) {
+      out.s.clear();
+      return outcome(kNoDecode);
+    }
+    return out.s;
+  } catch (const std::exception& e) {
+    out.s.clear();
+    outcome(kException);
+    out.str(std::string_view(e.what()).substr(0, 500));
+    return out.s;
+  } catch (...) {
+    out.s.clear();
+    return outcome(kUnknownException);
+  }
+}
+
+// Reply: an outcome, then (kDirOk) the count and every non-empty ReferencedFileID,
+// or (kDirException) GDCM's message.
+std::string serve_dicomdir(std::string_view bytes) {
+  std::istringstream in{std::string(bytes), std::ios::binary};
+  gdcm::Reader r;
+  r.SetStream(in);
+  WireOut out;
+  try {
+    if (!r.Read()) return out.u8(kDirUnreadable), out.s;
+    const gdcm::DataSet& ds = r.GetFile().GetDataSet();
+    const gdcm::Tag records(0x0004, 0x1220);
+    if (!ds.FindDataElement(records)) return out.u8(kNoRecords), out.s;
+    gdcm::SmartPointer<gdcm::SequenceOfItems> sq = ds.GetDataElement(records).GetValueAsSQ();
+    if (!sq) return out.u8(kRecordsUnreadable), out.s;
+    std::vector<std::string> ids;
+    for (gdcm::SequenceOfItems::SizeType n = 1; n <= sq->GetNumberOfItems(); ++n) {
+      auto id = gdcm_string(sq->GetItem(n).GetNestedDataSet(), 0x0004, 0x1500);
+      if (id && !id->empty()) ids.push_back(std::move(*id));
+    }
+    out.u8(kDirOk);
+    out.u64(ids.size());
+    for (const std::string& id : ids) out.str(id);
+  } catch (const std::exception& e) {
+    WireOut ex;
+    ex.u8(kDirException);
+    ex.str(std::string_view(e.what()).substr(0, 500));
+    return ex.s;
+  }
+  return out.s;
+}
+
+std::string serve_gdcm(std::string_view request) {
+  quiet_gdcm();
+  if (request.empty()) return {};
+  const std::string_view body = request.substr(1);
+  switch (request[0]) {
+    case kHeaderOp: return serve_header(body);
+    case kPixelsOp: return serve_pixels(body);
+    case kDicomdirOp: return serve_dicomdir(body);
+    default: return {};
+  }
+}
+
+// ---- In pare's process. ----
+
+// One GDCM process for all reads, started on first use, restarted after a failure.
+Result<std::string> ask_gdcm(char op, std::string_view body, const std::string& file, double timeout_seconds,
+                             std::size_t max_reply) {
+  static detail::IsolatedWorker worker(serve_gdcm, "GDCM");
+  std::string request(1, op);
+  request.append(body);
+  return worker.call(request, file, timeout_seconds, max_reply);
+}
+
+// Room in a reply beyond what it carries from the file: counts, flags, a message.
+constexpr std::size_t kReplySlack = 4096;
+
+Status garbled(const std::string& file) {
+  return error_in_file(file, "GDCM's process sent a reply pare cannot parse", ErrorCode::Internal);
 }
 
 enum class Kind { NotDicom, Broken, NonImage, Image };
@@ -366,87 +603,101 @@ enum class Kind { NotDicom, Broken, NonImage, Image };
 // Reads the header of one file (up to the pixel data) into `s`.
 // A file with the DICM magic that does not parse is Broken (`broken` says why):
 // it is most likely a damaged slice, so it stops the read instead of leaving a gap.
-Kind scan_header(const Source& src, Slice& s, Status& broken) {
-  auto in = open_checked(src);
-  if (!in) {
-    if (in.status().message().find(kNoMagic) != std::string::npos) return Kind::NotDicom;
-    broken = in.status();
+Kind scan_header(const Source& src, Slice& s, Status& broken, const DicomReadOptions& opt) {
+  auto bytes = checked_bytes(src);
+  if (!bytes) {
+    if (bytes.status().message().find(kNoMagic) != std::string::npos) return Kind::NotDicom;
+    broken = bytes.status();
     return Kind::Broken;
   }
-  gdcm::Reader r;
-  r.SetStream(*in.value());
-  try {
-    if (!r.ReadUpToTag(gdcm::Tag(0x7fe0, 0x0010))) return Kind::NotDicom;
-    const gdcm::File& file = r.GetFile();
-    const gdcm::DataSet& ds = file.GetDataSet();
-    const gdcm::TransferSyntax& ts = file.GetHeader().GetDataSetTransferSyntax();
-    s.big_endian = ts == gdcm::TransferSyntax::ExplicitVRBigEndian;
-    s.encapsulated = ts.IsEncapsulated();
-    const char* tss = ts.GetString();
-    s.transfer_syntax = tss ? tss : "unknown";
-    const auto rows = get_us(ds, 0x0028, 0x0010), cols = get_us(ds, 0x0028, 0x0011);
-    if (!rows && !cols) return Kind::NonImage;
-    s.series_uid = get_string(ds, 0x0020, 0x000e).value_or("");
-    s.modality = get_string(ds, 0x0008, 0x0060).value_or("");
-    s.description = get_string(ds, 0x0008, 0x103e).value_or("");
-    s.rescale_type = get_string(ds, 0x0028, 0x1054).value_or("");
-    auto fail = [&](std::string what) {
-      if (s.problem.empty()) s.problem = std::move(what);
-    };
-    if (!rows || !cols || *rows == 0 || *cols == 0) fail("Rows or Columns is missing or 0");
-    s.rows = rows.value_or(0), s.cols = cols.value_or(0);
-    s.bits_allocated = get_us(ds, 0x0028, 0x0100).value_or(0);
-    s.bits_stored = get_us(ds, 0x0028, 0x0101).value_or(s.bits_allocated);
-    s.pixel_representation = get_us(ds, 0x0028, 0x0103).value_or(0);
-    s.samples = get_us(ds, 0x0028, 0x0002).value_or(1);
-    if (s.bits_allocated != 8 && s.bits_allocated != 16 && s.bits_allocated != 32)
-      fail("BitsAllocated " + std::to_string(s.bits_allocated) + " is not 8, 16 or 32");
-    if (s.bits_stored == 0 || s.bits_stored > s.bits_allocated)
-      fail("BitsStored " + std::to_string(s.bits_stored) + " does not fit BitsAllocated " +
-           std::to_string(s.bits_allocated));
-    if (s.pixel_representation > 1) fail("PixelRepresentation " + std::to_string(s.pixel_representation) + " is not 0 or 1");
-    if (auto nf = get_string(ds, 0x0028, 0x0008); nf && !nf->empty()) {
-      std::array<double, 1> f{};
-      if (!parse_numbers(*nf, f) || f[0] < 1 || f[0] > 1e6) fail("NumberOfFrames " + q(*nf) + " is not a count");
-      else s.frames = long(f[0]);
-    }
-    const auto ipp = get_string(ds, 0x0020, 0x0032), iop = get_string(ds, 0x0020, 0x0037);
-    if (!ipp || !parse_numbers(*ipp, s.ipp))
-      fail(ipp ? "ImagePositionPatient " + q(*ipp) + " is not three numbers" : "no ImagePositionPatient");
-    if (!iop || !parse_numbers(*iop, s.iop))
-      fail(iop ? "ImageOrientationPatient " + q(*iop) + " is not six numbers" : "no ImageOrientationPatient");
-    if (auto ps = get_string(ds, 0x0028, 0x0030)) {
-      if (!parse_numbers(*ps, s.pixel_spacing) || !(s.pixel_spacing[0] > 0) || !(s.pixel_spacing[1] > 0) ||
-          s.pixel_spacing[0] > 1e5 || s.pixel_spacing[1] > 1e5)
-        fail("PixelSpacing " + q(*ps) + " is not two positive numbers");
-    } else {
-      fail("no PixelSpacing");
-    }
-    if (auto t = get_string(ds, 0x0018, 0x0050); t && !t->empty()) {
-      std::array<double, 1> v{};
-      if (parse_numbers(*t, v) && v[0] > 0 && v[0] < 1e5) s.thickness = v[0];
-    }
-    if (auto sl = get_string(ds, 0x0028, 0x1053); sl && !sl->empty()) {
-      std::array<double, 1> v{};
-      if (!parse_numbers(*sl, v) || v[0] == 0) fail("RescaleSlope " + q(*sl) + " is not a non-zero number");
-      else s.slope = v[0];
-    }
-    if (auto ic = get_string(ds, 0x0028, 0x1052); ic && !ic->empty()) {
-      std::array<double, 1> v{};
-      if (!parse_numbers(*ic, v)) fail("RescaleIntercept " + q(*ic) + " is not a number");
-      else s.intercept = v[0];
-    }
-    // The orientation's two directions: unit length and perpendicular (to DS precision).
-    if (s.problem.empty()) {
-      auto r = row_dir(s), c = col_dir(s);
-      const double lr = std::sqrt(dot(r, r)), lc = std::sqrt(dot(c, c));
-      if (std::fabs(lr - 1) > 1e-3 || std::fabs(lc - 1) > 1e-3 || std::fabs(dot(r, c)) > 1e-3)
-        fail("ImageOrientationPatient " + q(*iop) + " is not two perpendicular unit vectors");
-      else
-        for (int k = 0; k < 3; ++k) s.iop[std::size_t(k)] /= lr, s.iop[std::size_t(k) + 3] /= lc;
-    }
-  } catch (...) {
-    return Kind::NotDicom;
+  auto reply = ask_gdcm(kHeaderOp, bytes.value(), src.name, opt.file_timeout_seconds,
+                        bytes.value().size() + kReplySlack);
+  if (!reply) {
+    broken = reply.status();
+    return Kind::Broken;
+  }
+  WireIn in{reply.value()};
+  if (in.u8() == 0) {
+    if (in.ok) return Kind::NotDicom;
+    broken = garbled(src.name);
+    return Kind::Broken;
+  }
+  Header h;
+  h.transfer_syntax = std::string(in.str());
+  h.big_endian = in.u8() != 0;
+  h.encapsulated = in.u8() != 0;
+  for (RawElement& el : h.elements) {
+    const unsigned state = in.u8();
+    el.present = state >= 1, el.has_value = state == 2;
+    if (el.has_value) el.value = std::string(in.str());
+  }
+  if (!in.ok || !in.s.empty()) {
+    broken = garbled(src.name);
+    return Kind::Broken;
+  }
+  s.big_endian = h.big_endian;
+  s.encapsulated = h.encapsulated;
+  s.transfer_syntax = h.transfer_syntax;
+  const auto rows = get_us(h, 0x0028, 0x0010), cols = get_us(h, 0x0028, 0x0011);
+  if (!rows && !cols) return Kind::NonImage;
+  s.series_uid = get_string(h, 0x0020, 0x000e).value_or("");
+  s.modality = get_string(h, 0x0008, 0x0060).value_or("");
+  s.description = get_string(h, 0x0008, 0x103e).value_or("");
+  s.rescale_type = get_string(h, 0x0028, 0x1054).value_or("");
+  auto fail = [&](std::string what) {
+    if (s.problem.empty()) s.problem = std::move(what);
+  };
+  if (!rows || !cols || *rows == 0 || *cols == 0) fail("Rows or Columns is missing or 0");
+  s.rows = rows.value_or(0), s.cols = cols.value_or(0);
+  s.bits_allocated = get_us(h, 0x0028, 0x0100).value_or(0);
+  s.bits_stored = get_us(h, 0x0028, 0x0101).value_or(s.bits_allocated);
+  s.pixel_representation = get_us(h, 0x0028, 0x0103).value_or(0);
+  s.samples = get_us(h, 0x0028, 0x0002).value_or(1);
+  if (s.bits_allocated != 8 && s.bits_allocated != 16 && s.bits_allocated != 32)
+    fail("BitsAllocated " + std::to_string(s.bits_allocated) + " is not 8, 16 or 32");
+  if (s.bits_stored == 0 || s.bits_stored > s.bits_allocated)
+    fail("BitsStored " + std::to_string(s.bits_stored) + " does not fit BitsAllocated " +
+         std::to_string(s.bits_allocated));
+  if (s.pixel_representation > 1) fail("PixelRepresentation " + std::to_string(s.pixel_representation) + " is not 0 or 1");
+  if (auto nf = get_string(h, 0x0028, 0x0008); nf && !nf->empty()) {
+    std::array<double, 1> f{};
+    if (!parse_numbers(*nf, f) || f[0] < 1 || f[0] > 1e6) fail("NumberOfFrames " + q(*nf) + " is not a count");
+    else s.frames = long(f[0]);
+  }
+  const auto ipp = get_string(h, 0x0020, 0x0032), iop = get_string(h, 0x0020, 0x0037);
+  if (!ipp || !parse_numbers(*ipp, s.ipp))
+    fail(ipp ? "ImagePositionPatient " + q(*ipp) + " is not three numbers" : "no ImagePositionPatient");
+  if (!iop || !parse_numbers(*iop, s.iop))
+    fail(iop ? "ImageOrientationPatient " + q(*iop) + " is not six numbers" : "no ImageOrientationPatient");
+  if (auto ps = get_string(h, 0x0028, 0x0030)) {
+    if (!parse_numbers(*ps, s.pixel_spacing) || !(s.pixel_spacing[0] > 0) || !(s.pixel_spacing[1] > 0) ||
+        s.pixel_spacing[0] > 1e5 || s.pixel_spacing[1] > 1e5)
+      fail("PixelSpacing " + q(*ps) + " is not two positive numbers");
+  } else {
+    fail("no PixelSpacing");
+  }
+  if (auto t = get_string(h, 0x0018, 0x0050); t && !t->empty()) {
+    std::array<double, 1> v{};
+    if (parse_numbers(*t, v) && v[0] > 0 && v[0] < 1e5) s.thickness = v[0];
+  }
+  if (auto sl = get_string(h, 0x0028, 0x1053); sl && !sl->empty()) {
+    std::array<double, 1> v{};
+    if (!parse_numbers(*sl, v) || v[0] == 0) fail("RescaleSlope " + q(*sl) + " is not a non-zero number");
+    else s.slope = v[0];
+  }
+  if (auto ic = get_string(h, 0x0028, 0x1052); ic && !ic->empty()) {
+    std::array<double, 1> v{};
+    if (!parse_numbers(*ic, v)) fail("RescaleIntercept " + q(*ic) + " is not a number");
+    else s.intercept = v[0];
+  }
+  // The orientation's two directions: unit length and perpendicular (to DS precision).
+  if (s.problem.empty()) {
+    auto r = row_dir(s), c = col_dir(s);
+    const double lr = std::sqrt(dot(r, r)), lc = std::sqrt(dot(c, c));
+    if (std::fabs(lr - 1) > 1e-3 || std::fabs(lc - 1) > 1e-3 || std::fabs(dot(r, c)) > 1e-3)
+      fail("ImageOrientationPatient " + q(*iop) + " is not two perpendicular unit vectors");
+    else
+      for (int k = 0; k < 3; ++k) s.iop[std::size_t(k)] /= lr, s.iop[std::size_t(k) + 3] /= lc;
   }
   return Kind::Image;
 }
@@ -471,42 +722,47 @@ std::string ts_name(const std::string& uid) {
 }
 
 // Decodes one slice's pixels into `dst` (rows * cols * bits / 8 bytes).
-Status decode_slice(const Source& src, const Slice& s, std::byte* dst, std::uint64_t bytes) {
-  auto in = open_checked(src);
-  if (!in) return in.status();
-  gdcm::ImageReader r;
-  r.SetStream(*in.value());
-  try {
-    if (!r.Read()) return error_in_file(src.name, "GDCM cannot read the image (damaged or truncated file)");
-    const gdcm::DataSet& ds = r.GetFile().GetDataSet();
-    const gdcm::Tag pixel_tag(0x7fe0, 0x0010);
-    if (!ds.FindDataElement(pixel_tag)) return error_in_file(src.name, "no PixelData");
-    const gdcm::DataElement& pd = ds.GetDataElement(pixel_tag);
-    // note: only raw pixel data has a length to check; DICOM pads odd lengths by one byte.
-    if (const gdcm::ByteValue* bv = pd.GetByteValue(); bv && !s.encapsulated) {
-      const std::uint64_t have = bv->GetLength();
-      if (have != bytes && have != bytes + 1)
-        return error_in_file(src.name, "PixelData holds " + std::to_string(have) + " bytes, but Rows x Columns x " +
-                                           "BitsAllocated / 8 = " + std::to_string(s.rows) + " x " +
-                                           std::to_string(s.cols) + " x " + std::to_string(s.bits_allocated / 8) +
-                                           " needs " + std::to_string(bytes));
-    }
-    const gdcm::Image& img = r.GetImage();
-    if (img.GetColumns() != s.cols || img.GetRows() != s.rows)
-      return error_in_file(src.name, "the decoded image is " + std::to_string(img.GetColumns()) + " x " +
-                                         std::to_string(img.GetRows()) + ", the header says " + std::to_string(s.cols) +
-                                         " x " + std::to_string(s.rows));
-    if (img.GetBufferLength() != bytes)
-      return error_in_file(src.name, "the decoded pixels are " + std::to_string(img.GetBufferLength()) +
+Status decode_slice(const Source& src, const Slice& s, std::byte* dst, std::uint64_t bytes,
+                    const DicomReadOptions& opt) {
+  auto file = checked_bytes(src);
+  if (!file) return file.status();
+  WireOut req;
+  req.u64(bytes), req.u8(s.encapsulated), req.u64(s.rows), req.u64(s.cols), req.str(file.value());
+  auto reply = ask_gdcm(kPixelsOp, req.s, src.name, opt.file_timeout_seconds, bytes + kReplySlack);
+  if (!reply) return reply.status();
+  WireIn in{reply.value()};
+  const unsigned outcome = in.u8();
+  const std::uint64_t a = in.u64(), b = in.u64();
+  if (!in.ok) return garbled(src.name);
+  switch (outcome) {
+    case kPixelsOk:
+      if (a != bytes || in.s.size() != bytes) return garbled(src.name);
+      std::memcpy(dst, in.s.data(), bytes);
+      return Status::ok();
+    case kUnreadable: return error_in_file(src.name, "GDCM cannot read the image (damaged or truncated file)");
+    case kNoPixelData: return error_in_file(src.name, "no PixelData");
+    case kRawLength:
+      return error_in_file(src.name, "PixelData holds " + std::to_string(a) + " bytes, but Rows x Columns x " +
+                                         "BitsAllocated / 8 = " + std::to_string(s.rows) + " x " +
+                                         std::to_string(s.cols) + " x " + std::to_string(s.bits_allocated / 8) +
+                                         " needs " + std::to_string(bytes));
+    case kDecodedSize:
+      return error_in_file(src.name, "the decoded image is " + std::to_string(a) + " x " + std::to_string(b) +
+                                         ", the header says " + std::to_string(s.cols) + " x " +
+                                         std::to_string(s.rows));
+    case kBufferLength:
+      return error_in_file(src.name, "the decoded pixels are " + std::to_string(a) +
                                          " bytes, Rows x Columns x BitsAllocated / 8 needs " + std::to_string(bytes));
-    if (!img.GetBuffer(reinterpret_cast<char*>(dst)))
+    case kNoDecode:
       return error_in_file(src.name, "GDCM cannot decode the pixel data (" + ts_name(s.transfer_syntax) + ")");
-  } catch (const std::exception& e) {
-    return error_in_file(src.name, std::string("GDCM failed: ") + e.what());
-  } catch (...) {
-    return error_in_file(src.name, "GDCM failed on the pixel data");
+    case kException: {
+      const std::string_view what = in.str();
+      if (!in.ok) return garbled(src.name);
+      return error_in_file(src.name, "GDCM failed: " + std::string(what));
+    }
+    case kUnknownException: return error_in_file(src.name, "GDCM failed on the pixel data");
+    default: return garbled(src.name);
   }
-  return Status::ok();
 }
 
 // Keeps the BitsStored low bits: masked when unsigned, sign-extended when signed
@@ -607,14 +863,13 @@ Status order_slices(std::vector<Slice>& sl, const std::vector<Source>& src, cons
 
 Result<Volume> read_sources(const std::vector<Source>& sources, const std::string& folder,
                             const DicomReadOptions& opt, DicomInfo& info) {
-  quiet_gdcm();
   info.files = sources.size();
   std::map<std::string, std::vector<Slice>> series;
   for (std::size_t n = 0; n < sources.size(); ++n) {
     Slice s;
     s.source = n;
     Status broken;
-    const Kind k = scan_header(sources[n], s, broken);
+    const Kind k = scan_header(sources[n], s, broken, opt);
     if (k == Kind::Broken) return broken;
     if (k == Kind::NotDicom) ++info.not_dicom;
     else if (k == Kind::NonImage) ++info.non_image;
@@ -677,7 +932,7 @@ Result<Volume> read_sources(const std::vector<Source>& sources, const std::strin
   for (std::size_t k = 0; k < sl.size(); ++k) {
     const Slice& s = sl[k];
     std::byte* dst = info.rescale_per_slice ? one.data() : v.data.data() + k * slice_bytes;
-    if (Status st = decode_slice(sources[s.source], s, dst, slice_bytes); !st) return st;
+    if (Status st = decode_slice(sources[s.source], s, dst, slice_bytes, opt); !st) return st;
     switch (f.bits_allocated) {
       case 8: fix_stored_bits<std::int8_t>(dst, slice_voxels, f.bits_stored, is_signed); break;
       case 16: fix_stored_bits<std::int16_t>(dst, slice_voxels, f.bits_stored, is_signed); break;
@@ -723,35 +978,42 @@ Result<Volume> read_sources(const std::vector<Source>& sources, const std::strin
 }
 
 // The files a DICOMDIR refers to (ReferencedFileID, relative to its folder).
-Result<std::vector<Source>> dicomdir_sources(const std::string& path) {
-  quiet_gdcm();
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status(ErrorCode::IoError, path + ": cannot open");
-  gdcm::Reader r;
-  r.SetStream(in);
+Result<std::vector<Source>> dicomdir_sources(const std::string& path, const DicomReadOptions& opt) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) return Status(ErrorCode::IoError, path + ": cannot open");
+  std::ostringstream all;
+  all << f.rdbuf();
+  if (f.bad()) return Status(ErrorCode::IoError, path + ": cannot read");
+  const std::string bytes = std::move(all).str();
+  auto reply = ask_gdcm(kDicomdirOp, bytes, path, opt.file_timeout_seconds, 2 * bytes.size() + kReplySlack);
+  if (!reply) return reply.status();
+  WireIn in{reply.value()};
+  switch (in.u8()) {
+    case kDirOk: break;
+    case kDirUnreadable: return error_in_file(path, "not a DICOM file (GDCM cannot read it as a DICOMDIR)");
+    case kNoRecords: return error_in_file(path, "no DirectoryRecordSequence: not a DICOMDIR");
+    case kRecordsUnreadable: return error_in_file(path, "the DirectoryRecordSequence cannot be read");
+    case kDirException: {
+      const std::string_view what = in.str();
+      if (!in.ok) return garbled(path);
+      return error_in_file(path, "GDCM failed on the DICOMDIR: " + std::string(what));
+    }
+    default: return garbled(path);
+  }
+  const std::uint64_t count = in.u64();
+  if (!in.ok || count > in.s.size() / 8) return garbled(path);
   std::vector<Source> out;
   const fs::path dir = fs::path(path).parent_path();
-  try {
-    if (!r.Read()) return error_in_file(path, "not a DICOM file (GDCM cannot read it as a DICOMDIR)");
-    const gdcm::DataSet& ds = r.GetFile().GetDataSet();
-    const gdcm::Tag records(0x0004, 0x1220);
-    if (!ds.FindDataElement(records)) return error_in_file(path, "no DirectoryRecordSequence: not a DICOMDIR");
-    gdcm::SmartPointer<gdcm::SequenceOfItems> sq = ds.GetDataElement(records).GetValueAsSQ();
-    if (!sq) return error_in_file(path, "the DirectoryRecordSequence cannot be read");
-    for (gdcm::SequenceOfItems::SizeType n = 1; n <= sq->GetNumberOfItems(); ++n) {
-      const gdcm::DataSet& item = sq->GetItem(n).GetNestedDataSet();
-      auto id = get_string(item, 0x0004, 0x1500);
-      if (!id || id->empty()) continue;
-      std::replace(id->begin(), id->end(), '\\', '/');
-      Source s;
-      s.name = (dir / *id).string();
-      std::error_code ec;
-      s.size = fs::file_size(s.name, ec);
-      if (ec) return error_in_file(path, "refers to " + s.name + ", which cannot be read: " + ec.message(), ErrorCode::IoError);
-      out.push_back(std::move(s));
-    }
-  } catch (const std::exception& e) {
-    return error_in_file(path, std::string("GDCM failed on the DICOMDIR: ") + e.what());
+  for (std::uint64_t n = 0; n < count; ++n) {
+    std::string id(in.str());
+    if (!in.ok) return garbled(path);
+    std::replace(id.begin(), id.end(), '\\', '/');
+    Source s;
+    s.name = (dir / id).string();
+    std::error_code ec;
+    s.size = fs::file_size(s.name, ec);
+    if (ec) return error_in_file(path, "refers to " + s.name + ", which cannot be read: " + ec.message(), ErrorCode::IoError);
+    out.push_back(std::move(s));
   }
   if (out.empty()) return error_in_file(path, "the DICOMDIR refers to no files");
   return out;
@@ -795,7 +1057,7 @@ Result<Volume> read_dicom_series(const std::string& path, const DicomReadOptions
     // Sorted names only make the scan (and its messages) reproducible; slices are ordered by position.
     std::sort(sources.begin(), sources.end(), [](const Source& a, const Source& b) { return a.name < b.name; });
   } else {
-    auto d = dicomdir_sources(path);
+    auto d = dicomdir_sources(path, options);
     if (!d) return d.status();
     sources = std::move(d.value());
   }

@@ -23,6 +23,12 @@
 //   x BitsAllocated / 8; a claimed image larger than the file could hold (raw:
 //   the file size; compressed: 1032 times it, at least 1 MiB); a folder with no
 //   image series.
+// - Isolation: GDCM (Debian builds it with its asserts on) parses and decodes in
+//   a child process forked on first use and kept for later reads; pare walks each
+//   file's element structure first and sends GDCM the bytes it walked. A file on
+//   which GDCM aborts, crashes or takes longer than file_timeout_seconds is an
+//   error naming it ("GDCM crashed on it (signal 6, Aborted) ..."); pare's own
+//   process is never at risk, and the next read starts a fresh GDCM process.
 // - Values: the stored integers (BitsStored sign-extended or masked) and, when
 //   RescaleSlope/RescaleIntercept are the same on every slice, Volume::slope and
 //   intercept; when they differ per slice, the rescaled values as float32.
@@ -49,6 +55,7 @@ namespace pare::io {
 struct DicomReadOptions {
   std::string series_uid;       // empty: the series with the most slices
   double gap_tolerance = 0.05;  // fraction of the median slice gap (see the contract)
+  double file_timeout_seconds = 60;  // GDCM's time for one file's header, or one slice's pixels
 };
 
 struct DicomSeriesSummary {

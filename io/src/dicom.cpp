@@ -267,7 +267,7 @@ class Walker {
     std::uint32_t length = 0;
   };
 
-  Status fail(std::size_t at, std::string what) const { return detail::error_at_byte(name_, at, what); }
+  Status fail(std::size_t at, const std::string& what) const { return detail::error_at_byte(name_, at, what); }
   std::uint16_t u16(std::size_t at, bool big) const {
     const auto a = std::uint8_t(b_[at]), c = std::uint8_t(b_[at + 1]);
     return big ? std::uint16_t(a << 8 | c) : std::uint16_t(c << 8 | a);

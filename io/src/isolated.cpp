@@ -161,7 +161,7 @@ Status IsolatedWorker::start(std::string_view file) {
   return Status::ok();
 }
 
-Status IsolatedWorker::stopped(std::string_view file, std::string why) {
+Status IsolatedWorker::stopped(std::string_view file, const std::string& why) {
   int st = 0;
   const pid_t pid = pid_;
   if (!why.empty()) ::kill(pid, SIGKILL);

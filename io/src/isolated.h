@@ -41,7 +41,7 @@ class IsolatedWorker {
 
  private:
   Status start(std::string_view file);
-  Status stopped(std::string_view file, std::string why);  // kills and reaps the child
+  Status stopped(std::string_view file, const std::string& why);  // kills and reaps the child
   void close_child();
 
   Serve serve_;

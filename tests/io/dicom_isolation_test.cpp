@@ -224,5 +224,18 @@ TEST(DicomFuzzRegression, RecognitionCodeIsRefused) {
   EXPECT_TRUE(refused_naming(r, "slice-0", "an ACR-NEMA RecognitionCode (0008,0010) is not supported"));
 }
 
+// Today's 10-minute run: GDCM asserts (gdcmAttribute.h:445) on a FrameIncrementPointer
+// (0028,0009) whose VR is not AT. The walk lets it through; GDCM aborts in its own
+// process, and the read fails naming the slice while pare lives on.
+TEST(DicomFuzzRegression, GdcmAbortOnFrameIncrementPointerIsAnErrorNamingTheSlice) {
+  const std::string bad = slice(1, [](auto& els) { set(els, 0x0028, 0x0009, "US", us(0x0018)); });
+  auto r = read_slices({slice(0), bad, slice(2)});
+  EXPECT_TRUE(refused_naming(r, "slice-1", "GDCM crashed on it (signal 6"));
+  EXPECT_EQ(r.status().code(), ErrorCode::InvalidInput);
+  // The next read gets a fresh GDCM process.
+  auto good = read_slices({slice(0), slice(1), slice(2)});
+  EXPECT_TRUE(good) << good.status().message();
+}
+
 }  // namespace
 }  // namespace pare::test

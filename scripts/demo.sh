@@ -7,6 +7,8 @@
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 
 pare_install_deps "${PARE_DEMO_PACKAGES[@]}"
+# note: the options are explicit: ./build is shared with scripts/test.sh,
+# which sets its own (tests ON), and neither may inherit the other's cache.
 pare_build "$PARE_BUILD" -DCMAKE_BUILD_TYPE=Release -DPARE_BUILD_TESTS=OFF -DPARE_BUILD_BENCH=OFF
 
 out="${PARE_OUT:-$PWD/out}"

@@ -2,7 +2,7 @@
 # The parallel pipeline's tests (partition, pipeline) under TSan; CI's second leg.
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 
-pare_install_deps
+pare_install_deps "${PARE_TSAN_PACKAGES[@]}"
 
 echo "== TSan build and the parallel pipeline's tests (partition, pipeline)"
 # note: -Wno-error=tsan because GCC warns that TSan cannot model

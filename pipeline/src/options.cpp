@@ -1,14 +1,17 @@
 #include "pare/pipeline/options.h"
 
+#include <unistd.h>
 #include <array>
 #include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <limits>
 #include <nlohmann/json.hpp>
 
+#include "pare/core/errno_text.h"
 #include "pare/extract/iso_names.h"
 #include "pare/io/draco_io.h"
 
@@ -23,7 +26,9 @@ using V = OptionValue;
 // distance), so neither a user nor a client reaches an unset state by sending
 // an odd number; the default is the absent option.
 constexpr std::array kOptions = {
-    OptionInfo{"ratio", OptionType::Number, "", "none", 0, kNoLimit, true,
+    // note: above 1: a ratio of 1 or less asks for as many triangles as the
+    // input has, or more, which vertex decimation cannot make.
+    OptionInfo{"ratio", OptionType::Number, "", "none", 1, kNoLimit, true,
                "Target: input/output triangle ratio, e.g. 8.5", true,
                [](DecimateJob& j, const V& v) { j.spec.ratio = v.number; }},
     OptionInfo{"target-triangles", OptionType::Integer, "triangles", "none", 1, 1e18, false,
@@ -77,7 +82,7 @@ constexpr std::array kOptions = {
     OptionInfo{"iso", OptionType::Isovalue, "", "none", -kNoLimit, kNoLimit, false,
                "Volume inputs (.nii, .nii.gz, .nrrd, .nhdr, a DICOM folder or DICOMDIR): the isovalue of the "
                "surface to decimate, in the volume's units; CT in HU also takes a name (bone, skin, soft-tissue)",
-               false,
+               true,
                [](DecimateJob& j, const V& v) {
                  if (v.text.empty()) {
                    j.iso = v.number;
@@ -120,10 +125,10 @@ constexpr std::array kOptions = {
     OptionInfo{"quantization", OptionType::Integer, "bits",
                "the fewest bits whose error, sqrt(3)/2 of a step over the longest side, stays below 0.00005 x "
                "diagonal (1/20 of the --quality 3 distance)",
-               io::kMinQuantizationBits, io::kMaxQuantizationBits, false, "Draco outputs: position bits", false,
+               io::kMinQuantizationBits, io::kMaxQuantizationBits, false, "Draco outputs: position bits", true,
                [](DecimateJob& j, const V& v) { j.write.quantization_bits = int(v.integer); }},
     OptionInfo{"compression", OptionType::Integer, "", "7", 0, 10, false,
-               "Draco outputs: 0 (fastest, keeps vertex order) to 10 (smallest); Draco speed = 10 - level", false,
+               "Draco outputs: 0 (fastest, keeps vertex order) to 10 (smallest); Draco speed = 10 - level", true,
                [](DecimateJob& j, const V& v) { j.write.compression_level = int(v.integer); }},
 };
 
@@ -255,6 +260,67 @@ Status set_option(DecimateJob& job, const OptionInfo& o, std::string_view text) 
     return Status(ErrorCode::InvalidArgument,
                   "option '" + std::string(o.name) + "': '" + std::string(text) + "' is not " + option_range_text(o));
   o.apply(job, v);
+  return Status::ok();
+}
+
+namespace {
+
+Status usage(std::string m) { return Status(ErrorCode::InvalidArgument, std::move(m)); }
+
+bool is_draco(io::Format f) { return f == io::Format::Drc || f == io::Format::DracoStream || f == io::Format::Glb; }
+
+}  // namespace
+
+Status check_job(const DecimateJob& job) {
+  const engine::ParameterSpec& s = job.spec;
+  if (s.ratio > 0 && s.target_triangles > 0) return usage("--ratio and --target-triangles are two targets; give one");
+  if (!job.input.empty()) {
+    const bool volume = io::is_volume_path(job.input);
+    const bool iso = job.iso.has_value() || !job.iso_name.empty();
+    if (volume && !iso)
+      return usage(job.input + ": a volume needs --iso, the value of the surface to extract (`pare info " + job.input +
+                   "` shows the values and suggests some)");
+    if (!volume) {
+      const char* given = iso                         ? "--iso"
+                          : !job.dicom_series.empty() ? "--series"
+                          : job.smooth_sigma_mm > 0   ? "--smooth"
+                          : job.largest_component     ? "--largest"
+                                                      : nullptr;
+      if (given)
+        return usage(std::string(given) + " applies to a volume input (.nii, .nii.gz, .nrrd, .nhdr, a DICOM folder); " +
+                     job.input + " is a mesh");
+    }
+  }
+  if (!job.output.empty()) {
+    const io::Format f = io::format_from_path(job.output);
+    if (job.write.encoding == io::Encoding::Ascii && is_draco(f))
+      return usage("--ascii applies to PLY and STL outputs; " + job.output + " is " + std::string(io::format_name(f)));
+    if (job.write.encoding == io::Encoding::BinaryBigEndian && f != io::Format::Ply)
+      return usage("--big-endian applies to PLY outputs; " + job.output + " is " + std::string(io::format_name(f)));
+    if (job.write.quantization_bits != 0 && f != io::Format::Unknown && !is_draco(f))
+      return usage("--quantization applies to Draco outputs (.drc, .pdrc, .glb); " + job.output + " is " +
+                   std::string(io::format_name(f)));
+  }
+  return Status::ok();
+}
+
+Status check_output_path(std::string_view output) {
+  if (output == "-") return Status::ok();
+  const std::string out(output);
+  if (out.empty()) return usage("the output path is empty");
+  if (io::format_from_path(out) == io::Format::Unknown)
+    return usage(out + ": cannot tell the format from the extension (.ply, .stl, .obj, .drc, .pdrc, .glb)");
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::is_directory(fs::path(out), ec)) return usage(out + ": is a directory, not a file name");
+  const fs::path parent = fs::path(out).parent_path();
+  const fs::path dir = parent.empty() ? fs::path(".") : parent;
+  if (!fs::exists(dir, ec)) return usage(out + ": the directory '" + dir.string() + "' does not exist");
+  if (!fs::is_directory(dir, ec)) return usage(out + ": '" + dir.string() + "' is not a directory");
+  // note: the output goes to a temporary beside it, then a rename, so the
+  // directory, not the file, must be writable.
+  if (::access(dir.c_str(), W_OK | X_OK) != 0)
+    return usage(out + ": cannot create files in '" + dir.string() + "': " + errno_text(errno));
   return Status::ok();
 }
 

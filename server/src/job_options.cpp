@@ -52,6 +52,7 @@ Result<pipeline::DecimateJob> job_from_options(const OptionList& options) {
                     "unknown option '" + name + "' (options are pare decimate's long options: " + option_names() + ")");
     PARE_RETURN_IF_ERROR(pipeline::set_option(job, *info, value));
   }
+  PARE_RETURN_IF_ERROR(pipeline::check_job(job));
   return job;
 }
 

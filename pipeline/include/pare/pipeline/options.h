@@ -60,6 +60,21 @@ Status set_option(DecimateJob& job, const OptionInfo& o, std::string_view text);
 std::string option_range_text(const OptionInfo& o);
 std::string_view option_type_name(OptionType t);  // "flag", "number", ...
 
+// Before any work starts, what the options alone tell (the CLI exits 2 on
+// it, the daemon answers 400): at most one target (--ratio or
+// --target-triangles); --iso required for a volume input and the volume
+// options (--iso, --series, --smooth, --largest) refused for a mesh input;
+// --ascii and --big-endian only where the output's format has them,
+// --quantization only for a Draco output. The input and output are looked at
+// by name only (empty: not known yet, as for a daemon job before its
+// format). InvalidArgument naming the options.
+Status check_job(const DecimateJob& job);
+
+// The output path before any work: "-" (standard output), or a name whose
+// extension is a format pare writes, in an existing directory this process
+// may create files in. InvalidArgument naming the path and what is wrong.
+Status check_output_path(std::string_view output);
+
 // The table as JSON (an array of objects), for GET /options.
 std::string options_to_json();
 

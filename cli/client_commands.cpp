@@ -2,16 +2,19 @@
 
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 
 #include "command_impl.h"
+#include "option_checks.h"
 #include "pare/pipeline/options.h"
 #include "pare/server/client.h"
 #include "pare/server/daemon.h"
@@ -33,6 +36,33 @@ std::string error_of(const server::HttpReply& r) {
   }
 }
 
+// The format `submit -o OUT` asks the daemon for: OUT's extension, which
+// must agree with --format when both are given. "" and a message otherwise.
+std::string result_format(const std::string& output, const std::string& format, std::string& error) {
+  if (output.empty()) return format;
+  if (output == "-") {
+    error = "submit: -o takes a file name (the result is fetched into it)";
+    return "";
+  }
+  if (Status s = pipeline::check_output_path(output); !s) {
+    error = "submit: " + s.message();
+    return "";
+  }
+  std::string ext = std::filesystem::path(output).extension().string();
+  if (!ext.empty()) ext.erase(0, 1);
+  for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+  if (!server::is_output_format(ext)) {
+    error = "submit: " + output + ": the daemon writes " + server::output_formats_text() + ", not ." + ext;
+    return "";
+  }
+  if (!format.empty() && format != ext) {
+    error = "submit: --format " + format + " does not match -o " + output + " (." + ext +
+            "); give one of them, or make them agree";
+    return "";
+  }
+  return ext;
+}
+
 bool finished(const std::string& state) { return state == "done" || state == "failed" || state == "cancelled"; }
 
 }  // namespace
@@ -46,6 +76,7 @@ struct ClientArgs {
   std::string spool;
   std::string id, input, output, format;
   bool wait_flag = false, json_flag = false;
+  std::string submit_format;  // what the result is asked for in: -o's extension or --format
   double timeout = 0;
   // Decimate options as typed; the daemon validates them (one validator for every client).
   std::map<std::string, std::string> values;
@@ -57,6 +88,7 @@ struct ClientArgs {
     s->add_option("--spool", spool, "Spool directory of the daemon (default: $PARE_SPOOL, else the per-user one)");
   }
 
+  int check_submit();
   int run_submit(server::Client& c) const;
   int run_wait(server::Client& c, const std::string& id, bool print_json) const;
   int run_fetch(server::Client& c, const std::string& id, const std::string& out) const;
@@ -65,7 +97,10 @@ struct ClientArgs {
 ClientArgs::ClientArgs(CLI::App& app) {
   ClientArgs& a = *this;
   a.submit = app.add_subcommand("submit", "Queue a decimation job on the daemon: pare submit IN --ratio 8.5 [--wait]");
-  a.submit->add_option("input", a.input, "Input mesh (.ply, .stl, .obj), read by the daemon")->required();
+  a.submit
+      ->add_option("input", a.input,
+                   "Input mesh (.ply, .stl, .obj, .drc, .pdrc, .glb) or volume (with --iso), read by the daemon")
+      ->required();
   for (const pipeline::OptionInfo& o : pipeline::job_options()) {
     if (!o.daemon) continue;
     const std::string name = "--" + std::string(o.name);
@@ -74,9 +109,12 @@ ClientArgs::ClientArgs(CLI::App& app) {
     else
       a.submit->add_option(name, a.values[std::string(o.name)], std::string(o.help));
   }
-  a.submit->add_option("--format", a.format, "Result format: ply, stl or obj (default: the input's)");
+  a.submit->add_option(
+      "--format", a.format,
+      "Result format: " + server::output_formats_text() + " (default: the extension of -o, else the input's)");
   a.submit->add_flag("--wait", a.wait_flag, "Wait until the job ends; exit 0 only if it is done");
-  a.submit->add_option("-o,--output", a.output, "With --wait: fetch the result to this file");
+  a.submit->add_option("-o,--output", a.output,
+                       "With --wait: fetch the result to this file; its extension sets the format");
   a.add_spool(a.submit);
 
   a.status = app.add_subcommand("status", "A job's state, progress, timings and report (JSON)");
@@ -90,7 +128,7 @@ ClientArgs::ClientArgs(CLI::App& app) {
   a.wait = app.add_subcommand("wait", "Wait until a job ends; exit 0 if it is done, 1 if it failed or was cancelled");
   a.wait->add_option("id", a.id, "Job id")->required();
   a.wait->add_option("--timeout", a.timeout, "Give up after this many seconds (0 = never)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(number_check(0, std::numeric_limits<double>::infinity(), false));
   a.add_spool(a.wait);
 
   a.cancel = app.add_subcommand("cancel", "Cancel a queued or running job (a finished one is deleted with its result)");
@@ -110,14 +148,10 @@ bool ClientArgs::parsed() const {
 }
 
 int ClientArgs::run_submit(server::Client& c) const {
-  if (!output.empty() && !wait_flag) {
-    spdlog::error("submit: -o needs --wait (or fetch the result later with `pare fetch ID -o OUT`)");
-    return kExitUsage;
-  }
   std::error_code ec;
   const std::string path = std::filesystem::absolute(input, ec).string();
   json body{{"input", path}};
-  if (!format.empty()) body["format"] = format;
+  if (!submit_format.empty()) body["format"] = submit_format;
   json options = json::object();
   for (const auto& [name, set] : flags)
     if (set) options[name] = true;
@@ -191,8 +225,25 @@ int ClientArgs::run_fetch(server::Client& c, const std::string& job, const std::
   return 0;
 }
 
+// Bad usage of `submit`, told before the daemon is even looked for; 0 when fine.
+int ClientArgs::check_submit() {
+  if (!output.empty() && !wait_flag) {
+    spdlog::error("submit: -o needs --wait (or fetch the result later with `pare fetch ID -o OUT`)");
+    return kExitUsage;
+  }
+  std::string error;
+  submit_format = result_format(output, format, error);
+  if (!error.empty()) {
+    spdlog::error("{}", error);
+    return kExitUsage;
+  }
+  return 0;
+}
+
 int ClientArgs::run() {
   ClientArgs& a = *this;
+  if (a.submit->parsed())
+    if (const int code = a.check_submit(); code != 0) return code;
   Result<server::DaemonAddress> address = a.daemon();
   if (!address) {
     spdlog::error("{}", address.status().message());

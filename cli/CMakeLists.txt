@@ -9,7 +9,7 @@ target_link_libraries(pare PRIVATE pare_termination pare_server pare_pipeline pa
                                    nlohmann_json::nlohmann_json spdlog::spdlog)
 # CLI11 is header-only and the heaviest include in the tree.
 pare_precompile(pare <CLI/CLI.hpp> <nlohmann/json.hpp> <spdlog/spdlog.h>)
-target_sources(pare PRIVATE extract_command.cpp demo_command.cpp volume_info.cpp)
+target_sources(pare PRIVATE extract_command.cpp demo_command.cpp volume_info.cpp option_checks.cpp weld_command.cpp)
 target_link_libraries(pare PRIVATE pare_extract)
 # The separate steps, and MPI behind `pare decimate --mpi` where Open MPI is installed.
 target_sources(pare PRIVATE steps_command.cpp)

@@ -6,6 +6,7 @@
 #include "serve_command.h"
 #include "steps_command.h"
 #include "volume_info.h"
+#include "weld_command.h"
 
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
@@ -136,8 +137,32 @@ void apply_quiet(const DecimateArgs& a) {
   if (a.quiet) spdlog::set_level(spdlog::level::warn);
 }
 
+// Bad usage that the options alone show, before any work (exit 2).
+bool usage_ok(const DecimateArgs& a, bool with_output) {
+  Status s = with_output ? pipeline::check_output_path(a.job.output) : Status::ok();
+  if (s) s = pipeline::check_job(a.job);
+  if (!s) spdlog::error("{}", s.message());
+  return bool(s);
+}
+
+// A triangle soup (every triangle with its own corners) reads as a surface
+// of isolated triangles: no vertex has a closed fan, so none can go.
+// note: a welded closed surface has about half a vertex per triangle; two or
+// more per triangle means the corners are hardly shared.
+bool looks_unwelded(std::uint64_t vertices, std::uint64_t triangles) {
+  return triangles > 0 && vertices >= 2 * triangles;
+}
+
+std::string weld_hint(const std::string& input, std::uint64_t vertices, std::uint64_t triangles) {
+  return fmt::format(
+      "{}: {} vertices for {} triangles: its triangles do not share their corners (a triangle soup), so no vertex "
+      "can be decimated; `pare weld {} -o welded.ply` merges corners at the same position first",
+      input, vertices, triangles, input);
+}
+
 int run_partition(DecimateArgs& a, const std::string& dir) {
   apply_quiet(a);
+  if (!usage_ok(a, false)) return kExitUsage;
   ProgressLine line(a.quiet);
   auto r = pipeline::partition_step(a.job, dir, [&](std::string_view st, double f) { line(st, f); });
   line.finish();
@@ -153,6 +178,7 @@ int run_partition(DecimateArgs& a, const std::string& dir) {
 
 int run_decimate(DecimateArgs& a) {
   apply_quiet(a);
+  if (!usage_ok(a, true)) return kExitUsage;
   if (a.mpi) return run_mpi_decimate(a.job, a.report_path);
   ProgressLine line(a.quiet);
   auto result = pipeline::run_decimate(
@@ -175,6 +201,12 @@ int run_decimate(DecimateArgs& a) {
   spdlog::info("{}: {} -> {} triangles (ratio {:.2f}), {} chunk{}, {} thread{}, {:.2f} s, peak {}", r.output,
                r.input_triangles, r.output_triangles, r.ratio, r.chunks, r.chunks == 1 ? "" : "s", r.threads,
                r.threads == 1 ? "" : "s", r.seconds, human_bytes(r.peak_rss_bytes));
+  const std::uint64_t target = a.job.spec.target_triangles;
+  if (target > 0 && target >= r.input_triangles)
+    spdlog::warn("--target-triangles {} is not below the input's {} triangles: nothing was removed", target,
+                 r.input_triangles);
+  if (looks_unwelded(r.input_vertices, r.input_triangles))
+    spdlog::warn("{}", weld_hint(r.input, r.input_vertices, r.input_triangles));
   if (!r.stats.target_met) {
     // Say what held the rest back, so the user knows which criterion to relax.
     const auto& k = r.stats.kept;
@@ -183,10 +215,19 @@ int run_decimate(DecimateArgs& a) {
         "triangulation (aspect ratio, folds) {}, class (complex, corner) {}, distance {}, topology {}",
         r.stats.final_threshold, k.normal, k.triangulation, k.classification, k.distance, k.topology);
   }
-  if (r.measured)
-    spdlog::info("error: Hausdorff {:.4g} mm ({:.3g}% of diagonal), mean {:.4g} mm, normals {:.2f} deg mean",
-                 r.measurement.hausdorff, r.measurement.hausdorff_percent_of_diagonal, r.measurement.mean_distance,
-                 r.measurement.normal_deviation_mean_deg);
+  if (r.measured) {
+    const pipeline::Measurement& m = r.measurement;
+    spdlog::info("error{}: Hausdorff {:.4g} mm ({:.3g}% of diagonal), mean {:.4g} mm, normals {:.2f} deg mean",
+                 m.decoded ? " of the output as written (decoded)" : "", m.hausdorff, m.hausdorff_percent_of_diagonal,
+                 m.mean_distance, m.normal_deviation_mean_deg);
+    if (m.decoded)
+      spdlog::info("{}: quantized to {} bits, a position moved by at most {:.4g} mm", r.output, m.quantization_bits,
+                   m.quantization_error_mm);
+    if (m.zero_area_triangles)
+      spdlog::warn("{}: {} of {} triangles ({:.1f}%) have no area{}", r.output, m.zero_area_triangles,
+                   m.measured_triangles, 100.0 * double(m.zero_area_triangles) / double(m.measured_triangles),
+                   m.decoded ? " once decoded (quantization put two corners on one grid point)" : "");
+  }
   return 0;
 }
 
@@ -275,6 +316,8 @@ int run_info(const std::string& path, bool json, const std::string& series) {
   j["duplicate_triangles"] = t.duplicate_triangles;
   j["unreferenced_vertices"] = t.unreferenced_vertices;
   if (info.welded_vertices) j["welded_vertices"] = info.welded_vertices;
+  const bool soup = looks_unwelded(mesh.vertex_count(), mesh.triangle_count());
+  j["triangle_soup"] = soup;
   nlohmann::ordered_json attrs = nlohmann::ordered_json::array();
   for (const auto& a : mesh.attributes) attrs.push_back(a.name);
   j["attributes"] = attrs;
@@ -299,6 +342,17 @@ int run_info(const std::string& path, bool json, const std::string& series) {
   if (t.degenerate_triangles || t.duplicate_triangles)
     std::printf("  degenerate / duplicate triangles  %llu / %llu\n", (unsigned long long)t.degenerate_triangles,
                 (unsigned long long)t.duplicate_triangles);
+  if (t.degenerate_triangles) {
+    const io::Format f = info.format;
+    const bool draco = f == io::Format::Drc || f == io::Format::DracoStream || f == io::Format::Glb;
+    std::printf(
+        "  note                  %llu of %zu triangles (%.1f%%) have no area%s\n",
+        (unsigned long long)t.degenerate_triangles, mesh.triangle_count(),
+        100.0 * double(t.degenerate_triangles) / double(mesh.triangle_count()),
+        draco ? ": Draco's quantization put two of their corners on one grid point (--quantization adds bits)" : "");
+  }
+  if (soup)
+    std::printf("  note                  %s\n", weld_hint(path, mesh.vertex_count(), mesh.triangle_count()).c_str());
   if (info.welded_vertices) std::printf("  welded STL corners    %zu\n", info.welded_vertices);
   for (const auto& a : mesh.attributes) std::printf("  attribute             %s\n", a.name.c_str());
   if (table) print_chunk_table(*table);
@@ -327,7 +381,9 @@ int run(int argc, char** argv) {
 
   std::string info_path, info_series;
   bool info_json = false;
-  CLI::App* info = app.add_subcommand("info", "Counts, bounds and topology of a mesh file; grid, placement and units of a volume");
+  CLI::App* info = app.add_subcommand(
+      "info",
+      "Counts, bounds and topology of a mesh file; grid, placement, units, histogram and isovalues to try of a volume");
   info->add_option("file", info_path, "Mesh file, volume, DICOM folder or DICOMDIR")->required();
   info->add_option("--series", info_series, "DICOM folder: the SeriesInstanceUID to describe");
   info->add_flag("--json", info_json, "Print JSON");
@@ -336,6 +392,22 @@ int run(int argc, char** argv) {
   const DemoCommand demo(app);
   const ServeCommand serve(app);
   const ClientCommands client(app);
+  const WeldCommand weld(app);
+
+  // note: CLI11 reads an unknown first word as a stray positional and says
+  // only "A subcommand is required".
+  if (argc > 1 && argv[1][0] != '-') {
+    std::string names;
+    bool known = false;
+    for (const CLI::App* s : app.get_subcommands([](CLI::App*) { return true; })) {
+      known = known || s->get_name() == argv[1];
+      names += (names.empty() ? "" : ", ") + s->get_name();
+    }
+    if (!known) {
+      std::fprintf(stderr, "pare: '%s' is not a command; the commands are: %s (pare --help)\n", argv[1], names.c_str());
+      return kExitUsage;
+    }
+  }
 
   try {
     app.parse(argc, argv);
@@ -354,6 +426,7 @@ int run(int argc, char** argv) {
   if (demo.parsed()) return demo.run();
   if (serve.parsed()) return serve.run();
   if (client.parsed()) return client.run();
+  if (weld.parsed()) return weld.run();
   return kExitUsage;
 }
 

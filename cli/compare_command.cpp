@@ -4,11 +4,13 @@
 #include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
+#include <limits>
 #include <optional>
 #include <string>
 #include <thread>
 
 #include "command_impl.h"
+#include "option_checks.h"
 #include "pare/io/mesh_io.h"
 #include "pare/metrics/compare.h"
 
@@ -45,7 +47,7 @@ CompareArgs::CompareArgs(CLI::App& app) {
   s->add_flag("--json", a.json, "Print JSON instead of a table");
   s->add_option("--samples-per-triangle", a.options.samples_per_triangle,
                 "Area samples per triangle of each surface (at least --min-samples in all)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(number_check(0, std::numeric_limits<double>::infinity(), false))
       ->capture_default_str();
   s->add_option("--samples", a.options.total_samples,
                 "Area samples per surface in total (overrides --samples-per-triangle; 0 = not set)")
@@ -55,7 +57,7 @@ CompareArgs::CompareArgs(CLI::App& app) {
   s->add_flag("--no-vertices", a.no_vertices, "Do not add every vertex to the samples");
   s->add_option("--seed", a.options.seed, "Seed of the sample positions")->capture_default_str();
   s->add_option("--threads", a.options.threads, "Worker threads (0 = all cores); results do not depend on it")
-      ->check(CLI::NonNegativeNumber)
+      ->check(table_check(job_option("threads")))
       ->capture_default_str();
   s->footer(
       "Distances are in mesh units and as a percentage of the bounding-box diagonal of both meshes.\n"
@@ -100,7 +102,7 @@ int CompareArgs::run() {
   spdlog::debug("compare: read {:.2f} s, measured {:.2f} s", t_read, seconds_since(t1));
 
   if (a.json) {
-    std::printf("%s\n", metrics::compare_to_json(result.value()).c_str());
+    std::printf("%s\n", metrics::compare_to_json(result.value(), a.path_a, a.path_b).c_str());
     return 0;
   }
   std::printf("A: %s (%zu triangles)\nB: %s (%zu triangles)\n\n%s", a.path_a.c_str(), mesh_a->value().triangle_count(),

@@ -8,6 +8,7 @@
 
 #include "command_impl.h"
 #include "extract_command.h"
+#include "option_checks.h"
 #include "pare/io/mesh_io.h"
 #include "pare/metrics/topology.h"
 #include "pare/pipeline/job.h"
@@ -58,12 +59,14 @@ DemoArgs::DemoArgs(CLI::App& app) {
   s->add_option("--volume", a.volume, "The head volume (NIfTI-1 or NRRD)")->capture_default_str();
   s->add_option("--iso", a.options.iso, "Isovalue of the skin")->capture_default_str();
   s->add_option("--smooth", a.options.smooth_sigma_mm, "Gaussian pre-smoothing in mm")
-      ->check(CLI::NonNegativeNumber)
+      ->check(table_check(job_option("smooth")))
       ->capture_default_str();
   s->add_option("--ratio", a.ratio, "Decimation ratio (input/output triangles)")
-      ->check(CLI::PositiveNumber)
+      ->check(table_check(job_option("ratio")))
       ->capture_default_str();
-  s->add_option("--threads", a.threads, "Worker threads (0 = all cores)")->capture_default_str();
+  s->add_option("--threads", a.threads, "Worker threads (0 = all cores)")
+      ->check(table_check(job_option("threads")))
+      ->capture_default_str();
   s->add_flag("-q,--quiet", a.quiet, "Only the report, no progress");
 }
 

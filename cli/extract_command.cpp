@@ -5,8 +5,9 @@
 #include <chrono>
 
 #include "command_impl.h"
-#include "pare/io/mesh_io.h"
+#include "option_checks.h"
 #include "pare/extract/iso_names.h"
+#include "pare/io/mesh_io.h"
 #include "pare/pipeline/job.h"
 #include "pare/pipeline/options.h"
 #include "progress.h"
@@ -48,10 +49,10 @@ ExtractArgs::ExtractArgs(CLI::App& app) {
   s->add_flag("--largest", a.options.largest_component,
               "Keep only the largest connected component (drops noise specks)");
   s->add_option("--smooth", a.options.smooth_sigma_mm, "Gaussian pre-smoothing std-dev in mm (0 = none)")
-      ->check(CLI::NonNegativeNumber)
+      ->check(table_check(job_option("smooth")))
       ->capture_default_str();
   s->add_option("--threads", a.options.threads, "Worker threads (0 = all cores); the output does not depend on it")
-      ->check(CLI::NonNegativeNumber)
+      ->check(table_check(job_option("threads")))
       ->capture_default_str();
   s->add_flag("--ascii", a.ascii, "Write ASCII PLY/STL instead of binary");
   s->add_flag("-q,--quiet", a.quiet, "No progress, only errors");
@@ -75,6 +76,10 @@ int ExtractArgs::run() {
     spdlog::error("--iso: '{}' is not {}", a.iso, pipeline::option_range_text(*pipeline::find_option("iso")));
     return kExitUsage;
   }
+  if (Status s = pipeline::check_output_path(a.output); !s) {
+    spdlog::error("{}", s.message());
+    return kExitUsage;
+  }
   options.iso = iso.iso.value_or(0.0);
   options.iso_name = iso.iso_name;
   ProgressLine line(a.quiet);
@@ -92,8 +97,6 @@ int ExtractArgs::run() {
                  d.transfer_syntax);
   }
   if (!e.read_info.warnings.empty()) spdlog::warn("{}: {}", a.input, e.read_info.warnings);
-  if (e.mesh.triangle_count() == 0)
-    spdlog::warn("{}: no voxel is on both sides of iso {}: the surface is empty", a.input, e.stats.iso);
   io::WriteOptions w;
   if (a.ascii) w.encoding = io::Encoding::Ascii;
   const auto t0 = std::chrono::steady_clock::now();

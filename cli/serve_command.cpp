@@ -5,6 +5,7 @@
 #include <string>
 
 #include "command_impl.h"
+#include "option_checks.h"
 #include "pare/server/daemon.h"
 
 namespace pare::cli {
@@ -27,11 +28,11 @@ ServeArgs::ServeArgs(CLI::App& app) {
                 "Spool directory: jobs, results, daemon.json, daemon.log (default: $PARE_SPOOL, else "
                 "$XDG_STATE_HOME/pare or ~/.local/state/pare)");
   s->add_option("--port", a.options.port, "TCP port on 127.0.0.1 (0 = any free port; see daemon.json)")
-      ->check(CLI::Range(0, 65535))
+      ->check(number_check(0, 65535, true))
       ->capture_default_str();
-  s->add_option("--jobs", a.options.jobs, "Jobs run at once")->check(CLI::Range(1, 256))->capture_default_str();
+  s->add_option("--jobs", a.options.jobs, "Jobs run at once")->check(number_check(1, 256, true))->capture_default_str();
   s->add_option("--queue", a.options.queue, "Jobs waiting beyond the running ones; more get HTTP 503")
-      ->check(CLI::Range(0, 1000000))
+      ->check(number_check(0, 1000000, true))
       ->capture_default_str();
   s->add_option("--keep-results", a.keep,
                 "Delete finished jobs and their results this long after they end "

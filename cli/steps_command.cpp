@@ -6,7 +6,9 @@
 #include <cstdio>
 
 #include "command_impl.h"
+#include "option_checks.h"
 #include "pare/io/mesh_io.h"
+#include "pare/pipeline/options.h"
 #include "pare/pipeline/steps.h"
 #include "progress.h"
 
@@ -36,11 +38,15 @@ StepsArgs::StepsArgs(CLI::App& app) {
   // when each task was one chunk, kept so that existing job scripts still run.
   a.chunk->add_option("--task,--chunk", a.task, "Task K (0 .. tasks-1; the manifest's `tasks`; --chunk is an alias)");
   a.chunk->add_flag("--all", a.all, "Every task, one after another");
-  a.chunk->add_option("--threads", a.threads, "Worker threads for the task's chunks")->capture_default_str();
+  a.chunk->add_option("--threads", a.threads, "Worker threads for the task's chunks")
+      ->check(table_check(job_option("threads")))
+      ->capture_default_str();
   a.stitch = app.add_subcommand("stitch", "Step 3 of 3: join the tasks' results, decimate the seams, write the mesh");
   a.stitch->add_option("dir", a.dir, "Chunk directory")->required();
   a.stitch->add_option("-o,--output", a.output, "Output mesh; format by extension")->required();
-  a.stitch->add_option("--threads", a.threads, "Worker threads (0 = all cores)")->capture_default_str();
+  a.stitch->add_option("--threads", a.threads, "Worker threads (0 = all cores)")
+      ->check(table_check(job_option("threads")))
+      ->capture_default_str();
   a.stitch->add_option("--report", a.report, "Write a JSON report to this file");
   a.stitch->add_flag("--measure", a.measure, "Measure the result against the input");
   a.stitch->add_flag("--ascii", a.ascii, "Write ASCII PLY/STL");
@@ -75,6 +81,10 @@ int StepsArgs::run() {
     return 0;
   }
   if (a.quiet) spdlog::set_level(spdlog::level::warn);
+  if (Status s = pipeline::check_output_path(a.output); !s) {
+    spdlog::error("{}", s.message());
+    return 2;
+  }
   io::WriteOptions w;
   if (a.ascii) w.encoding = io::Encoding::Ascii;
   ProgressLine line(a.quiet);

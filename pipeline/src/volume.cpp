@@ -5,7 +5,9 @@
 // memory as a whole.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <limits>
 #include <vector>
 
 #include "pare/core/errno_text.h"
@@ -46,6 +48,19 @@ class SpoolSink final : public extract::SurfaceSink {
   std::FILE* f_;
 };
 
+// note: an isovalue outside the volume's values finds no surface; an error
+// that gives the values beats an empty mesh and exit code 0.
+Status no_surface(const std::string& path, const Volume& v, double iso) {
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (std::uint64_t n = 0, N = v.voxel_count(); n < N; ++n) {
+    const double x = v.raw(n) * v.slope + v.intercept;
+    if (std::isfinite(x)) lo = std::min(lo, x), hi = std::max(hi, x);
+  }
+  char buf[256];
+  std::snprintf(buf, sizeof buf, ": no voxel is on both sides of iso %g: the values run from %g to %g", iso, lo, hi);
+  return Status(ErrorCode::InvalidInput, path + buf + " (`pare info " + path + "` suggests isovalues)");
+}
+
 }  // namespace
 
 io::DicomReadOptions dicom_options(const DecimateJob& job) {
@@ -71,6 +86,7 @@ Result<ExtractedSurface> extract_volume(const std::string& path, const extract::
   }
   out.seconds_extract = since(t1);
   out.mesh = std::move(mesh).value();
+  if (out.mesh.triangle_count() == 0) return no_surface(path, volume, out.stats.iso);
   return out;
 }
 
@@ -100,7 +116,9 @@ Status stream_volume(const DecimateJob& job, const io::MeshStreamSink& sink, con
     ~Closer() { std::fclose(f); }
   } closer{f};
   SpoolSink spool(f);
-  PARE_RETURN_IF_ERROR(extract::extract_surface(v, extract_options(job), spool, progress, cancel));
+  PARE_ASSIGN_OR_RETURN(const extract::ExtractStats stats,
+                        extract::extract_surface(v, extract_options(job), spool, progress, cancel));
+  if (spool.triangles == 0) return no_surface(job.input, v, stats.iso);
   v = Volume{};
   Mesh vertices;
   vertices.positions = std::move(spool.positions);

@@ -49,8 +49,11 @@ std::string pad(std::string s, std::size_t width, bool right) {
 
 std::string topology_to_json(const TopologyStats& stats) { return topology(stats).dump(); }
 
-std::string compare_to_json(const CompareResult& r) {
+std::string compare_to_json(const CompareResult& r) { return compare_to_json(r, {}, {}); }
+
+std::string compare_to_json(const CompareResult& r, std::string_view file_a, std::string_view file_b) {
   ordered_json j;
+  if (!file_a.empty() || !file_b.empty()) j["files"] = ordered_json{{"a", file_a}, {"b", file_b}};
   j["hausdorff"] = sym(r.hausdorff);
   j["mean_distance"] = sym(r.mean_distance);
   j["rms_distance"] = sym(r.rms_distance);

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <optional>
@@ -244,12 +245,36 @@ Status measure_output(JobRun& run, const Mesh& mesh) {
   // hold a copy through the decimation.
   PARE_ASSIGN_OR_RETURN(const Mesh original, io::is_volume_path(job.input) ? extract_volume_mesh(job, {}, run.cancel)
                                                                            : io::read_mesh(job.input));
+  // note: a Draco output is decoded from the file: measuring the mesh before
+  // encoding would leave out the quantization (and the triangles it collapses).
+  const io::Format format = io::format_from_path(job.output);
+  const bool draco = job.output != "-" &&
+                     (format == io::Format::Drc || format == io::Format::DracoStream || format == io::Format::Glb);
+  std::optional<Mesh> written;
+  if (draco) {
+    PARE_ASSIGN_OR_RETURN(Mesh decoded, io::read_mesh(job.output));
+    written = std::move(decoded);
+  }
   metrics::CompareOptions options;
   options.threads = run.report.threads;
   options.name_a = job.input;
   options.name_b = job.output;
-  PARE_ASSIGN_OR_RETURN(const metrics::CompareResult m, metrics::compare_meshes(original, mesh, options));
+  PARE_ASSIGN_OR_RETURN(const metrics::CompareResult m,
+                        metrics::compare_meshes(original, written ? *written : mesh, options));
   Measurement& out = run.report.measurement;
+  if (draco) {
+    // note: a stream's grid was fixed when it opened (the seam pass's bounds); its header says which.
+    io::DracoGrid grid = io::make_draco_grid(compute_bounds(mesh.positions), job.write.quantization_bits);
+    if (format == io::Format::DracoStream) {
+      PARE_ASSIGN_OR_RETURN(const io::DracoStreamTable table, io::read_draco_stream_table(job.output));
+      grid = table.header.grid;
+    }
+    out.decoded = true;
+    out.quantization_bits = grid.bits;
+    out.quantization_error_mm = std::sqrt(3.0) / 2 * grid.step();
+  }
+  out.measured_triangles = written ? written->triangle_count() : mesh.triangle_count();
+  out.zero_area_triangles = m.b.degenerate_triangles;
   run.report.measured = true;
   out.hausdorff = m.hausdorff.symmetric;
   out.mean_distance = m.mean_distance.symmetric;
@@ -257,7 +282,7 @@ Status measure_output(JobRun& run, const Mesh& mesh) {
   out.hausdorff_percent_of_diagonal = m.hausdorff_percent.symmetric;
   out.normal_deviation_mean_deg = m.normal_deviation_mean_deg.symmetric;
   out.normal_deviation_p95_deg = m.normal_deviation_p95_deg.symmetric;
-  out.json = metrics::compare_to_json(m);
+  out.json = metrics::compare_to_json(m, job.input, job.output);
   return Status::ok();
 }
 

@@ -27,6 +27,14 @@ std::string report_to_json(const JobReport& r) {
   j["chunks"] = r.chunks;
   j["chunk_triangles"] = r.chunk_triangles;
   j["parameters"] = parameters_to_json(r.parameters);
+  // note: target mode's schedule is stored as given (0: derived from the
+  // diagonal); the report says the levels the job climbed, in mm.
+  if (r.parameters.target_triangles > 0) {
+    const engine::Schedule s = engine::target_schedule(r.parameters, r.diagonal);
+    j["parameters"]["initial_error_mm"] = s.initial;
+    j["parameters"]["error_increment_mm"] = s.step;
+    j["parameters"]["max_error_mm"] = s.max;
+  }
   j["bounding_box_diagonal_mm"] = r.diagonal;
   ordered_json classes;
   for (int c = 0; c < engine::kVertexClassCount; ++c)
@@ -61,6 +69,14 @@ std::string report_to_json(const JobReport& r) {
   if (r.read_info.welded_vertices) j["welded_vertices"] = r.read_info.welded_vertices;
   if (r.measured) {
     j["measure"] = ordered_json::parse(r.measurement.json);
+    const Measurement& m = r.measurement;
+    j["measure"]["measured"] = m.decoded ? "the output decoded from its file" : "the output before encoding";
+    if (m.decoded) {
+      j["measure"]["quantization_bits"] = m.quantization_bits;
+      j["measure"]["quantization_error_mm"] = m.quantization_error_mm;
+    }
+    j["measure"]["measured_triangles"] = m.measured_triangles;
+    j["measure"]["zero_area_triangles"] = m.zero_area_triangles;
   }
   return j.dump(2);
 }

@@ -44,6 +44,7 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "pare/core/mesh.h"
@@ -113,6 +114,8 @@ std::vector<double> sample_surface(const Mesh& mesh, const CompareOptions& optio
 // normal_deviation_mean_deg, normal_deviation_p95_deg (same three keys),
 // "samples", and "a" / "b" topology objects.
 std::string compare_to_json(const CompareResult& result);
+// The same, first naming the two files the numbers are about: "files": {"a": .., "b": ..}.
+std::string compare_to_json(const CompareResult& result, std::string_view file_a, std::string_view file_b);
 
 // A human-readable multi-line table of the same numbers.
 std::string compare_to_text(const CompareResult& result);

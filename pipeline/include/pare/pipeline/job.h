@@ -51,6 +51,13 @@ struct Measurement {
   double hausdorff = 0, mean_distance = 0, rms_distance = 0;  // symmetric, mm
   double hausdorff_percent_of_diagonal = 0;
   double normal_deviation_mean_deg = 0, normal_deviation_p95_deg = 0;
+  // A Draco output (.drc, .pdrc, .glb) is measured as written: decoded from
+  // the file, so its quantization is in the numbers.
+  bool decoded = false;
+  int quantization_bits = 0;              // decoded: the position bits written
+  double quantization_error_mm = 0;       // decoded: the largest a position moved, sqrt(3)/2 of a step
+  std::uint64_t measured_triangles = 0;   // the measured output's (a decoded Draco file's) triangles
+  std::uint64_t zero_area_triangles = 0;  // of those (quantization can collapse triangles)
   std::string json;  // the full comparison, as `pare compare --json` prints it
 };
 

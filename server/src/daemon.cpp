@@ -62,6 +62,21 @@ void set_up_logging(const std::string& spool) {
   spdlog::set_default_logger(logger);
 }
 
+// How long results are kept, as a person says it: "7 days", "90 s", "forever".
+std::string keep_text(double seconds) {
+  if (seconds <= 0) return "forever";
+  constexpr struct {
+    double seconds;
+    const char* unit;
+  } kUnits[] = {{86400, "day"}, {3600, "hour"}, {60, "minute"}};
+  for (const auto& u : kUnits)
+    if (seconds >= u.seconds) {
+      const double n = seconds / u.seconds;
+      return fmt::format("{:g} {}{}", n, u.unit, n == 1 ? "" : "s");
+    }
+  return fmt::format("{:g} s", seconds);
+}
+
 }  // namespace
 
 std::string default_spool_dir() {
@@ -168,8 +183,7 @@ Status serve(const ServeOptions& options) {
   });
 
   spdlog::info("pare serve: {} (pid {}), spool {}, {} job{} at once, queue {}, results kept {}", url, ::getpid(), spool,
-               options.jobs, options.jobs == 1 ? "" : "s", options.queue,
-               options.keep_results_seconds > 0 ? std::to_string(options.keep_results_seconds) + " s" : "forever");
+               options.jobs, options.jobs == 1 ? "" : "s", options.queue, keep_text(options.keep_results_seconds));
   const bool listened = http.listen_after_bind();
   listening_done = true;
   pthread_kill(signals.native_handle(), SIGTERM);  // wakes the signal thread if listening ended on its own

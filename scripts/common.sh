@@ -70,13 +70,13 @@ pare_ctest() {
   ctest --no-tests=error "$@" 2>&1 | tee "$log" || rc=$?
   local count
   count="$(sed -n 's/.*tests passed, \([0-9]*\) tests\{0,1\} failed out of \([0-9]*\).*/\2/p' "$log" | tail -1)"
+  if [ -z "$count" ] || [ "$count" -eq 0 ]; then
+    echo "$name: FAILED, no test ran (ctest exit $rc)" >&2
+    return 1
+  fi
   if [ "$rc" -ne 0 ]; then
     echo "$name: FAILED (ctest exit $rc)" >&2
     return "$rc"
-  fi
-  if [ -z "$count" ] || [ "$count" -eq 0 ]; then
-    echo "$name: FAILED, no test ran" >&2
-    return 1
   fi
   echo "$name: $count tests passed" >>"$PARE_TEST_SUMMARY"
 }

@@ -226,7 +226,10 @@ int run_decimate(DecimateArgs& a) {
     if (m.zero_area_triangles)
       spdlog::warn("{}: {} of {} triangles ({:.1f}%) have no area{}", r.output, m.zero_area_triangles,
                    m.measured_triangles, 100.0 * double(m.zero_area_triangles) / double(m.measured_triangles),
-                   m.decoded ? " once decoded (quantization put two corners on one grid point)" : "");
+                   m.decoded ? fmt::format(" once decoded, {} before encoding (quantization put corners on one grid "
+                                           "point; --quantization adds bits)",
+                                           m.zero_area_before_encoding)
+                             : std::string());
   }
   return 0;
 }
@@ -349,7 +352,8 @@ int run_info(const std::string& path, bool json, const std::string& series) {
         "  note                  %llu of %zu triangles (%.1f%%) have no area%s\n",
         (unsigned long long)t.degenerate_triangles, mesh.triangle_count(),
         100.0 * double(t.degenerate_triangles) / double(mesh.triangle_count()),
-        draco ? ": Draco's quantization put two of their corners on one grid point (--quantization adds bits)" : "");
+        draco ? " (in a Draco file mostly quantization's doing: two corners on one grid point; --quantization adds bits)"
+              : "");
   }
   if (soup)
     std::printf("  note                  %s\n", weld_hint(path, mesh.vertex_count(), mesh.triangle_count()).c_str());

@@ -272,6 +272,7 @@ Status measure_output(JobRun& run, const Mesh& mesh) {
     out.decoded = true;
     out.quantization_bits = grid.bits;
     out.quantization_error_mm = std::sqrt(3.0) / 2 * grid.step();
+    out.zero_area_before_encoding = metrics::analyze_topology(mesh).degenerate_triangles;
   }
   out.measured_triangles = written ? written->triangle_count() : mesh.triangle_count();
   out.zero_area_triangles = m.b.degenerate_triangles;

@@ -74,6 +74,7 @@ std::string report_to_json(const JobReport& r) {
     if (m.decoded) {
       j["measure"]["quantization_bits"] = m.quantization_bits;
       j["measure"]["quantization_error_mm"] = m.quantization_error_mm;
+      j["measure"]["zero_area_before_encoding"] = m.zero_area_before_encoding;
     }
     j["measure"]["measured_triangles"] = m.measured_triangles;
     j["measure"]["zero_area_triangles"] = m.zero_area_triangles;

@@ -222,6 +222,7 @@ TEST_F(FirstHour, MeasureDecodesTheWrittenDracoFileAndGivesItsQuantization) {
   EXPECT_NEAR(m.at("quantization_error_mm").get<double>(), std::sqrt(3.0) / 2 * 2.0 / 1023, 2e-4);
   EXPECT_GT(m.at("hausdorff").at("symmetric").get<double>(), 0);
   EXPECT_EQ(m.at("files").at("b"), path("out.drc"));
+  EXPECT_GE(m.at("zero_area_triangles").get<int>(), m.at("zero_area_before_encoding").get<int>());
 
   ASSERT_EQ(pare({"decimate", in, "-o", path("out.ply"), "--ratio", "2", "--measure", "--report", report}), 0) << log();
   m = json::parse(slurp(report)).at("measure");
@@ -240,7 +241,7 @@ TEST_F(FirstHour, InfoSaysWhyADracoFileHasZeroAreaTriangles) {
   ASSERT_EQ(pare({"info", path("tiny.drc"), "--json"}), 0) << log();
   ASSERT_GE(json::parse(log()).at("degenerate_triangles").get<int>(), 1) << log();
   ASSERT_EQ(pare({"info", path("tiny.drc")}), 0) << log();
-  EXPECT_NE(log().find("have no area: Draco's quantization put two of their corners on one grid point"), npos) << log();
+  EXPECT_NE(log().find("have no area (in a Draco file mostly quantization's doing: two corners on one grid point"), npos) << log();
 }
 
 TEST_F(FirstHour, CompareJsonNamesItsTwoFiles) {

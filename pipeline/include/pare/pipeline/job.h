@@ -58,6 +58,7 @@ struct Measurement {
   double quantization_error_mm = 0;       // decoded: the largest a position moved, sqrt(3)/2 of a step
   std::uint64_t measured_triangles = 0;   // the measured output's (a decoded Draco file's) triangles
   std::uint64_t zero_area_triangles = 0;  // of those (quantization can collapse triangles)
+  std::uint64_t zero_area_before_encoding = 0;  // decoded: the same count in the mesh that was encoded
   std::string json;  // the full comparison, as `pare compare --json` prints it
 };
 

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <atomic>
 #include <limits>
 #include <memory>
@@ -31,6 +32,48 @@ void for_each_index(tbb::task_arena& arena, int threads, std::size_t n, F&& f) {
   });
 }
 
+std::uint32_t set_cut(ChunkTree& tree, std::uint32_t id, int axis, float cut, std::uint32_t left, std::uint32_t right) {
+  ChunkTree::Node& n = tree.nodes[id];
+  n.axis = axis;
+  n.cut = cut;
+  n.left = left;
+  n.right = right;
+  return id;
+}
+
+// A tree over `positions` made by build(tree, order) (order: every vertex
+// id, for the builder to reorder), or one chunk when max_vertices is 0 or
+// every vertex fits one.
+template <typename Build>
+ChunkTree plan_with(std::span<const float> positions, std::uint64_t max_vertices, Build&& build) {
+  ChunkTree tree;
+  const std::size_t nv = positions.size() / 3;
+  if (max_vertices == 0 || nv <= max_vertices) {
+    tree.nodes.emplace_back();
+    return tree;
+  }
+  tree.chunk_count = 0;
+  std::vector<VertexIndex> order(nv);
+  for (std::size_t v = 0; v < nv; ++v) order[v] = VertexIndex(v);
+  build(tree, order);
+  return tree;
+}
+
+// A mesh's triangles sorted into the chunks of a tree made for them.
+template <typename Plan>
+ChunkPlan plan_mesh(const Mesh& mesh, std::uint64_t max_triangles, Plan&& plan_tree_for) {
+  const std::size_t nt = mesh.triangle_count();
+  ChunkPlan plan;
+  plan.triangle_chunk.assign(nt, 0);
+  if (nt == 0) return plan;
+  const std::uint64_t max_vertices =
+      max_triangles == 0 || nt <= max_triangles ? 0 : std::max<std::uint64_t>(1, max_triangles / 2);
+  const ChunkTree tree = plan_tree_for(max_vertices);
+  plan.chunk_count = tree.chunk_count;
+  for (std::size_t t = 0; t < nt; ++t) plan.triangle_chunk[t] = chunk_of(tree, mesh.positions, &mesh.triangles[3 * t]);
+  return plan;
+}
+
 std::uint32_t build_tree(ChunkTree& tree, std::span<const float> pos, std::vector<VertexIndex>& order,
                          std::size_t begin, std::size_t end, std::uint64_t max_vertices, bool shifted) {
   const auto id = std::uint32_t(tree.nodes.size());
@@ -48,29 +91,117 @@ std::uint32_t build_tree(ChunkTree& tree, std::span<const float> pos, std::vecto
   const float cut = pos[3 * std::size_t(order[at]) + std::size_t(axis)];
   const std::uint32_t left = build_tree(tree, pos, order, begin, at, max_vertices, shifted);
   const std::uint32_t right = build_tree(tree, pos, order, at, end, max_vertices, shifted);
-  ChunkTree::Node& n = tree.nodes[id];
-  n.axis = axis;
-  n.cut = cut;
-  n.left = left;
-  n.right = right;
-  return id;
+  return set_cut(tree, id, axis, cut, left, right);
+}
+
+// A first plan's cut: the plane `axis` = `at`, within the box of the node it
+// cut (so a seam of the first pass lies on it).
+struct Box {
+  float lo[3], hi[3];
+};
+struct Seam {
+  int axis;
+  float at;
+  Box box;
+};
+
+void collect_seams(const ChunkTree& t, std::uint32_t n, const Box& box, std::vector<Seam>& out) {
+  const ChunkTree::Node& node = t.nodes[n];
+  if (node.axis < 0) return;
+  const auto a = std::size_t(node.axis);
+  out.push_back({node.axis, node.cut, box});
+  Box left = box, right = box;
+  left.hi[a] = node.cut;
+  right.lo[a] = node.cut;
+  collect_seams(t, node.left, left, out);
+  collect_seams(t, node.right, right, out);
+}
+
+// note: a cut at most 1:3 keeps the tree (and so the chunk count) close to
+// balanced while leaving room to dodge the first plan's planes.
+constexpr double kSeamCutLow = 0.25, kSeamCutHigh = 0.75;
+
+std::uint32_t build_seam_tree(ChunkTree& tree, std::span<const float> pos, std::vector<VertexIndex>& order,
+                              std::size_t begin, std::size_t end, std::uint64_t max_vertices,
+                              const std::vector<Seam>& seams) {
+  const auto id = std::uint32_t(tree.nodes.size());
+  tree.nodes.emplace_back();
+  const std::size_t count = end - begin;
+  auto leaf = [&] {
+    tree.nodes[id].chunk = tree.chunk_count++;
+    return id;
+  };
+  if (count <= max_vertices || count < 2) return leaf();
+  Box b;
+  for (int k = 0; k < 3; ++k) b.lo[k] = b.hi[k] = pos[3 * std::size_t(order[begin]) + std::size_t(k)];
+  for (std::size_t i = begin; i < end; ++i)
+    for (int k = 0; k < 3; ++k) {
+      const float x = pos[3 * std::size_t(order[i]) + std::size_t(k)];
+      b.lo[k] = std::min(b.lo[k], x);
+      b.hi[k] = std::max(b.hi[k], x);
+    }
+  int axis = 0;
+  for (int k = 1; k < 3; ++k)
+    if (b.hi[k] - b.lo[k] > b.hi[axis] - b.lo[axis]) axis = k;
+  const auto a = std::size_t(axis);
+  // The first plan's planes parallel to this cut that cross this node's box.
+  std::vector<float> walls;
+  for (const Seam& s : seams) {
+    if (s.axis != axis || !(s.at > b.lo[a] && s.at < b.hi[a])) continue;
+    bool overlaps = true;
+    for (std::size_t k = 0; k < 3; ++k)
+      if (k != a) overlaps = overlaps && s.box.lo[k] < b.hi[k] && s.box.hi[k] > b.lo[k];
+    if (overlaps) walls.push_back(s.at);
+  }
+  std::sort(walls.begin(), walls.end());
+  std::vector<float> xs(count);
+  for (std::size_t i = 0; i < count; ++i) xs[i] = pos[3 * std::size_t(order[begin + i]) + a];
+  std::sort(xs.begin(), xs.end());
+  // Candidates: halfway between neighbouring planes (the half-cell offset),
+  // and the vertex quantiles from 25% to 75% in steps of 2.5%. The one
+  // farthest from every parallel plane wins, ties to the one nearest the
+  // median; among cuts that split the vertices at most 1:3.
+  std::vector<float> cand;
+  for (std::size_t i = 0; i + 1 < walls.size(); ++i) cand.push_back(0.5f * (walls[i] + walls[i + 1]));
+  if (!walls.empty()) {
+    cand.push_back(0.5f * (b.lo[a] + walls.front()));
+    cand.push_back(0.5f * (walls.back() + b.hi[a]));
+  }
+  for (int q = 10; q <= 30; ++q) cand.push_back(xs[std::min(count - 1, count * std::size_t(q) / 40)]);
+  double best_dist = -1, best_off = 0;
+  float best = 0;
+  std::size_t best_rank = 0;
+  for (float x : cand) {
+    const auto rank = std::size_t(std::lower_bound(xs.begin(), xs.end(), x) - xs.begin());
+    if (rank == 0 || rank >= count || double(rank) < kSeamCutLow * double(count) ||
+        double(rank) > kSeamCutHigh * double(count))
+      continue;
+    double dist = std::numeric_limits<double>::infinity();
+    for (float w : walls) dist = std::min(dist, double(std::abs(x - w)));
+    const double off = std::abs(double(rank) - 0.5 * double(count));
+    if (dist > best_dist || (dist == best_dist && (off < best_off || (off == best_off && x < best)))) {
+      best_dist = dist;
+      best_off = off;
+      best = x;
+      best_rank = rank;
+    }
+  }
+  if (best_dist < 0) return leaf();  // all on one coordinate: no cut splits them
+  xs = {};
+  std::partition(order.begin() + std::ptrdiff_t(begin), order.begin() + std::ptrdiff_t(end),
+                 [&](VertexIndex v) { return pos[3 * std::size_t(v) + a] < best; });
+  const std::size_t at = begin + best_rank;
+  const std::uint32_t left = build_seam_tree(tree, pos, order, begin, at, max_vertices, seams);
+  const std::uint32_t right = build_seam_tree(tree, pos, order, at, end, max_vertices, seams);
+  return set_cut(tree, id, axis, best, left, right);
 }
 
 }  // namespace
 
 ChunkTree plan_tree(std::span<const float> positions, std::uint64_t max_vertices, bool shifted) {
-  ChunkTree tree;
-  tree.chunk_count = 0;
-  const std::size_t nv = positions.size() / 3;
-  if (max_vertices == 0 || nv <= max_vertices) {
-    tree.nodes.emplace_back();
-    tree.chunk_count = 1;
-    return tree;
-  }
-  std::vector<VertexIndex> order(nv);
-  for (std::size_t v = 0; v < nv; ++v) order[v] = VertexIndex(v);
-  build_tree(tree, positions, order, 0, nv, max_vertices, shifted);
-  return tree;
+  return plan_with(positions, max_vertices, [&](ChunkTree& tree, std::vector<VertexIndex>& order) {
+    build_tree(tree, positions, order, 0, order.size(), max_vertices, shifted);
+  });
 }
 
 ChunkId chunk_of(const ChunkTree& tree, std::span<const float> positions, const VertexIndex* corners) {
@@ -85,16 +216,24 @@ ChunkId chunk_of(const ChunkTree& tree, std::span<const float> positions, const 
 }
 
 ChunkPlan plan_chunks(const Mesh& mesh, std::uint64_t max_triangles, bool shifted) {
-  const std::size_t nt = mesh.triangle_count();
-  ChunkPlan plan;
-  plan.triangle_chunk.assign(nt, 0);
-  if (nt == 0) return plan;
-  const std::uint64_t max_vertices = max_triangles == 0 ? 0 : std::max<std::uint64_t>(1, max_triangles / 2);
-  const ChunkTree tree =
-      plan_tree(mesh.positions, max_triangles == 0 || nt <= max_triangles ? 0 : max_vertices, shifted);
-  plan.chunk_count = tree.chunk_count;
-  for (std::size_t t = 0; t < nt; ++t) plan.triangle_chunk[t] = chunk_of(tree, mesh.positions, &mesh.triangles[3 * t]);
-  return plan;
+  return plan_mesh(mesh, max_triangles, [&](std::uint64_t max_vertices) {
+    return plan_tree(mesh.positions, max_vertices, shifted);
+  });
+}
+
+ChunkTree plan_seam_tree(std::span<const float> positions, std::uint64_t max_vertices, const ChunkTree& first) {
+  return plan_with(positions, max_vertices, [&](ChunkTree& tree, std::vector<VertexIndex>& order) {
+    std::vector<Seam> seams;
+    constexpr float kInf = std::numeric_limits<float>::infinity();
+    if (!first.nodes.empty()) collect_seams(first, 0, Box{{-kInf, -kInf, -kInf}, {kInf, kInf, kInf}}, seams);
+    build_seam_tree(tree, positions, order, 0, order.size(), max_vertices, seams);
+  });
+}
+
+ChunkPlan plan_seam_chunks(const Mesh& mesh, std::uint64_t max_triangles, const ChunkTree& first) {
+  return plan_mesh(mesh, max_triangles, [&](std::uint64_t max_vertices) {
+    return plan_seam_tree(mesh.positions, max_vertices, first);
+  });
 }
 
 Partitioner::Partitioner(const ChunkTree& tree, std::span<const float> positions, TriangleStore& store)

@@ -35,7 +35,12 @@ std::uint64_t chunk_size(const DecimateJob& job, std::uint64_t triangles) {
   constexpr std::uint64_t kOneChunkBelow = 1'000'000;
   constexpr std::uint64_t kInFlight = 4;
   std::uint64_t size = 0;
-  if (triangles >= kOneChunkBelow) size = std::clamp<std::uint64_t>(triangles / 8, 250'000, 2'000'000);
+  // note: a quarter over an eighth, because the plan splits a leaf that holds
+  // one vertex more than half the chunk size: an exact eighth of a surface
+  // with a few more vertices than half its triangles made sixteen chunks
+  // (fourteen on the 2.1M MRI scalp), twice the seams.
+  if (triangles >= kOneChunkBelow)
+    size = std::clamp<std::uint64_t>(triangles / 8 + triangles / 32, 250'000, 2'000'000);
   if (job.memory_bytes > 0) {
     const std::uint64_t cap = std::max<std::uint64_t>(50'000, job.memory_bytes / 4 / kInFlight / 100);
     if (size == 0 || size > cap) size = triangles > cap ? cap : 0;
@@ -71,6 +76,20 @@ std::uint64_t peak_rss_bytes() {
   while (std::getline(f, line))
     if (line.rfind("VmHWM:", 0) == 0) return std::strtoull(line.c_str() + 6, nullptr, 10) * 1024;
   return 0;
+}
+
+// The seam pass's input is a sixth of the first's at 8.5:1: cut at the first
+// pass's chunk size it would be one chunk on one core. It gets as many
+// chunks as the first pass instead (with room for the 1:3 cuts that dodge
+// the first pass's planes), none under kMinSeamChunk triangles, where its
+// own locked seams would start to cost quality, nor above the first pass's
+// chunk size (the --memory cap). From the plan alone, never the threads.
+std::uint64_t seam_chunk_size(const FirstPass& first) {
+  constexpr std::uint64_t kMinSeamChunk = 64'000;
+  if (first.chunks <= 1 || first.chunk_triangles == 0) return 0;
+  const std::uint64_t nt = first.mesh.triangle_count();
+  const std::uint64_t even = (nt + first.chunks - 1) / first.chunks;
+  return std::min(first.chunk_triangles, std::max(kMinSeamChunk, even + even / 4));
 }
 
 namespace {
@@ -143,6 +162,7 @@ Result<FirstPass> first_pass(JobRun& run, Partitioned& p) {
   FirstPass first;
   first.chunks = chunks;
   first.chunk_triangles = p.chunk_triangles;
+  first.tree = std::move(p.tree);
   first.mesh = std::move(p.vertices);
   Result<ChunkPassStats> stats = partition::decimate_stored(first.mesh, first.error, *p.store, p.locked, r.parameters,
                                                             r.diagonal, pass, progress, run.cancel);
@@ -178,7 +198,8 @@ Status seam_pass(JobRun& run, FirstPass& first, StreamOutput& stream) {
   r.stats = first.stats.engine;
   r.passes.push_back(pass_report(first.stats));
   const std::uint64_t target = r.parameters.target_triangles;
-  const ChunkPlan plan = first.chunks > 1 ? partition::plan_chunks(mesh, first.chunk_triangles, true) : ChunkPlan{};
+  const ChunkPlan plan =
+      first.chunks > 1 ? partition::plan_seam_chunks(mesh, seam_chunk_size(first), first.tree) : ChunkPlan{};
   if (plan.chunk_count > 1 && io::format_from_path(job.output) == io::Format::DracoStream) {
     io::DracoStreamOptions o;
     o.bounds = compute_bounds(mesh.positions);  // decimation only removes vertices

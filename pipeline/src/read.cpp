@@ -25,9 +25,7 @@ Result<Partitioned> read_and_partition(const DecimateJob& job, bool spill, const
     // them as a closed surface has them: two per vertex.
     const std::uint64_t estimate = 2 * std::uint64_t(p.vertices.vertex_count());
     p.chunk_triangles = chunk_size(job, estimate);
-    p.tree = partition::plan_tree(p.vertices.positions,
-                                  p.chunk_triangles == 0 || estimate <= p.chunk_triangles ? 0 : p.chunk_triangles / 2,
-                                  false);
+    p.tree = first_pass_tree(p.vertices, estimate <= p.chunk_triangles ? 0 : p.chunk_triangles);
     if (p.tree.chunk_count <= 1) p.chunk_triangles = 0;
     if (spill && p.tree.chunk_count > 1) {
       PARE_ASSIGN_OR_RETURN(p.store, partition::disk_store(p.tree.chunk_count, temp_dir(job)));
@@ -52,6 +50,10 @@ Result<Partitioned> read_and_partition(const DecimateJob& job, bool spill, const
   p.triangles = partitioner->triangles();
   p.seconds = since(t0);
   return p;
+}
+
+partition::ChunkTree first_pass_tree(const Mesh& vertices, std::uint64_t chunk_triangles) {
+  return partition::plan_tree(vertices.positions, chunk_triangles / 2, false);
 }
 
 // Pass 1 aims above the target by the seams' share of the surplus (the

@@ -76,7 +76,14 @@ struct FirstPass {
   partition::ChunkPassStats stats;
   std::uint32_t chunks = 1;           // of the first pass
   std::uint64_t chunk_triangles = 0;  // the chunk size used (0: one chunk)
+  partition::ChunkTree tree;          // the first pass's plan, which the seam pass's cuts avoid
 };
+
+// The first pass's plan over the input's vertices for a chunk size (as the
+// read stage makes it).
+partition::ChunkTree first_pass_tree(const Mesh& vertices, std::uint64_t chunk_triangles);
+// Triangles per seam-pass chunk (0: one chunk).
+std::uint64_t seam_chunk_size(const FirstPass& first);
 
 // A chunked Draco output written while the seam pass runs (empty: the mesh is
 // written whole by write_output).

@@ -266,6 +266,7 @@ Result<FirstPass> stitch_results(const Manifest& m, const std::string& dir, std:
   first.mesh.triangles = {};
   first.chunks = m.chunks;
   first.chunk_triangles = std::uint64_t(std::max<std::int64_t>(0, m.job.chunk_triangles));
+  if (first.chunks > 1) first.tree = first_pass_tree(first.mesh, first.chunk_triangles);
   first.stats.chunks = m.chunks;
   first.stats.triangles_in = m.input_triangles;
   first.stats.locked_vertices = m.j.value("locked_vertices", std::uint64_t{0});

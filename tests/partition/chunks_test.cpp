@@ -3,6 +3,10 @@
 // changes the result.
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cmath>
+#include <functional>
+#include <limits>
 #include <set>
 
 #include "common/shapes.h"
@@ -39,6 +43,18 @@ Mesh bumpy_sphere() {
   return m;
 }
 
+// The seam vertices of plan a, and how many of them plan b has as seams too.
+std::pair<std::size_t, std::size_t> seams_in_common(const Mesh& m, const ChunkPlan& a, const ChunkPlan& b) {
+  const auto sa = shared_vertices(m, a);
+  const auto sb = shared_vertices(m, b);
+  std::size_t in_a = 0, in_both = 0;
+  for (std::size_t v = 0; v < sa.size(); ++v) {
+    in_a += sa[v];
+    in_both += sa[v] && sb[v];
+  }
+  return {in_a, in_both};
+}
+
 }  // namespace
 
 TEST(PlanChunks, BalancedAndBounded) {
@@ -62,16 +78,61 @@ TEST(PlanChunks, ZeroMeansOneChunk) {
 
 TEST(PlanChunks, ShiftedPlanCutsElsewhere) {
   const Mesh m = bumpy_sphere();
-  const auto a = shared_vertices(m, plan_chunks(m, 3000, false));
-  const auto b = shared_vertices(m, plan_chunks(m, 3000, true));
-  std::size_t in_a = 0, in_both = 0;
-  for (std::size_t v = 0; v < a.size(); ++v) {
-    in_a += a[v];
-    in_both += a[v] && b[v];
-  }
+  const auto [in_a, in_both] = seams_in_common(m, plan_chunks(m, 3000, false), plan_chunks(m, 3000, true));
   ASSERT_GT(in_a, 0u);
   // The seams cross along lines, not along whole seams.
   EXPECT_LT(in_both, in_a / 3);
+}
+
+TEST(PlanChunks, SeamPlanCutsBetweenTheFirstPlansSeams) {
+  const Mesh m = bumpy_sphere();
+  const ChunkTree first = plan_tree(m.positions, 1500, false);
+  ASSERT_GE(first.chunk_count, 8u);
+  ChunkPlan a;
+  a.chunk_count = first.chunk_count;
+  for (std::size_t t = 0; t < m.triangle_count(); ++t)
+    a.triangle_chunk.push_back(chunk_of(first, m.positions, &m.triangles[3 * t]));
+  const ChunkPlan b = plan_seam_chunks(m, 3000, first);
+  EXPECT_GE(b.chunk_count, first.chunk_count / 2);
+  const auto [in_a, in_both] = seams_in_common(m, a, b);
+  ASSERT_GT(in_a, 0u);
+  // Only where the two sets of cuts cross.
+  EXPECT_LT(in_both, in_a / 10);
+  // Every cut of the seam plan stays clear of the first plan's parallel cuts
+  // that cross its node (boxes by the cuts above, the root's unbounded).
+  struct Cut {
+    int axis;
+    float at;
+    std::array<float, 6> box;
+  };
+  auto cuts = [](const ChunkTree& t) {
+    std::vector<Cut> out;
+    const float inf = std::numeric_limits<float>::infinity();
+    std::function<void(std::uint32_t, std::array<float, 6>)> walk = [&](std::uint32_t n, std::array<float, 6> box) {
+      const ChunkTree::Node& node = t.nodes[n];
+      if (node.axis < 0) return;
+      out.push_back({node.axis, node.cut, box});
+      auto l = box, r = box;
+      l[3 + node.axis] = node.cut;
+      r[node.axis] = node.cut;
+      walk(node.left, l);
+      walk(node.right, r);
+    };
+    walk(0, {-inf, -inf, -inf, inf, inf, inf});
+    return out;
+  };
+  const auto first_cuts = cuts(first);
+  float nearest = std::numeric_limits<float>::infinity();
+  for (const Cut& c : cuts(plan_seam_tree(m.positions, 1500, first)))
+    for (const Cut& f : first_cuts) {
+      bool overlaps = f.axis == c.axis;
+      for (int k = 0; k < 3; ++k)
+        if (k != c.axis) overlaps = overlaps && f.box[k] < c.box[3 + k] && f.box[3 + k] > c.box[k];
+      if (overlaps) nearest = std::min(nearest, std::abs(f.at - c.at));
+    }
+  EXPECT_GT(nearest, 0.1f) << "a seam-pass cut runs along a first-pass seam (sphere radius 1)";
+  // A function of the input alone.
+  EXPECT_EQ(plan_seam_chunks(m, 3000, first).triangle_chunk, b.triangle_chunk);
 }
 
 TEST(DecimateChunks, ManyChunksStitchBackWatertightWithTheSameTopology) {

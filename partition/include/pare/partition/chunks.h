@@ -48,6 +48,15 @@ ChunkTree plan_tree(std::span<const float> positions, std::uint64_t max_vertices
 // The chunk of the triangle with corners a, b, c.
 ChunkId chunk_of(const ChunkTree& tree, std::span<const float> positions, const VertexIndex* corners);
 
+// The seam pass's tree over the first pass's output: every node is cut across
+// the longest side of its vertices' box, at the position farthest from the
+// `first` plan's cut planes parallel to it that cross the box (halfway
+// between two of them where the split stays within 1:3 of the vertices,
+// ties to the median), so the first pass's seams run through the middle of
+// the new chunks and the two sets of cuts meet only crosswise
+// (docs/pipeline.md). max_vertices == 0 means one chunk.
+ChunkTree plan_seam_tree(std::span<const float> positions, std::uint64_t max_vertices, const ChunkTree& first);
+
 struct ChunkPlan {
   std::vector<ChunkId> triangle_chunk;  // per triangle
   std::uint32_t chunk_count = 0;
@@ -57,6 +66,9 @@ struct ChunkPlan {
 // (max_vertices = max_triangles / 2). max_triangles == 0 means one chunk; a
 // mesh without triangles has no chunks.
 ChunkPlan plan_chunks(const Mesh& mesh, std::uint64_t max_triangles, bool shifted);
+
+// The same cut by plan_seam_tree (max_vertices = max_triangles / 2).
+ChunkPlan plan_seam_chunks(const Mesh& mesh, std::uint64_t max_triangles, const ChunkTree& first);
 
 // Sorts streamed triangles into the chunks of `tree`, appending them to
 // `store`, and notes every vertex used by triangles of two or more chunks.

@@ -1,6 +1,7 @@
 // run_decimate: read → first pass → seam pass → write → measure, one
 // function a stage (stages.h), over partition's chunk planning, stores,
 // waves and stitching and io's readers and writers.
+#include <sys/resource.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
@@ -22,6 +23,13 @@ using partition::ChunkResult;
 
 double since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+double process_cpu_seconds() {
+  rusage u{};
+  if (getrusage(RUSAGE_SELF, &u) != 0) return 0;
+  auto sec = [](const timeval& t) { return double(t.tv_sec) + 1e-6 * double(t.tv_usec); };
+  return sec(u.ru_utime) + sec(u.ru_stime);
 }
 
 // Chunk size: an explicit --chunk-triangles wins (0: one chunk). Otherwise a
@@ -124,8 +132,10 @@ Status write_stream_chunks(const Mesh& mesh, std::span<const ChunkResult> done, 
 
 // Stage 1: read the input and cut it into chunks as it streams in.
 Result<Partitioned> read_input(JobRun& run) {
+  const StageClock clock;
   PARE_ASSIGN_OR_RETURN(Partitioned p, read_and_partition(run.job, run.job.memory_bytes > 0, run.progress, run.cancel));
   JobReport& r = run.report;
+  r.time_read = clock.stop();
   r.read_info = p.read_info;
   r.seconds_read = p.seconds;
   r.input_triangles = p.triangles;
@@ -139,6 +149,7 @@ Result<Partitioned> read_input(JobRun& run) {
 // Stage 2: every chunk decimated with its shared vertices locked, and the
 // results stitched into one mesh.
 Result<FirstPass> first_pass(JobRun& run, Partitioned& p) {
+  const StageClock clock;
   JobReport& r = run.report;
   run.t_decimate = std::chrono::steady_clock::now();
   r.chunks = p.tree.chunk_count;
@@ -171,6 +182,7 @@ Result<FirstPass> first_pass(JobRun& run, Partitioned& p) {
   if (!stats) return stats.status();
   if (run.cancelled()) return cancelled_status();
   first.stats = std::move(stats).value();
+  r.time_first_pass = clock.stop();
   return first;
 }
 
@@ -192,6 +204,7 @@ JobRun::JobRun(const DecimateJob& j, const ProgressFn& p, const CancelToken* c, 
 // With a one-chunk seam pass there is nothing to overlap: write_output then
 // cuts the finished mesh into the stream's usual chunks.
 Status seam_pass(JobRun& run, FirstPass& first, StreamOutput& stream) {
+  const StageClock clock;
   JobReport& r = run.report;
   const DecimateJob& job = run.job;
   Mesh& mesh = first.mesh;
@@ -239,6 +252,7 @@ Status seam_pass(JobRun& run, FirstPass& first, StreamOutput& stream) {
     r.passes.push_back(pass_report(second));
   }
   r.seconds_decimate = since(run.t_decimate);
+  r.time_seam_pass = clock.stop();
   r.output_triangles = mesh.triangle_count();
   r.output_vertices = mesh.vertex_count();
   r.ratio = r.output_triangles ? double(r.input_triangles) / double(r.output_triangles) : 0.0;
@@ -249,9 +263,10 @@ Status seam_pass(JobRun& run, FirstPass& first, StreamOutput& stream) {
 // during the seam pass; here it is finished).
 Status write_output(JobRun& run, const Mesh& mesh, StreamOutput& stream) {
   if (run.progress) run.progress("write", 0);
-  const auto t0 = std::chrono::steady_clock::now();
+  const StageClock clock;
   PARE_RETURN_IF_ERROR(stream ? stream->finish() : io::write_mesh(mesh, run.job.output, run.job.write));
-  run.report.seconds_write = since(t0);
+  run.report.time_write = clock.stop();
+  run.report.seconds_write = run.report.time_write.seconds;
   return Status::ok();
 }
 
@@ -261,6 +276,7 @@ Status measure_output(JobRun& run, const Mesh& mesh) {
   const DecimateJob& job = run.job;
   if (!job.measure || mesh.triangle_count() == 0) return Status::ok();
   if (run.progress) run.progress("measure", 0);
+  const StageClock clock;
   // The comparison needs the whole input surface: read it again rather than
   // hold a copy through the decimation.
   PARE_ASSIGN_OR_RETURN(const Mesh original, io::is_volume_path(job.input) ? extract_volume_mesh(job, {}, run.cancel)
@@ -279,11 +295,13 @@ Status measure_output(JobRun& run, const Mesh& mesh) {
   out.normal_deviation_mean_deg = m.normal_deviation_mean_deg.symmetric;
   out.normal_deviation_p95_deg = m.normal_deviation_p95_deg.symmetric;
   out.json = metrics::compare_to_json(m);
+  run.report.time_measure = clock.stop();
   return Status::ok();
 }
 
 JobReport finish_report(JobRun& run) {
   run.report.seconds = since(run.t_start);
+  run.report.cpu_seconds = process_cpu_seconds() - run.cpu_start;
   run.report.peak_rss_bytes = peak_rss_bytes();
   return std::move(run.report);
 }

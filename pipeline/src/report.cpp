@@ -22,6 +22,18 @@ std::string report_to_json(const JobReport& r) {
   j["seconds_read"] = r.seconds_read;
   j["seconds_decimate"] = r.seconds_decimate;
   j["seconds_write"] = r.seconds_write;
+  // Wall and CPU seconds per stage; cpu_use is CPU over wall, the cores busy.
+  auto use = [](double cpu, double wall) { return wall > 0 ? cpu / wall : 0.0; };
+  auto stage = [&](const StageTime& t) {
+    return ordered_json{{"seconds", t.seconds}, {"cpu_seconds", t.cpu_seconds}, {"cpu_use", use(t.cpu_seconds, t.seconds)}};
+  };
+  j["stages"] = {{"read", stage(r.time_read)},
+                 {"first_pass", stage(r.time_first_pass)},
+                 {"seam_pass", stage(r.time_seam_pass)},
+                 {"write", stage(r.time_write)},
+                 {"measure", stage(r.time_measure)}};
+  j["cpu_seconds"] = r.cpu_seconds;
+  j["cpu_use"] = use(r.cpu_seconds, r.seconds);
   j["peak_rss_bytes"] = r.peak_rss_bytes;
   j["threads"] = r.threads;
   j["chunks"] = r.chunks;

@@ -19,6 +19,15 @@
 namespace pare::pipeline {
 
 double since(std::chrono::steady_clock::time_point t0);
+// CPU seconds this process has used so far (user + system, all threads).
+double process_cpu_seconds();
+
+// Times one stage: wall and CPU from construction to stop().
+struct StageClock {
+  std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
+  double cpu0 = process_cpu_seconds();
+  StageTime stop() const { return {since(t0), process_cpu_seconds() - cpu0}; }
+};
 
 // Triangles per chunk for a mesh of about `triangles` (0: one chunk).
 std::uint64_t chunk_size(const DecimateJob& job, std::uint64_t triangles);
@@ -46,6 +55,7 @@ struct JobRun {
   const ProgressCountsFn& counts;
   JobReport report;
   std::chrono::steady_clock::time_point t_start, t_decimate;
+  double cpu_start = process_cpu_seconds();
 };
 
 // The read stage's result: the vertices in memory, each chunk's triangles in

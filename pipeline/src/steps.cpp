@@ -411,10 +411,12 @@ Result<JobReport> stitch_step(const std::string& dir, const std::string& output,
   r.chunks = m.chunks;
   r.chunk_triangles = std::uint64_t(std::max<std::int64_t>(0, m.job.chunk_triangles));
 
+  const StageClock read_clock;  // the tasks' results read and stitched: the read stage here
   PARE_ASSIGN_OR_RETURN(std::vector<ChunkResult> results, read_all_results(dir, m));
   run.t_decimate = std::chrono::steady_clock::now();
   PARE_ASSIGN_OR_RETURN(FirstPass first, stitch_results(m, dir, results));
   r.seconds_read = since(run.t_decimate);
+  r.time_read = read_clock.stop();
   StreamOutput stream;
   PARE_RETURN_IF_ERROR(seam_pass(run, first, stream));
   PARE_RETURN_IF_ERROR(write_output(run, first.mesh, stream));

@@ -205,3 +205,32 @@ TEST(Pipeline, AFullDiskDuringSpillFailsCleanly) {
   EXPECT_EQ(slurp(out), "the previous result");
   EXPECT_TRUE(empty_dir(spill)) << "spill files left behind";
 }
+
+// The seam pass runs as several chunks too (both cores busy), and the report
+// gives each stage's wall and CPU seconds.
+TEST(Pipeline, TheSeamPassIsChunkedAndTheReportTimesEachStage) {
+  TempDir dir;
+  const std::string in = sphere_file(dir);
+  pipeline::DecimateJob job;
+  job.input = in;
+  job.output = (dir.path / "out.ply").string();
+  job.spec.ratio = 6;
+  job.chunk_triangles = 4000;
+  job.threads = 2;
+  auto result = pipeline::run_decimate(job);
+  ASSERT_TRUE(result) << result.status().message();
+  const pipeline::JobReport& r = result.value();
+  ASSERT_EQ(r.passes.size(), 2u);
+  EXPECT_GT(r.passes[1].chunks, 1u) << "the seam pass ran as one chunk";
+  double wall = 0;
+  for (const pipeline::StageTime* t : {&r.time_read, &r.time_first_pass, &r.time_seam_pass, &r.time_write}) {
+    EXPECT_GT(t->seconds, 0.0);
+    EXPECT_GE(t->cpu_seconds, 0.0);
+    wall += t->seconds;
+  }
+  EXPECT_LE(wall, r.seconds);
+  EXPECT_GT(r.cpu_seconds, 0.0);
+  const std::string json = pipeline::report_to_json(r);
+  for (const char* key : {"\"stages\"", "\"first_pass\"", "\"seam_pass\"", "\"cpu_use\""})
+    EXPECT_NE(json.find(key), std::string::npos) << key;
+}

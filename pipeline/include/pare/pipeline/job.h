@@ -64,12 +64,20 @@ struct PassReport {
   double final_threshold = 0;  // mm, the highest any chunk reached
 };
 
+// One stage's wall seconds and the CPU seconds the process spent in it (all
+// threads; cpu_seconds / seconds is the cores it kept busy).
+struct StageTime {
+  double seconds = 0, cpu_seconds = 0;
+};
+
 struct JobReport {
   std::string input, output;
   std::uint64_t input_triangles = 0, output_triangles = 0;
   std::uint64_t input_vertices = 0, output_vertices = 0;
   double ratio = 0;
   double seconds = 0, seconds_read = 0, seconds_decimate = 0, seconds_write = 0;
+  StageTime time_read, time_first_pass, time_seam_pass, time_write, time_measure;
+  double cpu_seconds = 0;  // the process's CPU over the whole job
   std::uint64_t peak_rss_bytes = 0;
   int threads = 1;
   std::uint64_t chunks = 1;           // chunks of the first pass

@@ -1,5 +1,8 @@
 // Progress for long work: a single rewritten line on a terminal, or a log
 // line per stage and every tenth otherwise (pipes and log files stay readable).
+// Each shows the stage, its percent, the chunks done in a chunked
+// decimation, and once a stage has run a second an estimate of the seconds
+// it has left (its elapsed time scaled by what remains).
 #pragma once
 
 #include <chrono>
@@ -26,6 +29,8 @@ class ProgressLine {
     std::lock_guard lock(mu_);
     const auto now = std::chrono::steady_clock::now();
     const int pct = int(std::lround(fraction * 100.0));
+    if (stage != stage_) stage_start_ = now;
+    fraction_ = fraction;
     if (tty_) {
       if (stage == stage_ && now - last_ < std::chrono::milliseconds(100)) return;
       last_ = now;
@@ -53,21 +58,33 @@ class ProgressLine {
   }
 
  private:
+  // note: below 10k the count itself: a small mesh showed "0k -> 0k".
   static std::string millions(std::uint64_t n) {
     char b[32];
     if (n >= 1'000'000)
       std::snprintf(b, sizeof b, "%.2fM", double(n) / 1e6);
-    else
+    else if (n >= 10'000)
       std::snprintf(b, sizeof b, "%.0fk", double(n) / 1e3);
+    else
+      std::snprintf(b, sizeof b, "%llu", (unsigned long long)n);
     return b;
   }
   std::string detail() const {
-    if (stage_ != "decimate" || counts_.chunks == 0) return {};
-    char b[128];
-    std::snprintf(b, sizeof b, "  pass %u: chunks %llu/%llu, triangles %s -> %s", counts_.pass,
-                  (unsigned long long)counts_.chunks_done, (unsigned long long)counts_.chunks,
-                  millions(counts_.triangles_in).c_str(), millions(counts_.triangles_now).c_str());
-    return b;
+    std::string out;
+    char b[160];
+    if (stage_ == "decimate" && counts_.chunks > 0) {
+      std::snprintf(b, sizeof b, "  pass %u: chunks %llu/%llu, triangles %s -> %s", counts_.pass,
+                    (unsigned long long)counts_.chunks_done, (unsigned long long)counts_.chunks,
+                    millions(counts_.triangles_in).c_str(), millions(counts_.triangles_now).c_str());
+      out += b;
+    }
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - stage_start_).count();
+    if (elapsed >= 1.0 && fraction_ >= 0.02 && fraction_ < 1.0) {
+      std::snprintf(b, sizeof b, "%sabout %.0f s left", out.empty() ? "  " : ", ",
+                    elapsed * (1.0 - fraction_) / fraction_);
+      out += b;
+    }
+    return out;
   }
 
   bool quiet_, tty_;
@@ -76,7 +93,8 @@ class ProgressLine {
   std::mutex mu_;
   std::string stage_;
   int last_decile_ = -1;
-  std::chrono::steady_clock::time_point last_{};
+  double fraction_ = 0;
+  std::chrono::steady_clock::time_point last_{}, stage_start_ = std::chrono::steady_clock::now();
 };
 
 }  // namespace pare::cli

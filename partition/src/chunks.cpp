@@ -388,7 +388,7 @@ std::vector<Wave> plan_waves(const TriangleStore& store, std::uint64_t target, s
 
 std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wave& wave,
                                        const engine::Parameters& params, double diagonal, int threads,
-                                       const std::function<void(std::uint64_t)>& on_level, const CancelToken* cancel) {
+                                       const LevelFn& on_level, const CancelToken* cancel) {
   const std::size_t wn = inputs.size();
   std::vector<ChunkResult> results(wn);
   auto collect = [&](std::size_t i, engine::Output&& out) {
@@ -396,7 +396,18 @@ std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wa
     ChunkResult& r = results[i];
     r.chunk = wave.chunks[i];
     r.stats = std::move(out.stats);
-    r.stats.sweeps.clear();
+    if (wave.target > 0) r.stats.sweeps.clear();  // the wave's levels stand for them
+    // note: a chunk-cut vertex has only this chunk's part of its fan, so the
+    // engine classes it a boundary (or, rarely, complex) vertex; it is a
+    // seam, not a class.
+    std::uint64_t cut = 0;
+    for (std::uint8_t l : ci.lock) cut += l;
+    for (auto cls : {engine::VertexClass::Boundary, engine::VertexClass::Complex}) {
+      auto& n = r.stats.initial_classes[std::size_t(cls)];
+      const std::uint64_t take = std::min(n, cut);
+      n -= take;
+      cut -= take;
+    }
     for (std::size_t l = 0; l < ci.global.size(); ++l)
       if (out.vertex_map[l] != kInvalidVertex) {
         r.kept.push_back(ci.global[l]);
@@ -442,6 +453,14 @@ std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wa
     return n;
   };
   const std::uint64_t target = wave.target;
+  std::vector<std::uint64_t> share(wn);
+  for (std::size_t i = 0; i < wn; ++i)
+    share[i] = std::uint64_t(double(target) * double(inputs[i].tris.size() / 3) / double(std::max<std::uint64_t>(1, wave.triangles)));
+  auto chunks_done = [&] {
+    std::uint32_t n = 0;
+    for (std::size_t i = 0; i < wn; ++i) n += steppers[i]->live_triangles() <= share[i];
+    return n;
+  };
   std::vector<std::uint64_t> stop(wn, 0);
   std::vector<std::uint8_t> dry(wn, 0);
   double level = sch.initial;
@@ -477,7 +496,7 @@ std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wa
       now = after;
       if (!progress_made) break;
     }
-    if (on_level) on_level(now);
+    if (on_level) on_level(level, now, chunks_done());
     if (now <= target || level >= sch.max) break;
     double next = std::numeric_limits<double>::infinity();
     for (const auto& st : steppers) next = std::min(next, st->next_level());
@@ -493,10 +512,36 @@ std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wa
   return results;
 }
 
+namespace {
+
+// Fixed mode: the chunks' n-th sweeps added up into the pass's n-th (a chunk
+// that stopped sooner stays at its last count). Target mode leaves the
+// chunks' sweeps empty: the pass's levels stand for them.
+void merge_sweeps(std::vector<engine::SweepStats>& into, const std::vector<ChunkResult>& results) {
+  std::size_t n = 0;
+  for (const ChunkResult& r : results) n = std::max(n, r.stats.sweeps.size());
+  if (n == 0) return;
+  std::vector<engine::SweepStats> merged(n);
+  for (const ChunkResult& r : results)
+    for (std::size_t i = 0; i < n; ++i) {
+      if (i < r.stats.sweeps.size()) {
+        merged[i].threshold = std::max(merged[i].threshold, r.stats.sweeps[i].threshold);
+        merged[i].removed += r.stats.sweeps[i].removed;
+        merged[i].triangles_after += r.stats.sweeps[i].triangles_after;
+      } else {
+        merged[i].triangles_after += r.triangles.size() / 3;
+      }
+    }
+  into.insert(into.end(), merged.begin(), merged.end());
+}
+
+}  // namespace
+
 void stitch(Mesh& mesh, std::vector<float>& error, std::vector<ChunkResult>& results,
             const std::vector<std::uint8_t>& locked, ChunkPassStats& st, std::vector<std::uint8_t>* locked_out) {
   // A vertex survives if the chunk(s) holding it kept it (a locked vertex is
   // kept by all of its chunks); new ids follow the old order.
+  merge_sweeps(st.engine.sweeps, results);
   const std::size_t nv = mesh.vertex_count();
   std::vector<std::uint8_t> keep(nv, 0);
   std::vector<float> new_error(nv, 0.0f);
@@ -558,10 +603,11 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
     std::lock_guard<std::mutex> lock(mutex);
     const std::uint64_t surplus =
         pass.target_triangles > 0 && nt > pass.target_triangles ? nt - pass.target_triangles : 0;
+    // note: the counts first, so that a progress line drawn now shows them.
+    if (pass.on_counts) pass.on_counts(chunks_done, triangles_now);
     if (progress)
       progress("decimate", surplus > 0 ? std::min(1.0, double(nt - triangles_now) / double(surplus))
                                        : double(chunks_done) / double(std::max<std::size_t>(1, nc)));
-    if (pass.on_counts) pass.on_counts(chunks_done, triangles_now);
   };
 
   std::vector<ChunkResult> results;
@@ -659,15 +705,24 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
       for (const Status& s : loaded)
         if (!s) return s;
       for (ChunkId c : w.chunks) store.drop(c);
-      const std::uint64_t base = removed;
-      std::vector<ChunkResult> r = decimate_wave(
-          inputs, w, params, diagonal, threads,
-          [&](std::uint64_t wave_now) { report(nt - base - (w.triangles - wave_now)); }, cancel);
+      const std::uint64_t base = removed, done_before = chunks_done;
+      std::uint64_t before_level = nt - base;
+      auto on_level = [&](double level, std::uint64_t wave_now, std::uint32_t done) {
+        const std::uint64_t now = nt - base - (w.triangles - wave_now);
+        st.engine.sweeps.push_back({level, before_level - now, now});
+        before_level = now;
+        {
+          std::lock_guard<std::mutex> lock(mutex);
+          chunks_done = done_before + done;
+        }
+        report(now);
+      };
+      std::vector<ChunkResult> r = decimate_wave(inputs, w, params, diagonal, threads, on_level, cancel);
       inputs = {};
       std::uint64_t out = 0;
       for (const ChunkResult& x : r) out += x.triangles.size() / 3;
       removed += w.triangles - out;
-      chunks_done += w.chunks.size();
+      chunks_done = done_before + w.chunks.size();
       report(nt - removed);
       for (ChunkResult& x : r) results.push_back(std::move(x));
       if (pass.on_final && !(cancel && cancel->cancelled())) {

@@ -247,6 +247,7 @@ Status seam_pass(JobRun& run, FirstPass& first, StreamOutput& stream) {
     engine::Stats later = second.engine;
     later.initial_classes = {};
     partition::add_stats(r.stats, later);
+    r.stats.sweeps.insert(r.stats.sweeps.end(), later.sweeps.begin(), later.sweeps.end());
     r.stats.kept = second.engine.kept;
     r.stats.target_met = target == 0 || mesh.triangle_count() <= target;
     r.passes.push_back(pass_report(second));

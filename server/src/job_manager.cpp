@@ -149,7 +149,11 @@ void JobManager::Impl::run_one(const std::shared_ptr<Job>& j) {
         j->progress = std::max(j->progress, pct);
       };
       try {
-        Result<pipeline::JobReport> r = pipeline::run_decimate(dj, progress, &j->cancel);
+        const ProgressCountsFn counts = [this, j](const ProgressCounts& c) {
+          std::lock_guard lock(mu);
+          j->counts = c;
+        };
+        Result<pipeline::JobReport> r = pipeline::run_decimate(dj, progress, &j->cancel, counts);
         if (r) {
           report = std::move(r.value());
           ok = true;

@@ -127,6 +127,13 @@ ordered_json view_json(const Job& j, bool full) {
   o["state"] = state_name(j.state);
   o["stage"] = j.stage.empty() ? ordered_json(nullptr) : ordered_json(j.stage);
   o["progress"] = std::round(j.progress * 10) / 10;
+  if (j.state == JobState::Running && j.counts.chunks > 0)
+    o["chunks"] = {{"pass", j.counts.pass}, {"done", j.counts.chunks_done}, {"of", j.counts.chunks}};
+  // The seconds left: the time so far scaled by the percent still to go.
+  const double elapsed = j.started_ms ? double(now_ms() - j.started_ms) / 1000.0 : 0.0;
+  o["eta_seconds"] = j.state == JobState::Running && j.progress >= 2 && elapsed >= 1
+                         ? ordered_json(std::round(elapsed * (100.0 - j.progress) / j.progress))
+                         : ordered_json(nullptr);
   o["input"] = j.uploaded ? ordered_json("(uploaded)") : ordered_json(j.input);
   o["format"] = j.format;
   o["submitted"] = iso_utc(j.submitted_ms);

@@ -49,6 +49,7 @@ struct Job {
   // In memory only.
   std::string stage;
   double progress = 0;  // percent
+  ProgressCounts counts;  // a chunked decimation's pass and chunks done
   bool measure = false;
   bool user_cancelled = false;
   bool checkpointed = false;  // cancelled by shutdown: goes back to queued

@@ -3,6 +3,7 @@
 // changes the result.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <functional>
@@ -243,4 +244,34 @@ TEST(DecimateChunks, EmptyAndAllBoundaryChunks) {
   const auto st = *decimate_chunks(empty, none, nothing, target_params(strip, 3), 1.0, pass, {}, nullptr);
   EXPECT_EQ(st.triangles_out, 0u);
   EXPECT_EQ(empty.triangle_count(), 0u);
+}
+
+// Regressions (issue 19, point 7): a chunked target run counted its chunks
+// done only when the pass ended, left `sweeps` empty, and counted the
+// chunk-cut vertices of a closed surface as boundary vertices.
+TEST(DecimateChunks, CountsSweepsAndClassesOfAChunkedRunAreTheWholeMeshs) {
+  const Mesh m = bumpy_sphere();
+  const double diag = compute_bounds(m.positions).diagonal();
+  Mesh out = m;
+  std::vector<float> error;
+  ChunkPass pass;
+  pass.target_triangles = m.triangle_count() / 8;
+  std::vector<std::uint64_t> done;
+  pass.on_counts = [&](std::uint64_t chunks_done, std::uint64_t) { done.push_back(chunks_done); };
+  const ChunkPlan plan = plan_chunks(out, 2000, false);
+  ASSERT_GT(plan.chunk_count, 4u);
+  auto r = decimate_chunks(out, error, plan, target_params(m, 8), diag, pass, {}, nullptr);
+  ASSERT_TRUE(r);
+  const ChunkPassStats& st = r.value();
+  ASSERT_GE(done.size(), 3u);
+  EXPECT_TRUE(std::is_sorted(done.begin(), done.end()));
+  EXPECT_EQ(done.back(), plan.chunk_count);
+  // Some chunks are done before the last report: at their share of the target.
+  EXPECT_GT(done[done.size() - 2], 0u);
+  ASSERT_FALSE(st.engine.sweeps.empty());
+  EXPECT_EQ(st.engine.sweeps.back().triangles_after, out.triangle_count());
+  std::uint64_t removed = 0;
+  for (const auto& s : st.engine.sweeps) removed += s.removed;
+  EXPECT_EQ(removed, m.triangle_count() - out.triangle_count());
+  EXPECT_EQ(st.engine.initial_classes[std::size_t(engine::VertexClass::Boundary)], 0u) << "a closed surface";
 }

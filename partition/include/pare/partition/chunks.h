@@ -96,7 +96,11 @@ struct ChunkPassStats {
   std::uint64_t triangles_in = 0, triangles_out = 0;
   double max_final_threshold = 0;
   bool target_met = true;
-  engine::Stats engine;  // summed over chunks (sweeps left empty)
+  // Summed over chunks. Its sweeps are the pass's: in target mode one a
+  // threshold level, over all chunks; in fixed mode the chunks' n-th sweeps
+  // added up. initial_classes leave out the chunk-cut vertices (locked), which
+  // a chunk sees as its boundary.
+  engine::Stats engine;
 };
 
 struct ChunkResult;
@@ -171,12 +175,17 @@ struct Wave {
 // triangles. Fixed mode (target 0), or nothing to remove: one wave per chunk.
 std::vector<Wave> plan_waves(const TriangleStore& store, std::uint64_t target, std::uint64_t wave_triangles);
 
+// After a threshold level (mm): the wave's live triangles, and its chunks
+// done, those down to their share of the wave's target (in proportion to
+// their input; live triangles only fall, so the count only grows).
+using LevelFn = std::function<void(double level, std::uint64_t live, std::uint32_t chunks_done)>;
+
 // Decimates one wave's chunks (inputs[i] is chunk wave.chunks[i]), at most
-// `threads` at once; `on_level` hears the wave's live triangles after each
-// threshold level. The result depends on the wave alone, never on threads.
+// `threads` at once; `on_level` hears each threshold level. The result
+// depends on the wave alone, never on threads.
 std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wave& wave,
                                        const engine::Parameters& params, double diagonal, int threads,
-                                       const std::function<void(std::uint64_t)>& on_level, const CancelToken* cancel);
+                                       const LevelFn& on_level, const CancelToken* cancel);
 
 // Joins chunk results by global id into `mesh` (whose positions and
 // attributes are the pass's input vertices) and `error`, adding their

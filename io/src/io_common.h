@@ -324,6 +324,12 @@ struct PlyStream {
 
 Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info, PlyStream* stream = nullptr);
 Result<Mesh> read_stl(Bytes bytes, std::string_view name, ReadInfo& info);
+// A binary STL handed over as read_stl reads it, without its triangles in
+// memory: a first pass welds the corners (positions only), the vertices go
+// to `stream.vertices`, a second pass hands the triangles over in blocks.
+// The first pass's release offsets run to the end, then the second's again.
+Status stream_binary_stl(Bytes bytes, std::string_view name, ReadInfo& info, const PlyStream& stream);
+bool is_binary_stl(Bytes bytes);
 Result<Mesh> read_obj(Bytes bytes, std::string_view name, ReadInfo& info);
 
 bool looks_like_ply(Bytes bytes);

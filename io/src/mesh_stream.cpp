@@ -53,6 +53,8 @@ class MappedFile {
       released_ = upto;
     }
   }
+  // A second pass from the start: its pages are dropped again as it goes.
+  void restart() { released_ = 0; }
   std::span<const std::byte> bytes() const { return {data_, size_}; }
 
  private:
@@ -84,13 +86,15 @@ Status stream_mesh(const std::string& path, const MeshStreamSink& sink, ReadInfo
   bool mappable = false;
   if (!file.open(path, mappable)) return Status(ErrorCode::IoError, path + ": cannot open: " + errno_text(errno));
   if (mappable && format == Format::Unknown && detail::looks_like_ply(file.bytes())) format = Format::Ply;
-  if (!mappable || format != Format::Ply) {
+  if (mappable && format == Format::Unknown && detail::looks_like_stl(file.bytes())) format = Format::Stl;
+  const bool binary_stl = mappable && format == Format::Stl && detail::is_binary_stl(file.bytes());
+  if (!mappable || (format != Format::Ply && !binary_stl)) {
     PARE_ASSIGN_OR_RETURN(Mesh m, read_mesh(path, &ri));
     if (sink.progress) sink.progress(1.0);
     return hand_over(m, sink);
   }
   ri = ReadInfo{};
-  ri.format = Format::Ply;
+  ri.format = format;
   ri.file_bytes = file.bytes().size();
   const double total = double(file.bytes().size());
   detail::PlyStream stream;
@@ -101,6 +105,21 @@ Status stream_mesh(const std::string& path, const MeshStreamSink& sink, ReadInfo
     file.release_before(offset);
     if (sink.progress) sink.progress(double(offset) / total);
   };
+  if (binary_stl) {
+    // Two passes over the file (weld, then hand over): progress runs to half in the first.
+    int pass = 0;
+    std::size_t last = 0;
+    stream.release = [&](std::size_t offset) {
+      if (offset < last) file.restart();
+      last = offset;
+      file.release_before(offset);
+      if (offset >= file.bytes().size()) ++pass;
+      if (sink.progress) sink.progress(std::min(1.0, 0.5 * (pass + double(offset) / total)));
+    };
+    PARE_RETURN_IF_ERROR(detail::stream_binary_stl(file.bytes(), path, ri, stream));
+    if (sink.progress) sink.progress(1.0);
+    return Status::ok();
+  }
   PARE_ASSIGN_OR_RETURN(Mesh m, detail::read_ply(file.bytes(), path, ri, &stream));
   if (sink.progress) sink.progress(1.0);
   return Status::ok();

@@ -31,10 +31,11 @@ namespace {
 // would dominate the read time of a large STL.
 class Welder {
  public:
-  // At most half full for max_vertices distinct positions, so probing always ends.
-  Welder(Mesh& mesh, std::size_t max_vertices) : mesh_(mesh) {
+  // At most half full for max_vertices distinct positions, so probing always
+  // ends; `grow` starts smaller and doubles when half full instead.
+  Welder(Mesh& mesh, std::size_t max_vertices, bool grow = false) : mesh_(mesh), grow_(grow) {
     std::size_t cap = 16;
-    while (cap < 2 * max_vertices) cap *= 2;
+    while (cap < 2 * (grow ? std::min<std::size_t>(max_vertices, 1 << 16) : max_vertices)) cap *= 2;
     slots_.assign(cap, kInvalidVertex);
     mask_ = cap - 1;
   }
@@ -46,11 +47,16 @@ class Welder {
     }
   }
 
-  VertexIndex vertex(const std::uint32_t key[3]) {
+  static std::size_t hash(const std::uint32_t key[3]) {
     std::uint64_t h = (std::uint64_t{key[0]} * 0x9E3779B97F4A7C15ull) ^
                       (std::uint64_t{key[1]} * 0xC2B2AE3D27D4EB4Full) ^ (std::uint64_t{key[2]} * 0x165667B19E3779F9ull);
     h ^= h >> 29;
-    std::size_t i = static_cast<std::size_t>(h) & mask_;
+    return static_cast<std::size_t>(h);
+  }
+
+  VertexIndex vertex(const std::uint32_t key[3]) {
+    if (grow_ && 2 * (mesh_.vertex_count() + 1) > slots_.size()) rehash();
+    std::size_t i = hash(key) & mask_;
     for (;;) {
       const VertexIndex v = slots_[i];
       if (v == kInvalidVertex) break;
@@ -68,7 +74,20 @@ class Welder {
   }
 
  private:
+  void rehash() {
+    slots_.assign(2 * slots_.size(), kInvalidVertex);
+    mask_ = slots_.size() - 1;
+    for (std::size_t v = 0; v < mesh_.vertex_count(); ++v) {
+      std::uint32_t key[3];
+      canonical(&mesh_.positions[3 * v], key);
+      std::size_t i = hash(key) & mask_;
+      while (slots_[i] != kInvalidVertex) i = (i + 1) & mask_;
+      slots_[i] = VertexIndex(v);
+    }
+  }
+
   Mesh& mesh_;
+  bool grow_;
   std::vector<VertexIndex> slots_;
   std::size_t mask_ = 0;
 };
@@ -119,7 +138,7 @@ bool is_binary(Bytes b) {
   return !starts_with_solid(b);
 }
 
-Result<Mesh> read_binary(Bytes b, std::string_view name, ReadInfo& info) {
+Status check_binary_size(Bytes b, std::string_view name) {
   if (b.size() < 84) return error_at_byte(name, b.size(), "binary STL shorter than its 84-byte header");
   const std::uint64_t n = binary_count(b);
   const std::uint64_t expect = 84 + 50 * n;
@@ -129,24 +148,47 @@ Result<Mesh> read_binary(Bytes b, std::string_view name, ReadInfo& info) {
                              " bytes";
     return error_at_byte(name, b.size() < expect ? b.size() : expect, what);
   }
-  Mesh mesh;
-  reserve_for_fill(mesh.triangles, 3 * n);
-  TriangleSink sink(mesh, 3 * n, info);
+  return Status::ok();
+}
+
+// Every triangle's corners in file order, checked finite: f(t, c) for each;
+// `every` bytes it is told the offset reached.
+template <typename F>
+Status each_binary_triangle(Bytes b, std::string_view name, F&& f,
+                            const std::function<void(std::size_t)>& release = {}) {
+  const std::uint64_t n = binary_count(b);
   const std::byte* p = b.data() + 84;
   for (std::uint64_t t = 0; t < n; ++t, p += 50) {
     float c[9];
     std::memcpy(c, p + 12, 36);
     if constexpr (std::endian::native == std::endian::big)
-      for (float& f : c) f = byteswap(f);
+      for (float& x : c) x = byteswap(x);
     for (int k = 0; k < 3; ++k)
       if (!finite3(c + 3 * k))
         return error_at_byte(name, 84 + 50 * t + 12 + 12 * k,
                              "triangle " + std::to_string(t) + " has a non-finite coordinate");
-    sink.triangle(c, c + 3, c + 6);
+    PARE_RETURN_IF_ERROR(f(c));
+    if (release && (t & 0xFFFF) == 0xFFFF) release(std::size_t(84 + 50 * (t + 1)));
   }
+  if (release) release(b.size());
+  return Status::ok();
+}
+
+Result<Mesh> read_binary(Bytes b, std::string_view name, ReadInfo& info) {
+  PARE_RETURN_IF_ERROR(check_binary_size(b, name));
+  const std::uint64_t n = binary_count(b);
+  Mesh mesh;
+  reserve_for_fill(mesh.triangles, 3 * n);
+  TriangleSink sink(mesh, 3 * n, info);
+  PARE_RETURN_IF_ERROR(each_binary_triangle(b, name, [&](const float* c) {
+    sink.triangle(c, c + 3, c + 6);
+    return Status::ok();
+  }));
   sink.finish();
   return mesh;
 }
+
+bool same_key(const std::uint32_t* a, const std::uint32_t* b) { return a[0] == b[0] && a[1] == b[1] && a[2] == b[2]; }
 
 // Whitespace-separated tokens over the whole text, counting lines for messages.
 class TokenStream {
@@ -267,6 +309,57 @@ void facet_normal(const float* a, const float* b, const float* c, float n[3]) {
 
 bool looks_like_stl(Bytes bytes) {
   return (bytes.size() >= 84 && bytes.size() == 84 + 50 * binary_count(bytes)) || starts_with_solid(bytes);
+}
+
+bool is_binary_stl(Bytes bytes) { return is_binary(bytes); }
+
+Status stream_binary_stl(Bytes b, std::string_view name, ReadInfo& info, const PlyStream& stream) {
+  PARE_RETURN_IF_ERROR(check_binary_size(b, name));
+  info.binary = true;
+  const std::uint64_t n = binary_count(b);
+  // Pass 1: the vertices, in first-use order, as read_binary numbers them.
+  Mesh welded;
+  Welder weld(welded, 3 * n, true);
+  std::uint64_t kept = 0;
+  auto keys = [](const float* c, std::uint32_t k[3][3]) {
+    for (int j = 0; j < 3; ++j) Welder::canonical(c + 3 * j, k[j]);
+    return !(same_key(k[0], k[1]) || same_key(k[1], k[2]) || same_key(k[0], k[2]));
+  };
+  PARE_RETURN_IF_ERROR(each_binary_triangle(
+      b, name,
+      [&](const float* c) {
+        std::uint32_t k[3][3];
+        if (!keys(c, k)) {
+          ++info.dropped_degenerate_faces;
+          return Status::ok();
+        }
+        for (auto& key : k) weld.vertex(key);
+        ++kept;
+        return Status::ok();
+      },
+      stream.release));
+  info.welded_vertices = 3 * kept - welded.vertex_count();
+  Mesh vertices;
+  vertices.positions = welded.positions;  // the welder keeps its own for the second pass
+  PARE_RETURN_IF_ERROR(stream.vertices(vertices));
+  // Pass 2: every corner is found again; the triangles go out in blocks.
+  const std::size_t block = 3 * std::max<std::size_t>(1, stream.block_triangles);
+  std::vector<VertexIndex> tris;
+  tris.reserve(std::min<std::size_t>(block, 3 * kept));
+  PARE_RETURN_IF_ERROR(each_binary_triangle(
+      b, name,
+      [&](const float* c) {
+        std::uint32_t k[3][3];
+        if (!keys(c, k)) return Status::ok();
+        for (auto& key : k) tris.push_back(weld.vertex(key));
+        if (tris.size() < block) return Status::ok();
+        Status s = stream.triangles(tris);
+        tris.clear();
+        return s;
+      },
+      stream.release));
+  if (!tris.empty()) PARE_RETURN_IF_ERROR(stream.triangles(tris));
+  return Status::ok();
 }
 
 Result<Mesh> read_stl(Bytes bytes, std::string_view name, ReadInfo& info) {

@@ -2,6 +2,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_group.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
@@ -236,18 +237,68 @@ ChunkPlan plan_seam_chunks(const Mesh& mesh, std::uint64_t max_triangles, const 
   });
 }
 
-Partitioner::Partitioner(const ChunkTree& tree, std::span<const float> positions, TriangleStore& store)
-    : tree_(tree), positions_(positions), store_(store) {
+// The block in flight: its own copy of the triangles, sorted by a task in
+// an arena of the job's threads while the caller parses the next block.
+struct Partitioner::Async {
+  explicit Async(int threads) : arena(threads) {}
+  tbb::task_arena arena;
+  tbb::task_group group;
+  std::vector<VertexIndex> block;
+  Status status = Status::ok();
+  bool running = false;
+  void wait() {
+    if (!running) return;
+    arena.execute([&] { group.wait(); });
+    running = false;
+  }
+};
+
+Partitioner::Partitioner(const ChunkTree& tree, std::span<const float> positions, TriangleStore& store,
+                         int threads)
+    : tree_(tree), positions_(positions), store_(store), threads_(std::max(1, threads)) {
   constexpr ChunkId kNone = 0xFFFFFFFFu;
   owner_.assign(positions.size() / 3, kNone);
   shared_.assign(positions.size() / 3, 0);
   batch_.resize(tree.chunk_count);
+  if (threads_ > 1) async_ = std::make_unique<Async>(threads_);
+}
+
+Partitioner::~Partitioner() {
+  if (async_) async_->wait();
 }
 
 Status Partitioner::add(std::span<const VertexIndex> tris) {
+  if (!async_) return sort_block(tris);
+  async_->wait();
+  PARE_RETURN_IF_ERROR(async_->status);
+  async_->block.assign(tris.begin(), tris.end());
+  async_->running = true;
+  async_->arena.execute([&] {
+    async_->group.run([this] { async_->status = sort_block(async_->block); });
+  });
+  return Status::ok();
+}
+
+Status Partitioner::finish() {
+  if (!async_) return Status::ok();
+  async_->wait();
+  return async_->status;
+}
+
+Status Partitioner::sort_block(std::span<const VertexIndex> tris) {
   constexpr ChunkId kNone = 0xFFFFFFFFu;
+  const std::size_t nt = tris.size() / 3;
+  block_chunk_.resize(nt);
+  auto locate = [&](std::size_t t0, std::size_t t1) {
+    for (std::size_t t = t0; t < t1; ++t) block_chunk_[t] = chunk_of(tree_, positions_, &tris[3 * t]);
+  };
+  if (threads_ > 1 && tree_.chunk_count > 1)
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 16384),
+                      [&](const tbb::blocked_range<std::size_t>& r) { locate(r.begin(), r.end()); });
+  else
+    locate(0, nt);
   for (std::size_t i = 0; i + 2 < tris.size(); i += 3) {
-    const ChunkId c = chunk_of(tree_, positions_, &tris[i]);
+    const ChunkId c = block_chunk_[i / 3];
     for (int j = 0; j < 3; ++j) {
       const VertexIndex v = tris[i + std::size_t(j)];
       if (owner_[v] == kNone)
@@ -269,6 +320,7 @@ Status Partitioner::add(std::span<const VertexIndex> tris) {
 std::vector<std::uint8_t> Partitioner::take_shared() {
   owner_ = {};
   batch_ = {};
+  block_chunk_ = {};
   return std::move(shared_);
 }
 

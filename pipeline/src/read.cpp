@@ -1,6 +1,8 @@
 // The read stage: the input streamed into its chunks, planned from the
 // vertices before the first triangle arrives.
+#include <algorithm>
 #include <optional>
+#include <thread>
 
 #include "stages.h"
 
@@ -32,7 +34,8 @@ Result<Partitioned> read_and_partition(const DecimateJob& job, bool spill, const
     } else {
       p.store = partition::memory_store(p.tree.chunk_count);
     }
-    partitioner.emplace(p.tree, p.vertices.positions, *p.store);
+    const int threads = job.threads > 0 ? job.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+    partitioner.emplace(p.tree, p.vertices.positions, *p.store, threads);
     return Status::ok();
   };
   sink.triangles = [&](std::span<const VertexIndex> t) -> Status {
@@ -45,6 +48,7 @@ Result<Partitioned> read_and_partition(const DecimateJob& job, bool spill, const
   } else {
     PARE_RETURN_IF_ERROR(io::stream_mesh(job.input, sink, &p.read_info));
   }
+  PARE_RETURN_IF_ERROR(partitioner->finish());
   PARE_RETURN_IF_ERROR(p.store->seal());
   p.locked = partitioner->take_shared();
   p.triangles = partitioner->triangles();

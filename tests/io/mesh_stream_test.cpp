@@ -158,3 +158,23 @@ TEST(MeshStream, MissingAndEmptyFiles) {
   EXPECT_FALSE(empty);
   EXPECT_NE(empty.message().find("empty.ply"), std::string::npos);
 }
+
+// A binary STL streams like PLY: welded exactly as read_mesh welds it, in
+// blocks of the asked size, never whole.
+TEST(MeshStream, BinaryStlComesInBlocksWeldedAsReadMeshWeldsIt) {
+  ScratchDir dir;
+  const Mesh m = test::icosphere(4);
+  const std::string path = dir.file("s.stl");
+  ASSERT_TRUE(io::write_mesh(m, path));
+  auto whole = io::read_mesh(path);
+  ASSERT_TRUE(whole);
+  io::ReadInfo info;
+  const Collected c = stream(path, 1000, &info);
+  ASSERT_TRUE(c.status) << c.status.message();
+  EXPECT_TRUE(c.vertices_first);
+  EXPECT_EQ(c.largest_block, 1000u);
+  EXPECT_GT(c.blocks, 5u);
+  EXPECT_EQ(c.mesh.positions, whole.value().positions);
+  EXPECT_EQ(c.mesh.triangles, whole.value().triangles);
+  EXPECT_EQ(info.welded_vertices, 3 * m.triangle_count() - m.vertex_count());
+}

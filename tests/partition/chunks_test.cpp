@@ -275,3 +275,27 @@ TEST(DecimateChunks, CountsSweepsAndClassesOfAChunkedRunAreTheWholeMeshs) {
   EXPECT_EQ(removed, m.triangle_count() - out.triangle_count());
   EXPECT_EQ(st.engine.initial_classes[std::size_t(engine::VertexClass::Boundary)], 0u) << "a closed surface";
 }
+
+// Partitioning on another thread (and locating in parallel) appends the same
+// triangles in the same order, and finds the same shared vertices.
+TEST(Partitioner, ThreadsDoNotChangeWhatTheStoreGets) {
+  const Mesh m = bumpy_sphere();
+  const ChunkTree tree = plan_tree(m.positions, 1500, false);
+  ASSERT_GT(tree.chunk_count, 4u);
+  std::vector<std::vector<VertexIndex>> loaded[2];
+  std::vector<std::uint8_t> shared[2];
+  for (int t = 0; t < 2; ++t) {
+    auto store = memory_store(tree.chunk_count);
+    Partitioner p(tree, m.positions, *store, t + 1);
+    for (std::size_t i = 0; i < m.triangles.size(); i += 3 * 777)
+      ASSERT_TRUE(p.add(std::span<const VertexIndex>(m.triangles).subspan(i, std::min<std::size_t>(3 * 777, m.triangles.size() - i))));
+    ASSERT_TRUE(p.finish());
+    ASSERT_TRUE(store->seal());
+    EXPECT_EQ(p.triangles(), m.triangle_count());
+    shared[t] = p.take_shared();
+    loaded[t].resize(tree.chunk_count);
+    for (ChunkId c = 0; c < tree.chunk_count; ++c) ASSERT_TRUE(store->load(c, loaded[t][c]));
+  }
+  EXPECT_EQ(loaded[0], loaded[1]);
+  EXPECT_EQ(shared[0], shared[1]);
+}

@@ -6,8 +6,10 @@
 // - Binary PLY (and ASCII PLY) is mapped and parsed in place; the pages of a
 //   binary file are released as the parser passes them, so memory is the
 //   vertices plus one block of triangles, not the file.
-// - STL and OBJ are read in core (STL's corners are welded by position over the
-//   whole file, OBJ is text) and then handed over the same way.
+// - Binary STL is mapped and read twice: once to weld the corners by position
+//   (the vertices), once to hand the triangles over; its pages are released
+//   in both passes, so memory is the vertices and their weld table.
+// - ASCII STL and OBJ are read in core and then handed over the same way.
 // - The checks and errors are read_mesh's: every index is range-checked before
 //   its block is handed over, and an error names the file and the byte or line.
 // - A callback's error stops the read and is returned as it is.

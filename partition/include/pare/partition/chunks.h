@@ -72,22 +72,36 @@ ChunkPlan plan_seam_chunks(const Mesh& mesh, std::uint64_t max_triangles, const 
 
 // Sorts streamed triangles into the chunks of `tree`, appending them to
 // `store`, and notes every vertex used by triangles of two or more chunks.
+// With threads > 1 a block is sorted on another thread while the caller
+// parses the next (one block in flight, its triangles copied), and the
+// triangles' chunks are found in parallel; the store sees the same appends
+// in the same order for any thread count.
 class Partitioner {
  public:
-  Partitioner(const ChunkTree& tree, std::span<const float> positions, TriangleStore& store);
+  Partitioner(const ChunkTree& tree, std::span<const float> positions, TriangleStore& store, int threads = 1);
+  ~Partitioner();
+  // An error is the first block's that failed (perhaps an earlier one's).
   Status add(std::span<const VertexIndex> triangles);
+  // Waits for the block in flight; call after the last add().
+  Status finish();
   std::uint64_t triangles() const { return triangles_; }
-  // Per vertex, 1 where two or more chunks meet; call after the last add().
+  // Per vertex, 1 where two or more chunks meet; call after finish().
   std::vector<std::uint8_t> take_shared();
 
  private:
+  Status sort_block(std::span<const VertexIndex> triangles);
+
   const ChunkTree& tree_;
   std::span<const float> positions_;
   TriangleStore& store_;
+  int threads_;
   std::vector<ChunkId> owner_;
   std::vector<std::uint8_t> shared_;
   std::vector<std::vector<VertexIndex>> batch_;
+  std::vector<ChunkId> block_chunk_;
   std::uint64_t triangles_ = 0;
+  struct Async;
+  std::unique_ptr<Async> async_;
 };
 
 struct ChunkPassStats {

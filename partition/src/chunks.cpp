@@ -2,10 +2,12 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/task_group.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <atomic>
 #include <limits>
 #include <memory>
@@ -31,6 +33,48 @@ void for_each_index(tbb::task_arena& arena, int threads, std::size_t n, F&& f) {
   });
 }
 
+std::uint32_t set_cut(ChunkTree& tree, std::uint32_t id, int axis, float cut, std::uint32_t left, std::uint32_t right) {
+  ChunkTree::Node& n = tree.nodes[id];
+  n.axis = axis;
+  n.cut = cut;
+  n.left = left;
+  n.right = right;
+  return id;
+}
+
+// A tree over `positions` made by build(tree, order) (order: every vertex
+// id, for the builder to reorder), or one chunk when max_vertices is 0 or
+// every vertex fits one.
+template <typename Build>
+ChunkTree plan_with(std::span<const float> positions, std::uint64_t max_vertices, Build&& build) {
+  ChunkTree tree;
+  const std::size_t nv = positions.size() / 3;
+  if (max_vertices == 0 || nv <= max_vertices) {
+    tree.nodes.emplace_back();
+    return tree;
+  }
+  tree.chunk_count = 0;
+  std::vector<VertexIndex> order(nv);
+  for (std::size_t v = 0; v < nv; ++v) order[v] = VertexIndex(v);
+  build(tree, order);
+  return tree;
+}
+
+// A mesh's triangles sorted into the chunks of a tree made for them.
+template <typename Plan>
+ChunkPlan plan_mesh(const Mesh& mesh, std::uint64_t max_triangles, Plan&& plan_tree_for) {
+  const std::size_t nt = mesh.triangle_count();
+  ChunkPlan plan;
+  plan.triangle_chunk.assign(nt, 0);
+  if (nt == 0) return plan;
+  const std::uint64_t max_vertices =
+      max_triangles == 0 || nt <= max_triangles ? 0 : std::max<std::uint64_t>(1, max_triangles / 2);
+  const ChunkTree tree = plan_tree_for(max_vertices);
+  plan.chunk_count = tree.chunk_count;
+  for (std::size_t t = 0; t < nt; ++t) plan.triangle_chunk[t] = chunk_of(tree, mesh.positions, &mesh.triangles[3 * t]);
+  return plan;
+}
+
 std::uint32_t build_tree(ChunkTree& tree, std::span<const float> pos, std::vector<VertexIndex>& order,
                          std::size_t begin, std::size_t end, std::uint64_t max_vertices, bool shifted) {
   const auto id = std::uint32_t(tree.nodes.size());
@@ -48,29 +92,117 @@ std::uint32_t build_tree(ChunkTree& tree, std::span<const float> pos, std::vecto
   const float cut = pos[3 * std::size_t(order[at]) + std::size_t(axis)];
   const std::uint32_t left = build_tree(tree, pos, order, begin, at, max_vertices, shifted);
   const std::uint32_t right = build_tree(tree, pos, order, at, end, max_vertices, shifted);
-  ChunkTree::Node& n = tree.nodes[id];
-  n.axis = axis;
-  n.cut = cut;
-  n.left = left;
-  n.right = right;
-  return id;
+  return set_cut(tree, id, axis, cut, left, right);
+}
+
+// A first plan's cut: the plane `axis` = `at`, within the box of the node it
+// cut (so a seam of the first pass lies on it).
+struct Box {
+  float lo[3], hi[3];
+};
+struct Seam {
+  int axis;
+  float at;
+  Box box;
+};
+
+void collect_seams(const ChunkTree& t, std::uint32_t n, const Box& box, std::vector<Seam>& out) {
+  const ChunkTree::Node& node = t.nodes[n];
+  if (node.axis < 0) return;
+  const auto a = std::size_t(node.axis);
+  out.push_back({node.axis, node.cut, box});
+  Box left = box, right = box;
+  left.hi[a] = node.cut;
+  right.lo[a] = node.cut;
+  collect_seams(t, node.left, left, out);
+  collect_seams(t, node.right, right, out);
+}
+
+// note: a cut at most 1:3 keeps the tree (and so the chunk count) close to
+// balanced while leaving room to dodge the first plan's planes.
+constexpr double kSeamCutLow = 0.25, kSeamCutHigh = 0.75;
+
+std::uint32_t build_seam_tree(ChunkTree& tree, std::span<const float> pos, std::vector<VertexIndex>& order,
+                              std::size_t begin, std::size_t end, std::uint64_t max_vertices,
+                              const std::vector<Seam>& seams) {
+  const auto id = std::uint32_t(tree.nodes.size());
+  tree.nodes.emplace_back();
+  const std::size_t count = end - begin;
+  auto leaf = [&] {
+    tree.nodes[id].chunk = tree.chunk_count++;
+    return id;
+  };
+  if (count <= max_vertices || count < 2) return leaf();
+  Box b;
+  for (int k = 0; k < 3; ++k) b.lo[k] = b.hi[k] = pos[3 * std::size_t(order[begin]) + std::size_t(k)];
+  for (std::size_t i = begin; i < end; ++i)
+    for (int k = 0; k < 3; ++k) {
+      const float x = pos[3 * std::size_t(order[i]) + std::size_t(k)];
+      b.lo[k] = std::min(b.lo[k], x);
+      b.hi[k] = std::max(b.hi[k], x);
+    }
+  int axis = 0;
+  for (int k = 1; k < 3; ++k)
+    if (b.hi[k] - b.lo[k] > b.hi[axis] - b.lo[axis]) axis = k;
+  const auto a = std::size_t(axis);
+  // The first plan's planes parallel to this cut that cross this node's box.
+  std::vector<float> walls;
+  for (const Seam& s : seams) {
+    if (s.axis != axis || !(s.at > b.lo[a] && s.at < b.hi[a])) continue;
+    bool overlaps = true;
+    for (std::size_t k = 0; k < 3; ++k)
+      if (k != a) overlaps = overlaps && s.box.lo[k] < b.hi[k] && s.box.hi[k] > b.lo[k];
+    if (overlaps) walls.push_back(s.at);
+  }
+  std::sort(walls.begin(), walls.end());
+  std::vector<float> xs(count);
+  for (std::size_t i = 0; i < count; ++i) xs[i] = pos[3 * std::size_t(order[begin + i]) + a];
+  std::sort(xs.begin(), xs.end());
+  // Candidates: halfway between neighbouring planes (the half-cell offset),
+  // and the vertex quantiles from 25% to 75% in steps of 2.5%. The one
+  // farthest from every parallel plane wins, ties to the one nearest the
+  // median; among cuts that split the vertices at most 1:3.
+  std::vector<float> cand;
+  for (std::size_t i = 0; i + 1 < walls.size(); ++i) cand.push_back(0.5f * (walls[i] + walls[i + 1]));
+  if (!walls.empty()) {
+    cand.push_back(0.5f * (b.lo[a] + walls.front()));
+    cand.push_back(0.5f * (walls.back() + b.hi[a]));
+  }
+  for (int q = 10; q <= 30; ++q) cand.push_back(xs[std::min(count - 1, count * std::size_t(q) / 40)]);
+  double best_dist = -1, best_off = 0;
+  float best = 0;
+  std::size_t best_rank = 0;
+  for (float x : cand) {
+    const auto rank = std::size_t(std::lower_bound(xs.begin(), xs.end(), x) - xs.begin());
+    if (rank == 0 || rank >= count || double(rank) < kSeamCutLow * double(count) ||
+        double(rank) > kSeamCutHigh * double(count))
+      continue;
+    double dist = std::numeric_limits<double>::infinity();
+    for (float w : walls) dist = std::min(dist, double(std::abs(x - w)));
+    const double off = std::abs(double(rank) - 0.5 * double(count));
+    if (dist > best_dist || (dist == best_dist && (off < best_off || (off == best_off && x < best)))) {
+      best_dist = dist;
+      best_off = off;
+      best = x;
+      best_rank = rank;
+    }
+  }
+  if (best_dist < 0) return leaf();  // all on one coordinate: no cut splits them
+  xs = {};
+  std::partition(order.begin() + std::ptrdiff_t(begin), order.begin() + std::ptrdiff_t(end),
+                 [&](VertexIndex v) { return pos[3 * std::size_t(v) + a] < best; });
+  const std::size_t at = begin + best_rank;
+  const std::uint32_t left = build_seam_tree(tree, pos, order, begin, at, max_vertices, seams);
+  const std::uint32_t right = build_seam_tree(tree, pos, order, at, end, max_vertices, seams);
+  return set_cut(tree, id, axis, best, left, right);
 }
 
 }  // namespace
 
 ChunkTree plan_tree(std::span<const float> positions, std::uint64_t max_vertices, bool shifted) {
-  ChunkTree tree;
-  tree.chunk_count = 0;
-  const std::size_t nv = positions.size() / 3;
-  if (max_vertices == 0 || nv <= max_vertices) {
-    tree.nodes.emplace_back();
-    tree.chunk_count = 1;
-    return tree;
-  }
-  std::vector<VertexIndex> order(nv);
-  for (std::size_t v = 0; v < nv; ++v) order[v] = VertexIndex(v);
-  build_tree(tree, positions, order, 0, nv, max_vertices, shifted);
-  return tree;
+  return plan_with(positions, max_vertices, [&](ChunkTree& tree, std::vector<VertexIndex>& order) {
+    build_tree(tree, positions, order, 0, order.size(), max_vertices, shifted);
+  });
 }
 
 ChunkId chunk_of(const ChunkTree& tree, std::span<const float> positions, const VertexIndex* corners) {
@@ -85,30 +217,88 @@ ChunkId chunk_of(const ChunkTree& tree, std::span<const float> positions, const 
 }
 
 ChunkPlan plan_chunks(const Mesh& mesh, std::uint64_t max_triangles, bool shifted) {
-  const std::size_t nt = mesh.triangle_count();
-  ChunkPlan plan;
-  plan.triangle_chunk.assign(nt, 0);
-  if (nt == 0) return plan;
-  const std::uint64_t max_vertices = max_triangles == 0 ? 0 : std::max<std::uint64_t>(1, max_triangles / 2);
-  const ChunkTree tree =
-      plan_tree(mesh.positions, max_triangles == 0 || nt <= max_triangles ? 0 : max_vertices, shifted);
-  plan.chunk_count = tree.chunk_count;
-  for (std::size_t t = 0; t < nt; ++t) plan.triangle_chunk[t] = chunk_of(tree, mesh.positions, &mesh.triangles[3 * t]);
-  return plan;
+  return plan_mesh(mesh, max_triangles, [&](std::uint64_t max_vertices) {
+    return plan_tree(mesh.positions, max_vertices, shifted);
+  });
 }
 
-Partitioner::Partitioner(const ChunkTree& tree, std::span<const float> positions, TriangleStore& store)
-    : tree_(tree), positions_(positions), store_(store) {
+ChunkTree plan_seam_tree(std::span<const float> positions, std::uint64_t max_vertices, const ChunkTree& first) {
+  return plan_with(positions, max_vertices, [&](ChunkTree& tree, std::vector<VertexIndex>& order) {
+    std::vector<Seam> seams;
+    constexpr float kInf = std::numeric_limits<float>::infinity();
+    if (!first.nodes.empty()) collect_seams(first, 0, Box{{-kInf, -kInf, -kInf}, {kInf, kInf, kInf}}, seams);
+    build_seam_tree(tree, positions, order, 0, order.size(), max_vertices, seams);
+  });
+}
+
+ChunkPlan plan_seam_chunks(const Mesh& mesh, std::uint64_t max_triangles, const ChunkTree& first) {
+  return plan_mesh(mesh, max_triangles, [&](std::uint64_t max_vertices) {
+    return plan_seam_tree(mesh.positions, max_vertices, first);
+  });
+}
+
+// The block in flight: its own copy of the triangles, sorted by a task in
+// an arena of the job's threads while the caller parses the next block.
+struct Partitioner::Async {
+  explicit Async(int threads) : arena(threads) {}
+  tbb::task_arena arena;
+  tbb::task_group group;
+  std::vector<VertexIndex> block;
+  Status status = Status::ok();
+  bool running = false;
+  void wait() {
+    if (!running) return;
+    arena.execute([&] { group.wait(); });
+    running = false;
+  }
+};
+
+Partitioner::Partitioner(const ChunkTree& tree, std::span<const float> positions, TriangleStore& store,
+                         int threads)
+    : tree_(tree), positions_(positions), store_(store), threads_(std::max(1, threads)) {
   constexpr ChunkId kNone = 0xFFFFFFFFu;
   owner_.assign(positions.size() / 3, kNone);
   shared_.assign(positions.size() / 3, 0);
   batch_.resize(tree.chunk_count);
+  if (threads_ > 1) async_ = std::make_unique<Async>(threads_);
+}
+
+Partitioner::~Partitioner() {
+  if (async_) async_->wait();
 }
 
 Status Partitioner::add(std::span<const VertexIndex> tris) {
+  if (!async_) return sort_block(tris);
+  async_->wait();
+  PARE_RETURN_IF_ERROR(async_->status);
+  async_->block.assign(tris.begin(), tris.end());
+  async_->running = true;
+  async_->arena.execute([&] {
+    async_->group.run([this] { async_->status = sort_block(async_->block); });
+  });
+  return Status::ok();
+}
+
+Status Partitioner::finish() {
+  if (!async_) return Status::ok();
+  async_->wait();
+  return async_->status;
+}
+
+Status Partitioner::sort_block(std::span<const VertexIndex> tris) {
   constexpr ChunkId kNone = 0xFFFFFFFFu;
+  const std::size_t nt = tris.size() / 3;
+  block_chunk_.resize(nt);
+  auto locate = [&](std::size_t t0, std::size_t t1) {
+    for (std::size_t t = t0; t < t1; ++t) block_chunk_[t] = chunk_of(tree_, positions_, &tris[3 * t]);
+  };
+  if (threads_ > 1 && tree_.chunk_count > 1)
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 16384),
+                      [&](const tbb::blocked_range<std::size_t>& r) { locate(r.begin(), r.end()); });
+  else
+    locate(0, nt);
   for (std::size_t i = 0; i + 2 < tris.size(); i += 3) {
-    const ChunkId c = chunk_of(tree_, positions_, &tris[i]);
+    const ChunkId c = block_chunk_[i / 3];
     for (int j = 0; j < 3; ++j) {
       const VertexIndex v = tris[i + std::size_t(j)];
       if (owner_[v] == kNone)
@@ -130,6 +320,7 @@ Status Partitioner::add(std::span<const VertexIndex> tris) {
 std::vector<std::uint8_t> Partitioner::take_shared() {
   owner_ = {};
   batch_ = {};
+  block_chunk_ = {};
   return std::move(shared_);
 }
 
@@ -249,7 +440,7 @@ std::vector<Wave> plan_waves(const TriangleStore& store, std::uint64_t target, s
 
 std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wave& wave,
                                        const engine::Parameters& params, double diagonal, int threads,
-                                       const std::function<void(std::uint64_t)>& on_level, const CancelToken* cancel) {
+                                       const LevelFn& on_level, const CancelToken* cancel) {
   const std::size_t wn = inputs.size();
   std::vector<ChunkResult> results(wn);
   auto collect = [&](std::size_t i, engine::Output&& out) {
@@ -257,7 +448,18 @@ std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wa
     ChunkResult& r = results[i];
     r.chunk = wave.chunks[i];
     r.stats = std::move(out.stats);
-    r.stats.sweeps.clear();
+    if (wave.target > 0) r.stats.sweeps.clear();  // the wave's levels stand for them
+    // note: a chunk-cut vertex has only this chunk's part of its fan, so the
+    // engine classes it a boundary (or, rarely, complex) vertex; it is a
+    // seam, not a class.
+    std::uint64_t cut = 0;
+    for (std::uint8_t l : ci.lock) cut += l;
+    for (auto cls : {engine::VertexClass::Boundary, engine::VertexClass::Complex}) {
+      auto& n = r.stats.initial_classes[std::size_t(cls)];
+      const std::uint64_t take = std::min(n, cut);
+      n -= take;
+      cut -= take;
+    }
     for (std::size_t l = 0; l < ci.global.size(); ++l)
       if (out.vertex_map[l] != kInvalidVertex) {
         r.kept.push_back(ci.global[l]);
@@ -303,6 +505,14 @@ std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wa
     return n;
   };
   const std::uint64_t target = wave.target;
+  std::vector<std::uint64_t> share(wn);
+  for (std::size_t i = 0; i < wn; ++i)
+    share[i] = std::uint64_t(double(target) * double(inputs[i].tris.size() / 3) / double(std::max<std::uint64_t>(1, wave.triangles)));
+  auto chunks_done = [&] {
+    std::uint32_t n = 0;
+    for (std::size_t i = 0; i < wn; ++i) n += steppers[i]->live_triangles() <= share[i];
+    return n;
+  };
   std::vector<std::uint64_t> stop(wn, 0);
   std::vector<std::uint8_t> dry(wn, 0);
   double level = sch.initial;
@@ -338,7 +548,7 @@ std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wa
       now = after;
       if (!progress_made) break;
     }
-    if (on_level) on_level(now);
+    if (on_level) on_level(level, now, chunks_done());
     if (now <= target || level >= sch.max) break;
     double next = std::numeric_limits<double>::infinity();
     for (const auto& st : steppers) next = std::min(next, st->next_level());
@@ -354,10 +564,36 @@ std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wa
   return results;
 }
 
+namespace {
+
+// Fixed mode: the chunks' n-th sweeps added up into the pass's n-th (a chunk
+// that stopped sooner stays at its last count). Target mode leaves the
+// chunks' sweeps empty: the pass's levels stand for them.
+void merge_sweeps(std::vector<engine::SweepStats>& into, const std::vector<ChunkResult>& results) {
+  std::size_t n = 0;
+  for (const ChunkResult& r : results) n = std::max(n, r.stats.sweeps.size());
+  if (n == 0) return;
+  std::vector<engine::SweepStats> merged(n);
+  for (const ChunkResult& r : results)
+    for (std::size_t i = 0; i < n; ++i) {
+      if (i < r.stats.sweeps.size()) {
+        merged[i].threshold = std::max(merged[i].threshold, r.stats.sweeps[i].threshold);
+        merged[i].removed += r.stats.sweeps[i].removed;
+        merged[i].triangles_after += r.stats.sweeps[i].triangles_after;
+      } else {
+        merged[i].triangles_after += r.triangles.size() / 3;
+      }
+    }
+  into.insert(into.end(), merged.begin(), merged.end());
+}
+
+}  // namespace
+
 void stitch(Mesh& mesh, std::vector<float>& error, std::vector<ChunkResult>& results,
             const std::vector<std::uint8_t>& locked, ChunkPassStats& st, std::vector<std::uint8_t>* locked_out) {
   // A vertex survives if the chunk(s) holding it kept it (a locked vertex is
   // kept by all of its chunks); new ids follow the old order.
+  merge_sweeps(st.engine.sweeps, results);
   const std::size_t nv = mesh.vertex_count();
   std::vector<std::uint8_t> keep(nv, 0);
   std::vector<float> new_error(nv, 0.0f);
@@ -419,10 +655,11 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
     std::lock_guard<std::mutex> lock(mutex);
     const std::uint64_t surplus =
         pass.target_triangles > 0 && nt > pass.target_triangles ? nt - pass.target_triangles : 0;
+    // note: the counts first, so that a progress line drawn now shows them.
+    if (pass.on_counts) pass.on_counts(chunks_done, triangles_now);
     if (progress)
       progress("decimate", surplus > 0 ? std::min(1.0, double(nt - triangles_now) / double(surplus))
                                        : double(chunks_done) / double(std::max<std::size_t>(1, nc)));
-    if (pass.on_counts) pass.on_counts(chunks_done, triangles_now);
   };
 
   std::vector<ChunkResult> results;
@@ -520,15 +757,24 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
       for (const Status& s : loaded)
         if (!s) return s;
       for (ChunkId c : w.chunks) store.drop(c);
-      const std::uint64_t base = removed;
-      std::vector<ChunkResult> r = decimate_wave(
-          inputs, w, params, diagonal, threads,
-          [&](std::uint64_t wave_now) { report(nt - base - (w.triangles - wave_now)); }, cancel);
+      const std::uint64_t base = removed, done_before = chunks_done;
+      std::uint64_t before_level = nt - base;
+      auto on_level = [&](double level, std::uint64_t wave_now, std::uint32_t done) {
+        const std::uint64_t now = nt - base - (w.triangles - wave_now);
+        st.engine.sweeps.push_back({level, before_level - now, now});
+        before_level = now;
+        {
+          std::lock_guard<std::mutex> lock(mutex);
+          chunks_done = done_before + done;
+        }
+        report(now);
+      };
+      std::vector<ChunkResult> r = decimate_wave(inputs, w, params, diagonal, threads, on_level, cancel);
       inputs = {};
       std::uint64_t out = 0;
       for (const ChunkResult& x : r) out += x.triangles.size() / 3;
       removed += w.triangles - out;
-      chunks_done += w.chunks.size();
+      chunks_done = done_before + w.chunks.size();
       report(nt - removed);
       for (ChunkResult& x : r) results.push_back(std::move(x));
       if (pass.on_final && !(cancel && cancel->cancelled())) {

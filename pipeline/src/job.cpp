@@ -1,6 +1,7 @@
 // run_decimate: read → first pass → seam pass → write → measure, one
 // function a stage (stages.h), over partition's chunk planning, stores,
 // waves and stitching and io's readers and writers.
+#include <sys/resource.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
@@ -25,6 +26,13 @@ double since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+double process_cpu_seconds() {
+  rusage u{};
+  if (getrusage(RUSAGE_SELF, &u) != 0) return 0;
+  auto sec = [](const timeval& t) { return double(t.tv_sec) + 1e-6 * double(t.tv_usec); };
+  return sec(u.ru_utime) + sec(u.ru_stime);
+}
+
 // Chunk size: an explicit --chunk-triangles wins (0: one chunk). Otherwise a
 // mesh under a million triangles is one chunk and a larger one gets about
 // eight, 250k to 2M triangles each; a memory budget caps the chunk so that a
@@ -36,7 +44,12 @@ std::uint64_t chunk_size(const DecimateJob& job, std::uint64_t triangles) {
   constexpr std::uint64_t kOneChunkBelow = 1'000'000;
   constexpr std::uint64_t kInFlight = 4;
   std::uint64_t size = 0;
-  if (triangles >= kOneChunkBelow) size = std::clamp<std::uint64_t>(triangles / 8, 250'000, 2'000'000);
+  // note: a quarter over an eighth, because the plan splits a leaf that holds
+  // one vertex more than half the chunk size: an exact eighth of a surface
+  // with a few more vertices than half its triangles made sixteen chunks
+  // (fourteen on the 2.1M MRI scalp), twice the seams.
+  if (triangles >= kOneChunkBelow)
+    size = std::clamp<std::uint64_t>(triangles / 8 + triangles / 32, 250'000, 2'000'000);
   if (job.memory_bytes > 0) {
     const std::uint64_t cap = std::max<std::uint64_t>(50'000, job.memory_bytes / 4 / kInFlight / 100);
     if (size == 0 || size > cap) size = triangles > cap ? cap : 0;
@@ -74,6 +87,20 @@ std::uint64_t peak_rss_bytes() {
   return 0;
 }
 
+// The seam pass's input is a sixth of the first's at 8.5:1: cut at the first
+// pass's chunk size it would be one chunk on one core. It gets as many
+// chunks as the first pass instead (with room for the 1:3 cuts that dodge
+// the first pass's planes), none under kMinSeamChunk triangles, where its
+// own locked seams would start to cost quality, nor above the first pass's
+// chunk size (the --memory cap). From the plan alone, never the threads.
+std::uint64_t seam_chunk_size(const FirstPass& first) {
+  constexpr std::uint64_t kMinSeamChunk = 64'000;
+  if (first.chunks <= 1 || first.chunk_triangles == 0) return 0;
+  const std::uint64_t nt = first.mesh.triangle_count();
+  const std::uint64_t even = (nt + first.chunks - 1) / first.chunks;
+  return std::min(first.chunk_triangles, std::max(kMinSeamChunk, even + even / 4));
+}
+
 namespace {
 
 PassReport pass_report(const ChunkPassStats& s) {
@@ -106,8 +133,10 @@ Status write_stream_chunks(const Mesh& mesh, std::span<const ChunkResult> done, 
 
 // Stage 1: read the input and cut it into chunks as it streams in.
 Result<Partitioned> read_input(JobRun& run) {
+  const StageClock clock;
   PARE_ASSIGN_OR_RETURN(Partitioned p, read_and_partition(run.job, run.job.memory_bytes > 0, run.progress, run.cancel));
   JobReport& r = run.report;
+  r.time_read = clock.stop();
   r.read_info = p.read_info;
   r.seconds_read = p.seconds;
   r.input_triangles = p.triangles;
@@ -121,6 +150,7 @@ Result<Partitioned> read_input(JobRun& run) {
 // Stage 2: every chunk decimated with its shared vertices locked, and the
 // results stitched into one mesh.
 Result<FirstPass> first_pass(JobRun& run, Partitioned& p) {
+  const StageClock clock;
   JobReport& r = run.report;
   run.t_decimate = std::chrono::steady_clock::now();
   r.chunks = p.tree.chunk_count;
@@ -144,6 +174,7 @@ Result<FirstPass> first_pass(JobRun& run, Partitioned& p) {
   FirstPass first;
   first.chunks = chunks;
   first.chunk_triangles = p.chunk_triangles;
+  first.tree = std::move(p.tree);
   first.mesh = std::move(p.vertices);
   Result<ChunkPassStats> stats = partition::decimate_stored(first.mesh, first.error, *p.store, p.locked, r.parameters,
                                                             r.diagonal, pass, progress, run.cancel);
@@ -152,6 +183,7 @@ Result<FirstPass> first_pass(JobRun& run, Partitioned& p) {
   if (!stats) return stats.status();
   if (run.cancelled()) return cancelled_status();
   first.stats = std::move(stats).value();
+  r.time_first_pass = clock.stop();
   return first;
 }
 
@@ -173,13 +205,15 @@ JobRun::JobRun(const DecimateJob& j, const ProgressFn& p, const CancelToken* c, 
 // With a one-chunk seam pass there is nothing to overlap: write_output then
 // cuts the finished mesh into the stream's usual chunks.
 Status seam_pass(JobRun& run, FirstPass& first, StreamOutput& stream) {
+  const StageClock clock;
   JobReport& r = run.report;
   const DecimateJob& job = run.job;
   Mesh& mesh = first.mesh;
   r.stats = first.stats.engine;
   r.passes.push_back(pass_report(first.stats));
   const std::uint64_t target = r.parameters.target_triangles;
-  const ChunkPlan plan = first.chunks > 1 ? partition::plan_chunks(mesh, first.chunk_triangles, true) : ChunkPlan{};
+  const ChunkPlan plan =
+      first.chunks > 1 ? partition::plan_seam_chunks(mesh, seam_chunk_size(first), first.tree) : ChunkPlan{};
   if (plan.chunk_count > 1 && io::format_from_path(job.output) == io::Format::DracoStream) {
     io::DracoStreamOptions o;
     o.bounds = compute_bounds(mesh.positions);  // decimation only removes vertices
@@ -214,11 +248,13 @@ Status seam_pass(JobRun& run, FirstPass& first, StreamOutput& stream) {
     engine::Stats later = second.engine;
     later.initial_classes = {};
     partition::add_stats(r.stats, later);
+    r.stats.sweeps.insert(r.stats.sweeps.end(), later.sweeps.begin(), later.sweeps.end());
     r.stats.kept = second.engine.kept;
     r.stats.target_met = target == 0 || mesh.triangle_count() <= target;
     r.passes.push_back(pass_report(second));
   }
   r.seconds_decimate = since(run.t_decimate);
+  r.time_seam_pass = clock.stop();
   r.output_triangles = mesh.triangle_count();
   r.output_vertices = mesh.vertex_count();
   r.ratio = r.output_triangles ? double(r.input_triangles) / double(r.output_triangles) : 0.0;
@@ -229,9 +265,10 @@ Status seam_pass(JobRun& run, FirstPass& first, StreamOutput& stream) {
 // during the seam pass; here it is finished).
 Status write_output(JobRun& run, const Mesh& mesh, StreamOutput& stream) {
   if (run.progress) run.progress("write", 0);
-  const auto t0 = std::chrono::steady_clock::now();
+  const StageClock clock;
   PARE_RETURN_IF_ERROR(stream ? stream->finish() : io::write_mesh(mesh, run.job.output, run.job.write));
-  run.report.seconds_write = since(t0);
+  run.report.time_write = clock.stop();
+  run.report.seconds_write = run.report.time_write.seconds;
   return Status::ok();
 }
 
@@ -241,6 +278,7 @@ Status measure_output(JobRun& run, const Mesh& mesh) {
   const DecimateJob& job = run.job;
   if (!job.measure || mesh.triangle_count() == 0) return Status::ok();
   if (run.progress) run.progress("measure", 0);
+  const StageClock clock;
   // The comparison needs the whole input surface: read it again rather than
   // hold a copy through the decimation.
   PARE_ASSIGN_OR_RETURN(const Mesh original, io::is_volume_path(job.input) ? extract_volume_mesh(job, {}, run.cancel)
@@ -284,11 +322,13 @@ Status measure_output(JobRun& run, const Mesh& mesh) {
   out.normal_deviation_mean_deg = m.normal_deviation_mean_deg.symmetric;
   out.normal_deviation_p95_deg = m.normal_deviation_p95_deg.symmetric;
   out.json = metrics::compare_to_json(m, job.input, job.output);
+  run.report.time_measure = clock.stop();
   return Status::ok();
 }
 
 JobReport finish_report(JobRun& run) {
   run.report.seconds = since(run.t_start);
+  run.report.cpu_seconds = process_cpu_seconds() - run.cpu_start;
   run.report.peak_rss_bytes = peak_rss_bytes();
   return std::move(run.report);
 }

@@ -48,6 +48,15 @@ ChunkTree plan_tree(std::span<const float> positions, std::uint64_t max_vertices
 // The chunk of the triangle with corners a, b, c.
 ChunkId chunk_of(const ChunkTree& tree, std::span<const float> positions, const VertexIndex* corners);
 
+// The seam pass's tree over the first pass's output: every node is cut across
+// the longest side of its vertices' box, at the position farthest from the
+// `first` plan's cut planes parallel to it that cross the box (halfway
+// between two of them where the split stays within 1:3 of the vertices,
+// ties to the median), so the first pass's seams run through the middle of
+// the new chunks and the two sets of cuts meet only crosswise
+// (docs/pipeline.md). max_vertices == 0 means one chunk.
+ChunkTree plan_seam_tree(std::span<const float> positions, std::uint64_t max_vertices, const ChunkTree& first);
+
 struct ChunkPlan {
   std::vector<ChunkId> triangle_chunk;  // per triangle
   std::uint32_t chunk_count = 0;
@@ -58,24 +67,41 @@ struct ChunkPlan {
 // mesh without triangles has no chunks.
 ChunkPlan plan_chunks(const Mesh& mesh, std::uint64_t max_triangles, bool shifted);
 
+// The same cut by plan_seam_tree (max_vertices = max_triangles / 2).
+ChunkPlan plan_seam_chunks(const Mesh& mesh, std::uint64_t max_triangles, const ChunkTree& first);
+
 // Sorts streamed triangles into the chunks of `tree`, appending them to
 // `store`, and notes every vertex used by triangles of two or more chunks.
+// With threads > 1 a block is sorted on another thread while the caller
+// parses the next (one block in flight, its triangles copied), and the
+// triangles' chunks are found in parallel; the store sees the same appends
+// in the same order for any thread count.
 class Partitioner {
  public:
-  Partitioner(const ChunkTree& tree, std::span<const float> positions, TriangleStore& store);
+  Partitioner(const ChunkTree& tree, std::span<const float> positions, TriangleStore& store, int threads = 1);
+  ~Partitioner();
+  // An error is the first block's that failed (perhaps an earlier one's).
   Status add(std::span<const VertexIndex> triangles);
+  // Waits for the block in flight; call after the last add().
+  Status finish();
   std::uint64_t triangles() const { return triangles_; }
-  // Per vertex, 1 where two or more chunks meet; call after the last add().
+  // Per vertex, 1 where two or more chunks meet; call after finish().
   std::vector<std::uint8_t> take_shared();
 
  private:
+  Status sort_block(std::span<const VertexIndex> triangles);
+
   const ChunkTree& tree_;
   std::span<const float> positions_;
   TriangleStore& store_;
+  int threads_;
   std::vector<ChunkId> owner_;
   std::vector<std::uint8_t> shared_;
   std::vector<std::vector<VertexIndex>> batch_;
+  std::vector<ChunkId> block_chunk_;
   std::uint64_t triangles_ = 0;
+  struct Async;
+  std::unique_ptr<Async> async_;
 };
 
 struct ChunkPassStats {
@@ -84,7 +110,11 @@ struct ChunkPassStats {
   std::uint64_t triangles_in = 0, triangles_out = 0;
   double max_final_threshold = 0;
   bool target_met = true;
-  engine::Stats engine;  // summed over chunks (sweeps left empty)
+  // Summed over chunks. Its sweeps are the pass's: in target mode one a
+  // threshold level, over all chunks; in fixed mode the chunks' n-th sweeps
+  // added up. initial_classes leave out the chunk-cut vertices (locked), which
+  // a chunk sees as its boundary.
+  engine::Stats engine;
 };
 
 struct ChunkResult;
@@ -159,12 +189,17 @@ struct Wave {
 // triangles. Fixed mode (target 0), or nothing to remove: one wave per chunk.
 std::vector<Wave> plan_waves(const TriangleStore& store, std::uint64_t target, std::uint64_t wave_triangles);
 
+// After a threshold level (mm): the wave's live triangles, and its chunks
+// done, those down to their share of the wave's target (in proportion to
+// their input; live triangles only fall, so the count only grows).
+using LevelFn = std::function<void(double level, std::uint64_t live, std::uint32_t chunks_done)>;
+
 // Decimates one wave's chunks (inputs[i] is chunk wave.chunks[i]), at most
-// `threads` at once; `on_level` hears the wave's live triangles after each
-// threshold level. The result depends on the wave alone, never on threads.
+// `threads` at once; `on_level` hears each threshold level. The result
+// depends on the wave alone, never on threads.
 std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wave& wave,
                                        const engine::Parameters& params, double diagonal, int threads,
-                                       const std::function<void(std::uint64_t)>& on_level, const CancelToken* cancel);
+                                       const LevelFn& on_level, const CancelToken* cancel);
 
 // Joins chunk results by global id into `mesh` (whose positions and
 // attributes are the pass's input vertices) and `error`, adding their

@@ -8,6 +8,7 @@ add_library(pare_io STATIC
   src/glb.cpp
   src/mesh_io.cpp
   src/mesh_stream.cpp
+  src/sniff.cpp
   src/obj.cpp
   src/ply.cpp
   src/ply_reader.cpp

@@ -39,6 +39,8 @@ ServeArgs::ServeArgs(CLI::App& app) {
       ->capture_default_str();
   s->add_option("--max-upload", a.max_upload, "Largest mesh accepted as a request body (e.g. 512M, 4G)")
       ->capture_default_str();
+  s->add_option("--allow", a.options.allow,
+                "A directory jobs may read inputs under (repeatable; default: any directory this user can read)");
   s->footer(
       "SIGTERM or SIGINT: stop accepting, cancel running jobs at their next chunk and put them back\n"
       "in the queue, save every state and exit 0; the next `pare serve` on the spool runs them.\n");
@@ -71,7 +73,7 @@ int ServeArgs::run() {
   o.max_upload_bytes = std::uint64_t(n * mult);
   if (Status s = server::serve(o); !s) {
     spdlog::error("pare serve: {}", s.message());
-    return 1;
+    return s.code() == ErrorCode::InvalidArgument ? 2 : 1;
   }
   return 0;
 }

@@ -5,6 +5,8 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 add_library(pare_server STATIC
   src/client.cpp
   src/daemon.cpp
+  src/front.cpp
+  src/input_check.cpp
   src/http_api.cpp
   src/job_manager.cpp
   src/job_record.cpp

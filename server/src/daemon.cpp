@@ -18,7 +18,9 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "front.h"
 #include "http_api.h"
+#include "input_check.h"
 #include "job_manager.h"
 #include "pare/io/mesh_io.h"
 #include "util.h"
@@ -107,6 +109,8 @@ Result<double> parse_duration(std::string_view text) {
 Status serve(const ServeOptions& options) {
   // Everything the daemon creates (token, results, uploads) is its user's alone.
   ::umask(077);
+  Result<std::vector<std::string>> allowed = detail::resolve_allowed_dirs(options.allow);
+  if (!allowed) return allowed.status();
   const std::string spool = options.spool;
   std::error_code ec;
   fs::create_directories(spool, ec);
@@ -127,16 +131,20 @@ Status serve(const ServeOptions& options) {
   detail::JobManager jobs(detail::ManagerOptions{spool, options.jobs, options.queue, options.keep_results_seconds});
   PARE_RETURN_IF_ERROR(jobs.start());
 
-  httplib::Server http;
-  const int pool = std::max(2, options.http_threads);
-  http.new_task_queue = [pool] { return new httplib::ThreadPool(std::size_t(pool)); };
+  detail::FrontLimits limits;
+  limits.stream_threads = std::max(2, options.http_threads);
+  limits.quick_threads = std::max(1, options.status_threads);
+  limits.header_timeout_ms = std::max(100, options.header_timeout_ms);
+  limits.max_per_client = std::max(4, options.max_connections_per_client);
+  detail::GuardedServer http(limits);
   http.set_payload_max_length(std::size_t(options.max_upload_bytes));
   // note: without it a small reply's headers and body wait on Nagle and
   // delayed ACKs, about 40 ms a request on loopback.
   http.set_tcp_nodelay(true);
   http.set_read_timeout(30);
   http.set_write_timeout(30);
-  detail::ApiConfig config{detail::random_hex(32), options.max_json_bytes, options.max_upload_bytes};
+  detail::ApiConfig config{detail::random_hex(32), options.max_json_bytes, options.max_upload_bytes,
+                          allowed.value()};
   detail::install_routes(http, jobs, config);
 
   const std::string host = "127.0.0.1";
@@ -147,6 +155,7 @@ Status serve(const ServeOptions& options) {
   } else if (port < 0 || port > 65535 || !http.bind_to_port(host, port)) {
     return Status(ErrorCode::IoError, "cannot listen on " + host + ":" + std::to_string(port) + " (in use?)");
   }
+  http.widen_backlog(1024);
   const std::string url = "http://" + host + ":" + std::to_string(port);
   nlohmann::ordered_json info{{"url", url},
                               {"token", config.token},
@@ -170,6 +179,7 @@ Status serve(const ServeOptions& options) {
   spdlog::info("pare serve: {} (pid {}), spool {}, {} job{} at once, queue {}, results kept {}", url, ::getpid(), spool,
                options.jobs, options.jobs == 1 ? "" : "s", options.queue,
                options.keep_results_seconds > 0 ? std::to_string(options.keep_results_seconds) + " s" : "forever");
+  spdlog::info("pare serve: jobs may read inputs under {}", detail::describe_allowed_dirs(config.allowed_dirs));
   const bool listened = http.listen_after_bind();
   listening_done = true;
   pthread_kill(signals.native_handle(), SIGTERM);  // wakes the signal thread if listening ended on its own

@@ -7,9 +7,11 @@
 #include <spdlog/spdlog.h>
 #include <cerrno>
 #include <filesystem>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "pare/io/mesh_io.h"
+#include "input_check.h"
 #include "pare/pipeline/options.h"
 #include "util.h"
 
@@ -27,12 +29,39 @@ void reply_json(httplib::Response& res, int status, const std::string& body) {
   res.set_content(body, "application/json");
 }
 
+// note: a message may quote what a client sent (a path, a key, an id), which
+// need not be UTF-8; replaced, not thrown, so a refusal never becomes a 500.
 void reply_error(httplib::Response& res, int status, const std::string& message) {
-  reply_json(res, status, json{{"error", message}}.dump());
+  reply_json(res, status, json{{"error", message}}.dump(-1, ' ', false, json::error_handler_t::replace));
 }
 
 bool valid_id(const std::string& id) {
   return id.size() == 16 && id.find_first_not_of("0123456789abcdef") == std::string::npos;
+}
+
+// An id as quoted back: never longer than a real one by much.
+std::string shown_id(const std::string& id) {
+  if (id.size() <= 24) return id;
+  return id.substr(0, 16) + "... (" + std::to_string(id.size()) + " bytes; ids are 16 hex digits)";
+}
+
+void reply_no_job(httplib::Response& res, const std::string& id) {
+  reply_error(res, 404, "no job '" + shown_id(id) + "'");
+}
+
+// A request path (as decoded) the routes never serve: a '..' or '.' segment
+// (plain or percent-encoded; httplib has decoded it), a NUL or a backslash.
+std::optional<std::string> path_refusal(const std::string& path) {
+  if (path.find('\0') != std::string::npos) return "the request path holds a NUL byte";
+  if (path.find('\\') != std::string::npos) return "the request path holds a backslash";
+  std::size_t start = 0;
+  while (start <= path.size()) {
+    const std::size_t end = std::min(path.find('/', start), path.size());
+    const std::string_view seg = std::string_view(path).substr(start, end - start);
+    if (seg == ".." || seg == ".") return "the request path has a '" + std::string(seg) + "' segment";
+    start = end + 1;
+  }
+  return std::nullopt;
 }
 
 std::string lower_extension(const std::string& path) {
@@ -73,7 +102,7 @@ class Api {
   void status(const httplib::Request& req, httplib::Response& res) {
     const std::string id = req.matches[1];
     const auto body = valid_id(id) ? jobs_.status_json(id) : std::nullopt;
-    if (!body) return reply_error(res, 404, "no job '" + id + "'");
+    if (!body) return reply_no_job(res, id);
     reply_json(res, 200, *body);
   }
 
@@ -81,7 +110,7 @@ class Api {
     const std::string id = req.matches[1];
     const DeleteOutcome out = valid_id(id) ? jobs_.remove(id) : DeleteOutcome::NotFound;
     switch (out) {
-      case DeleteOutcome::NotFound: return reply_error(res, 404, "no job '" + id + "'");
+      case DeleteOutcome::NotFound: return reply_no_job(res, id);
       case DeleteOutcome::CancelRequested:
         return reply_json(res, 202, json{{"id", id}, {"cancel", "requested"}}.dump());
       case DeleteOutcome::Removed: return reply_json(res, 200, json{{"id", id}, {"deleted", true}}.dump());
@@ -121,15 +150,16 @@ class Api {
     if (!read_ok) return reply_error(res, 400, "request body could not be read");
     Result<JobRequest> r = parse_job_request(body);
     if (!r) return reply_error(res, 400, r.status().message());
-    Result<std::string> input = checked_input_path(r->input);
-    if (!input) return reply_error(res, 400, input.status().message());
+    std::string input;
+    if (InputRefusal no; !check_job_input(r->input, config_.allowed_dirs, &input, &no))
+      return reply_error(res, no.http_status, no.message);
     std::string format = r->format;
     if (format.empty()) {
-      const std::string ext = lower_extension(input.value());
+      const std::string ext = lower_extension(input);
       format = is_output_format(ext) ? ext : "ply";
     }
     if (std::string why; !jobs_.queue_has_room(&why)) return reply_queue_full(res, why);
-    enqueue(res, NewJob{jobs_.new_id(), input.value(), false, format, std::move(r->options)});
+    enqueue(res, NewJob{jobs_.new_id(), input, false, format, std::move(r->options)});
   }
 
   void submit_upload(const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& reader) {
@@ -172,6 +202,10 @@ class Api {
       if (!st) return reply_error(res, 500, st.message());
       if (received == 0) return reply_error(res, 400, "empty upload: send the mesh as the request body");
       return reply_error(res, 400, "upload could not be read");
+    }
+    if (InputRefusal no; !check_uploaded_input(job.input, input_format, &no)) {
+      fs::remove_all(dir, ec);
+      return reply_error(res, no.http_status, no.message);
     }
     const std::string id = job.id;
     enqueue(res, std::move(job));
@@ -253,7 +287,7 @@ struct Follow {
 void Api::result(const httplib::Request& req, httplib::Response& res) {
   const std::string id = req.matches[1];
   const auto view = valid_id(id) ? jobs_.result(id) : std::nullopt;
-  if (!view) return reply_error(res, 404, "no job '" + id + "'");
+  if (!view) return reply_no_job(res, id);
   if (view->state == JobState::Failed || view->state == JobState::Cancelled)
     return reply_error(res, 409, "job " + id + " " + state_name(view->state) + ": " + view->error);
   if (view->state != JobState::Done && req.get_param_value("wait") == "0")
@@ -285,6 +319,11 @@ void install_routes(httplib::Server& server, JobManager& jobs, const ApiConfig& 
       res.set_header("Connection", "close");
       return httplib::Server::HandlerResponse::Handled;
     }
+    if (const auto why = path_refusal(req.path)) {
+      reply_error(res, 400, *why);
+      res.set_header("Connection", "close");
+      return httplib::Server::HandlerResponse::Handled;
+    }
     if (!is_upload_route(req)) {
       const bool chunked = req.get_header_value("Transfer-Encoding").find("chunked") != std::string::npos;
       if (chunked || (req.has_header("Content-Length") &&
@@ -311,6 +350,8 @@ void install_routes(httplib::Server& server, JobManager& jobs, const ApiConfig& 
     const char* what = res.status == 404   ? "no such route"
                        : res.status == 413 ? "request too large"
                        : res.status == 400 ? "malformed request"
+                       : res.status == 414 ? "request line too long"
+                       : res.status == 416 ? "unsatisfiable Range header"
                                            : "request failed";
     reply_error(res, res.status, what);
     return httplib::Server::HandlerResponse::Handled;
@@ -323,8 +364,9 @@ void install_routes(httplib::Server& server, JobManager& jobs, const ApiConfig& 
       what = e.what();
     } catch (...) {
     }
+    // note: the exception's own text stays in the log; it may quote the request.
     spdlog::error("{} {}: {}", req.method, req.path, what);
-    reply_error(res, 500, "internal error: " + what);
+    reply_error(res, 500, "internal error (the daemon's log has the details)");
   });
   server.set_logger([](const httplib::Request& req, const httplib::Response& res) {
     spdlog::debug("{} {} -> {}", req.method, req.path, res.status);

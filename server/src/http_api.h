@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include <httplib.h>
 
@@ -14,6 +15,7 @@ struct ApiConfig {
   std::string token;
   std::uint64_t max_json_bytes = 64u << 10;
   std::uint64_t max_upload_bytes = 4ull << 30;
+  std::vector<std::string> allowed_dirs;  // realpaths jobs may read under; empty = any (input_check.h)
 };
 
 // Installs authentication, size limits, JSON errors and every route on `server`.

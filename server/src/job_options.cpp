@@ -1,6 +1,8 @@
 #include "pare/server/job_options.h"
 
 #include <array>
+#include <cmath>
+#include <cstdlib>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <vector>
@@ -92,18 +94,94 @@ Status check_format(const std::string& format, std::string_view what) {
   return bad(std::move(m));
 }
 
+// Bounds on a body, checked before the JSON parser sees it, so that every
+// refusal is a message of ours (never the parser's exception text, which
+// quotes the offending bytes) and no value is deeper or longer than a job needs.
+constexpr int kMaxJsonDepth = 16;
+constexpr std::size_t kMaxJsonString = 4096;  // PATH_MAX: the longest a path can be
+constexpr std::size_t kMaxJsonNumber = 64;
+
+// Length of the UTF-8 sequence at s[i], or 0 if it is not one (overlong
+// forms, surrogates and code points past U+10FFFF included).
+std::size_t utf8_length(std::string_view s, std::size_t i) {
+  const auto b = [&](std::size_t k) { return static_cast<unsigned char>(s[k]); };
+  const unsigned char c = b(i);
+  if (c < 0x80) return 1;
+  std::size_t n = 0;
+  unsigned min = 0;
+  if (c >= 0xC2 && c <= 0xDF)
+    n = 2, min = 0x80;
+  else if (c >= 0xE0 && c <= 0xEF)
+    n = 3, min = 0x800;
+  else if (c >= 0xF0 && c <= 0xF4)
+    n = 4, min = 0x10000;
+  else
+    return 0;
+  if (i + n > s.size()) return 0;
+  unsigned cp = c & (0xFF >> (n + 1));
+  for (std::size_t k = 1; k < n; ++k) {
+    if ((b(i + k) & 0xC0) != 0x80) return 0;
+    cp = cp << 6 | (b(i + k) & 0x3F);
+  }
+  if (cp < min || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return 0;
+  return n;
+}
+
+Status check_body_bounds(std::string_view body) {
+  int depth = 0;
+  for (std::size_t i = 0; i < body.size();) {
+    const char c = body[i];
+    const std::string at = " at byte " + std::to_string(i);
+    if (const std::size_t n = utf8_length(body, i); n == 0)
+      return bad("the body is not UTF-8" + at);
+    else if (n > 1)
+      return bad("a character outside a string" + at);  // JSON's structure is ASCII
+    if (c == '"') {
+      std::size_t j = i + 1;
+      while (j < body.size() && body[j] != '"') {
+        const std::size_t n = utf8_length(body, j);
+        if (n == 0) return bad("the body is not UTF-8 at byte " + std::to_string(j));
+        j += body[j] == '\\' && j + 1 < body.size() ? 2 : n;
+      }
+      if (j - i - 1 > kMaxJsonString)
+        return bad("a string of " + std::to_string(j - i - 1) + " bytes" + at + " (at most " +
+                   std::to_string(kMaxJsonString) + ")");
+      i = j + 1;
+      continue;
+    }
+    if (c == '[' || c == '{') {
+      if (++depth > kMaxJsonDepth) return bad("JSON nested deeper than " + std::to_string(kMaxJsonDepth) + " levels" + at);
+    } else if (c == ']' || c == '}') {
+      --depth;
+    } else if (c == '-' || (c >= '0' && c <= '9')) {
+      std::size_t j = i;
+      while (j < body.size() && std::string_view("0123456789+-.eE").find(body[j]) != std::string_view::npos) ++j;
+      const std::string number(body.substr(i, j - i));
+      if (number.size() > kMaxJsonNumber)
+        return bad("a number of " + std::to_string(number.size()) + " characters" + at + " (at most " +
+                   std::to_string(kMaxJsonNumber) + ")");
+      if (!std::isfinite(std::strtod(number.c_str(), nullptr)))
+        return bad("the number " + number + at + " is beyond the range of a double");
+      i = j;
+      continue;
+    }
+    ++i;
+  }
+  return Status::ok();
+}
+
 }  // namespace
 
 Result<JobRequest> parse_job_request(std::string_view body) {
   using nlohmann::json;
+  PARE_RETURN_IF_ERROR(check_body_bounds(body));
   json doc;
   try {
     doc = json::parse(body);
   } catch (const json::parse_error& e) {
-    return bad("malformed JSON at byte " + std::to_string(e.byte) + ": " + e.what());
-  } catch (const json::exception& e) {
-    // e.g. a number beyond double's range, which is out_of_range, not a parse error
-    return bad(std::string("unreadable JSON: ") + e.what());
+    return bad("malformed JSON at byte " + std::to_string(e.byte) + " of " + std::to_string(body.size()));
+  } catch (const json::exception&) {
+    return bad("unreadable JSON");  // the bounds above leave none known, but the parser is not ours
   }
   if (!doc.is_object()) return bad("the body must be a JSON object");
   for (const auto& [key, value] : doc.items())

@@ -22,6 +22,7 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "pare/core/status.h"
 
@@ -37,7 +38,13 @@ struct ServeOptions {
   double keep_results_seconds = 7 * 24 * 3600.0;  // finished jobs are deleted this long after; 0 = forever
   std::uint64_t max_upload_bytes = 4ull << 30;    // a mesh sent as the request body
   std::uint64_t max_json_bytes = 64u << 10;       // a JSON request body
-  int http_threads = 16;                          // connections served at once
+  int http_threads = 16;                          // uploads and result streams served at once
+  // Directories jobs may read inputs under (realpath, subdirectories included);
+  // empty = any the user can read. Uploads are always allowed.
+  std::vector<std::string> allow;
+  int status_threads = 4;             // requests without a body (health, status, list, cancel): never behind uploads
+  int header_timeout_ms = 3000;       // a request's head must arrive within this (its body has 30 s per silence)
+  int max_connections_per_client = 256;  // one more drops that client's oldest connection still sending its head
 };
 
 // Runs until SIGTERM/SIGINT; returns an error only when it cannot start

@@ -17,7 +17,9 @@ endforeach()
 # streaming PLY parser directly.
 target_include_directories(fuzz_ply_stream PRIVATE ${PROJECT_SOURCE_DIR}/io/src)
 target_link_libraries(fuzz_job_options PRIVATE pare_server)
-target_link_libraries(fuzz_job_request PRIVATE pare_server)
+# Whole HTTP requests go through the daemon's front and routes, internal to server/.
+target_link_libraries(fuzz_job_request PRIVATE pare_server PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
+target_include_directories(fuzz_job_request PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
 
 # Seeds: drawn by a small program, never committed (make_seeds.cpp).
 add_executable(pare_fuzz_make_seeds make_seeds.cpp)

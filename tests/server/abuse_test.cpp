@@ -384,6 +384,36 @@ TEST_F(ServeAbuse, WithoutAllowTheStartLineSaysAnyDirectory) {
   EXPECT_NE(bad.log().find("--allow"), std::string::npos) << bad.log();
 }
 
+TEST_F(ServeAbuse, AClientPastItsConnectionCapLosesItsStalledConnectionsFirst) {
+  Daemon d(dir_, {});
+  ASSERT_TRUE(d.up()) << d.log();
+  // 300 stalled heads from one address against a cap of 256: the first 44 are
+  // dropped as the last arrive, long before the 3 s header timeout, and a
+  // quick request from the same address still gets in and is answered.
+  const std::string half = "GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: ";
+  std::vector<pollfd> fds;
+  const auto t0 = Clock::now();
+  for (int i = 0; i < 300; ++i) {
+    const int fd = connect_loopback(d.port());
+    ASSERT_GE(fd, 0);
+    ::send(fd, half.data(), half.size(), MSG_NOSIGNAL);
+    fds.push_back({fd, POLLIN, 0});
+  }
+  EXPECT_EQ(d.call("GET", "/health").status, 200);
+  int dropped = 0;
+  for (const auto end = Clock::now() + std::chrono::milliseconds(1500); Clock::now() < end && dropped < 44;) {
+    ::poll(fds.data(), fds.size(), 50);
+    dropped = int(std::count_if(fds.begin(), fds.end(), [](const pollfd& p) { return p.revents != 0; }));
+  }
+  const double took = ms_since(t0);
+  for (pollfd& p : fds) ::close(p.fd);
+  EXPECT_GE(dropped, 44);
+  // The earliest connections are the ones given up.
+  EXPECT_NE(fds.front().revents, 0);
+  EXPECT_LT(took, 2900.0) << "dropped by the header timeout, not by the cap";
+  EXPECT_TRUE(d.alive());
+}
+
 // Holds `count` connections that each sent half a request head, reopening
 // every one the daemon drops, until `stop`.
 void hold_slow_clients(int port, int count, const std::atomic<bool>& stop, std::atomic<long>& reopened) {

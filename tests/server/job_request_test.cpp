@@ -62,7 +62,7 @@ TEST(JobRequest, DeepNestingAndHugeNumbersAreRefusedNotACrash) {
   // The body limit is 64 KiB; the deepest nesting it allows must not blow the stack.
   const std::string deep =
       R"({"input": "/a.ply", "options": {"ratio": )" + std::string(30000, '[') + std::string(30000, ']') + "}}";
-  EXPECT_NE(refused(deep).find("ratio"), std::string::npos);
+  EXPECT_NE(refused(deep).find("nested deeper than"), std::string::npos);
   // nlohmann throws out_of_range here, not parse_error: it used to escape the handler as a 500.
   EXPECT_NE(refused(R"({"input": "/a.ply", "options": {"ratio": 1e999}})").find("1e999"), std::string::npos);
   EXPECT_NE(refused(R"({"input": "/a.ply", "options": {"threads": 1e30}})").find("threads"), std::string::npos);

@@ -368,9 +368,9 @@ TEST_F(ServeTest, MalformedInputFailsAloneAndRequestsAreChecked) {
       {json{{"input", good}, {"options", {{"output", "/tmp/x.ply"}}}}.dump(), "daemon names results"},
       {json{{"input", good}, {"format", "exe"}}.dump(), "format 'exe'"},
       {json{{"input", "good.ply"}}.dump(), "absolute path"},
-      {json{{"input", "/dev/zero"}}.dump(), "not a regular file"},
+      {json{{"input", "/dev/zero"}}.dump(), "under /dev"},
       {json{{"input", fifo.string()}}.dump(), "not a regular file"},
-      {json{{"input", dir_.string()}}.dump(), "not a regular file"},
+      {json{{"input", dir_.string()}}.dump(), "is DICOM"},  // a folder is read as DICOM; this one holds none
       {json{{"input", (dir_ / "missing.ply").string()}}.dump(), "No such file"},
       {json{{"input", good}, {"extra", 1}}.dump(), "unknown field"},
       {std::string(70000, ' '), "larger than"},
@@ -380,7 +380,7 @@ TEST_F(ServeTest, MalformedInputFailsAloneAndRequestsAreChecked) {
   for (const auto& [body, message] : refused) {
     auto r = c.Post("/jobs", body, "application/json");
     ASSERT_TRUE(r) << body.substr(0, 80);
-    EXPECT_TRUE(r->status == 400 || r->status == 413) << r->status << " " << body.substr(0, 80);
+    EXPECT_TRUE(r->status == 400 || r->status == 413 || r->status == 415) << r->status << " " << body.substr(0, 80);
     EXPECT_NE(json::parse(r->body).at("error").get<std::string>().find(message), std::string::npos)
         << r->body << " for " << body.substr(0, 80);
   }
@@ -506,8 +506,9 @@ TEST_F(ServeTest, FinishedJobsExpire) {
   const std::string id = submit({{"input", small}});
   ASSERT_TRUE(finishes(id));
   auto c = client();
-  EXPECT_TRUE(eventually([&] { return c.Get(("/jobs/" + id).c_str())->status == 404; }, std::chrono::seconds(30)));
-  EXPECT_FALSE(fs::exists(spool_ / "jobs" / id));
+  // note: the janitor forgets a job before it removes its folder; wait for both.
+  EXPECT_TRUE(eventually([&] { return c.Get(("/jobs/" + id).c_str())->status == 404 && !fs::exists(spool_ / "jobs" / id); },
+                         std::chrono::seconds(30)));
 }
 
 TEST_F(ServeTest, SubmitTakesDecimatesOptionNames) {

@@ -1,8 +1,9 @@
 // The daemon under abuse, on loopback only and bounded in time: hostile
 // requests are 4xx with a message of ours, submissions that a job could not
-// read are refused before 202, and slow clients, reopened as fast as the
-// daemon drops them, leave /health and job status answering while 32 threads
-// send a mix of requests and a job runs to the CLI's bytes.
+// read are refused before 202; 200 slow clients, reopened as fast as the
+// daemon drops them, leave /health answering, and then, still held, leave job
+// status answering while 32 threads send 1,000 mixed requests and a job runs
+// to the CLI's bytes.
 //
 // PARE_ABUSE_SECONDS (default 4) sets how long the slow clients are held for
 // the /health measurement; the figures are printed as one "abuse:" line.
@@ -481,12 +482,7 @@ TEST_F(ServeAbuse, SlowClientsAndMixedLoadWhileAJobRuns) {
   Daemon d(dir_, {"--jobs", "1", "--queue", "1000"});
   ASSERT_TRUE(d.up()) << d.log();
 
-  Latency quiet = probe_health(d, 1.0);
-
-  const json running_body = {{"input", big_in}, {"options", {{"ratio", 10}, {"threads", 1}}}};
-  const Reply submitted = d.call("POST", "/jobs", running_body.dump());
-  ASSERT_EQ(submitted.status, 202) << submitted.body;
-  const std::string running = json::parse(submitted.body).at("id").get<std::string>();
+  Latency quiet = probe_health(d, std::max(1.0, hold_seconds / 3));
 
   std::atomic<bool> stop{false};
   std::atomic<long> reopened{0};
@@ -501,6 +497,17 @@ TEST_F(ServeAbuse, SlowClientsAndMixedLoadWhileAJobRuns) {
   } stopper{stop, slow};
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // let the 200 connect
   Latency held = probe_health(d, hold_seconds);
+  std::printf("abuse: /health with 200 slow clients for %.0f s: %zu answered (p50 %.2f ms, p99 %.2f ms), %d not "
+              "within 10 s\n",
+              hold_seconds, held.ms.size(), held.pct(0.5), held.pct(0.99), held.failed);
+
+  const json running_body = {{"input", big_in}, {"options", {{"ratio", 10}, {"threads", 1}}}};
+  const Reply submitted = d.call("POST", "/jobs", running_body.dump());
+  ASSERT_EQ(submitted.status, 202) << submitted.body;
+  const std::string running = json::parse(submitted.body).at("id").get<std::string>();
+  for (const auto end = Clock::now() + std::chrono::seconds(60);
+       Clock::now() < end && d.status(running).value("state", "") == "queued";)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
 
   // 1,000 mixed requests from 32 threads, the slow clients still held.
   const std::string small_in = (dir_ / "data" / "small.ply").string();
@@ -542,7 +549,7 @@ TEST_F(ServeAbuse, SlowClientsAndMixedLoadWhileAJobRuns) {
   stop = true;
   slow.join();
   EXPECT_TRUE(d.alive()) << d.log();
-  EXPECT_TRUE(state_before_mix == "running" || state_before_mix == "queued")
+  EXPECT_EQ(state_before_mix, "running")
       << "the job ended before the mixed load: " << state_before_mix;
 
   // Every answer is the one its kind must get; none is a 5xx or lost.

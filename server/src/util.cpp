@@ -70,6 +70,7 @@ Result<std::string> checked_input_path(const std::string& path) {
   struct stat st {};
   if (::stat(resolved, &st) != 0)
     return Status(ErrorCode::InvalidArgument, "input '" + path + "': " + errno_text(errno));
+  if (S_ISDIR(st.st_mode)) return std::string(resolved);  // a DICOM folder: its reader lists and checks it
   if (!S_ISREG(st.st_mode)) return Status(ErrorCode::InvalidArgument, "input '" + path + "': not a regular file");
   // note: O_NONBLOCK so that a FIFO swapped in after the stat cannot hang the open.
   const int fd = ::open(resolved, O_RDONLY | O_CLOEXEC | O_NONBLOCK | O_NOCTTY);

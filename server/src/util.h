@@ -24,9 +24,10 @@ std::string iso_utc(std::int64_t ms);  // 2024-05-01T12:00:00.123Z
 
 using ::pare::errno_text;  // core's thread-safe strerror
 
-// The input rule: an absolute path whose realpath is a regular file this
-// process can open for reading. Devices, FIFOs, sockets and directories are
-// refused, so a job can never block on or read from anything but a file.
+// The input rule when a job starts: an absolute path whose realpath is a
+// regular file this process can open for reading, or a directory (a DICOM
+// folder). Devices, FIFOs and sockets are refused, so a job can never block
+// on or read from anything but a file. (Submission checks more: input_check.h.)
 Result<std::string> checked_input_path(const std::string& path);
 
 Result<std::string> read_small_file(const std::string& path, std::size_t max_bytes);

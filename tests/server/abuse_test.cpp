@@ -364,9 +364,21 @@ TEST_F(ServeAbuse, InputsAJobCannotReadAreRefusedBefore202) {
     EXPECT_EQ(r.status, 202) << body << " " << r.body;
   }
   EXPECT_EQ(d.call("POST", "/jobs?ratio=2", stl_text, "application/octet-stream").status, 202);
+  // A folder with a DICOM file is a volume input; whether its slices make a series is the reader's to say.
+  fs::create_directories(dir_ / "data" / "dicom" / "series");
+  std::string slice(132, '\0');
+  slice.replace(128, 4, "DICM");
+  file("dicom/series/slice1", slice);
+  const Reply folder = d.call("POST", "/jobs", job((dir_ / "data" / "dicom").string()));
+  EXPECT_EQ(folder.status, 202) << folder.body;
   // No refused submission left a job behind.
-  EXPECT_EQ(json::parse(d.call("GET", "/jobs").body).at("jobs").size(), 3u);
-  EXPECT_EQ(std::distance(fs::directory_iterator(dir_ / "spool" / "jobs"), fs::directory_iterator()), 3);
+  EXPECT_EQ(json::parse(d.call("GET", "/jobs").body).at("jobs").size(), 4u);
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir_ / "spool" / "jobs"), fs::directory_iterator()), 4);
+  // The folder job reaches its reader (the file is no image), not a path refusal.
+  const std::string folder_id = json::parse(folder.body).value("id", "");
+  ASSERT_TRUE(d.finishes(folder_id));
+  EXPECT_EQ(d.status(folder_id).at("error").get<std::string>().find("not a regular file"), std::string::npos)
+      << d.status(folder_id).dump();
 }
 
 TEST_F(ServeAbuse, WithoutAllowTheStartLineSaysAnyDirectory) {

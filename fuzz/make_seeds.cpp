@@ -245,10 +245,12 @@ void job_option_seeds(const fs::path& out) {
   const std::string auth = "Host: 127.0.0.1\r\nAuthorization: Bearer fuzz\r\n";
   write(r, "http_health.txt", "GET /health HTTP/1.1\r\n" + auth + "\r\n");
   write(r, "http_status.txt", "GET /jobs/0123456789abcdef HTTP/1.1\r\n" + auth + "\r\n");
-  write(r, "http_submit.txt", "POST /jobs HTTP/1.1\r\n" + auth +
-                                  "Content-Type: application/json\r\nContent-Length: 19\r\n\r\n{\"input\": \"/a.ply\"}");
-  write(r, "http_upload.txt", "POST /jobs?ratio=2 HTTP/1.1\r\n" + auth +
-                                  "Content-Type: application/octet-stream\r\nContent-Length: 9\r\n\r\nsolid x\n\n");
+  write(r, "http_submit.txt",
+        "POST /jobs HTTP/1.1\r\n" + auth +
+            "Content-Type: application/json\r\nContent-Length: 19\r\n\r\n{\"input\": \"/a.ply\"}");
+  write(r, "http_upload.txt",
+        "POST /jobs?ratio=2 HTTP/1.1\r\n" + auth +
+            "Content-Type: application/octet-stream\r\nContent-Length: 9\r\n\r\nsolid x\n\n");
   write(r, "http_delete.txt", "DELETE /jobs/%2e%2e HTTP/1.1\r\n" + auth + "\r\n");
 }
 

@@ -47,8 +47,8 @@ bool looks_like_obj(std::string_view t) {
   t.remove_prefix(i);
   const std::string_view word = t.substr(0, t.find_first_of(" \t\r\n"));
   if (!word.empty() && word[0] == '#') return true;
-  for (std::string_view k : {"v", "vt", "vn", "vp", "f", "l", "p", "o", "g", "s", "mtllib", "usemtl", "cstype", "deg",
-                             "curv", "surf", "mg"})
+  for (std::string_view k :
+       {"v", "vt", "vn", "vp", "f", "l", "p", "o", "g", "s", "mtllib", "usemtl", "cstype", "deg", "curv", "surf", "mg"})
     if (word == k) return true;
   return false;
 }

@@ -143,8 +143,7 @@ Status serve(const ServeOptions& options) {
   http.set_tcp_nodelay(true);
   http.set_read_timeout(30);
   http.set_write_timeout(30);
-  detail::ApiConfig config{detail::random_hex(32), options.max_json_bytes, options.max_upload_bytes,
-                          allowed.value()};
+  detail::ApiConfig config{detail::random_hex(32), options.max_json_bytes, options.max_upload_bytes, allowed.value()};
   detail::install_routes(http, jobs, config);
 
   const std::string host = "127.0.0.1";

@@ -58,9 +58,10 @@ std::string_view trim(std::string_view s) {
 // best effort on a non-blocking socket, then the connection is closed.
 void reply_and_forget(int fd, int status, const char* reason, const std::string& message) {
   const std::string body = "{\"error\":\"" + message + "\"}";
-  const std::string out = "HTTP/1.1 " + std::to_string(status) + " " + reason +
-                          "\r\nContent-Type: application/json\r\nConnection: close\r\nContent-Length: " +
-                          std::to_string(body.size()) + "\r\n\r\n" + body;
+  const std::string out =
+      "HTTP/1.1 " + std::to_string(status) + " " + reason +
+      "\r\nContent-Type: application/json\r\nConnection: close\r\nContent-Length: " + std::to_string(body.size()) +
+      "\r\n\r\n" + body;
   [[maybe_unused]] const ssize_t n = ::send(fd, out.data(), out.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
 }
 
@@ -454,8 +455,8 @@ struct GuardedServer::Front {
       c->deadline = Clock::now() + std::chrono::milliseconds(limits_.header_timeout_ms);
       count([](FrontCounters& k) { ++k.accepted; });
     } else {
-      c->deadline = Clock::now() + std::chrono::milliseconds(c->buf.empty() ? limits_.idle_timeout_ms
-                                                                            : limits_.header_timeout_ms);
+      c->deadline = Clock::now() +
+                    std::chrono::milliseconds(c->buf.empty() ? limits_.idle_timeout_ms : limits_.header_timeout_ms);
     }
     const int fd = c->fd;
     epoll_event ev{};

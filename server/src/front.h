@@ -47,7 +47,7 @@ struct FrontLimits {
 struct RequestHead {
   enum class State { Partial, Complete, TooLarge };
   State state = State::Partial;
-  std::size_t size = 0;  // the head's bytes, the blank line included (Complete only)
+  std::size_t size = 0;   // the head's bytes, the blank line included (Complete only)
   bool has_body = false;  // a Content-Length other than 0, or a Transfer-Encoding
   bool streams = false;   // has_body, or a result to follow: the stream pool's
 };

@@ -7,11 +7,11 @@
 #include <spdlog/spdlog.h>
 #include <cerrno>
 #include <filesystem>
-#include <optional>
 #include <nlohmann/json.hpp>
+#include <optional>
 
-#include "pare/io/mesh_io.h"
 #include "input_check.h"
+#include "pare/io/mesh_io.h"
 #include "pare/pipeline/options.h"
 #include "util.h"
 

@@ -22,11 +22,21 @@ namespace fs = std::filesystem;
 
 // Kernel and pseudo file systems: their "files" are interfaces (a process's
 // memory, a device's registers), never data a job should read.
-constexpr std::array<long, 15> kPseudoFs = {PROC_SUPER_MAGIC,    SYSFS_MAGIC,         DEBUGFS_MAGIC,
-                                            TRACEFS_MAGIC,       SECURITYFS_MAGIC,    CGROUP_SUPER_MAGIC,
-                                            CGROUP2_SUPER_MAGIC, DEVPTS_SUPER_MAGIC,  0x62656570 /* configfs */,
-                                            BPF_FS_MAGIC,        PSTOREFS_MAGIC,      EFIVARFS_MAGIC,
-                                            SELINUX_MAGIC,       0x65735543 /* fusectl */, BINFMTFS_MAGIC};
+constexpr std::array<long, 15> kPseudoFs = {PROC_SUPER_MAGIC,
+                                            SYSFS_MAGIC,
+                                            DEBUGFS_MAGIC,
+                                            TRACEFS_MAGIC,
+                                            SECURITYFS_MAGIC,
+                                            CGROUP_SUPER_MAGIC,
+                                            CGROUP2_SUPER_MAGIC,
+                                            DEVPTS_SUPER_MAGIC,
+                                            0x62656570 /* configfs */,
+                                            BPF_FS_MAGIC,
+                                            PSTOREFS_MAGIC,
+                                            EFIVARFS_MAGIC,
+                                            SELINUX_MAGIC,
+                                            0x65735543 /* fusectl */,
+                                            BINFMTFS_MAGIC};
 constexpr std::array<std::string_view, 3> kPseudoDirs = {"/proc", "/sys", "/dev"};
 
 // A DICOM folder is searched this far for one file with the DICM magic.
@@ -97,15 +107,17 @@ bool check_content(int fd, std::uint64_t size, const std::string& shown, const s
   if (got == 0) return refuse(refusal, 415, shown + ": the file is empty");
   if (!want.empty() && is != want)
     return refuse(refusal, 415,
-                  shown + ": named " + (ext == "dicomdir" ? std::string("DICOMDIR") : "." + ext) + " but its first bytes are not " + std::string(want) +
+                  shown + ": named " + (ext == "dicomdir" ? std::string("DICOMDIR") : "." + ext) +
+                      " but its first bytes are not " + std::string(want) +
                       (is.empty() ? "" : " (they look like " + std::string(is) + ")"));
   if (want.empty() && !sniffable_without_extension(is))
-    return refuse(refusal, 415,
-                  shown + ": its first bytes are not a format pare reads" +
-                      (is.empty() ? std::string(" (PLY, STL, Draco, chunked Draco, glTF binary; OBJ and volumes by "
-                                                "their extension: .obj, .nii, .nii.gz, .nrrd, .nhdr, or a DICOM folder)")
-                                  : " without an extension (they look like " + std::string(is) +
-                                        "; name the file by its format)"));
+    return refuse(
+        refusal, 415,
+        shown + ": its first bytes are not a format pare reads" +
+            (is.empty()
+                 ? std::string(" (PLY, STL, Draco, chunked Draco, glTF binary; OBJ and volumes by "
+                               "their extension: .obj, .nii, .nii.gz, .nrrd, .nhdr, or a DICOM folder)")
+                 : " without an extension (they look like " + std::string(is) + "; name the file by its format)"));
   return true;
 }
 
@@ -207,8 +219,7 @@ bool check_uploaded_input(const std::string& path, const std::string& extension,
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NOCTTY);
   if (fd < 0) return refuse(refusal, 500, "upload: " + errno_text(errno));
   struct stat st {};
-  const bool ok = ::fstat(fd, &st) == 0 &&
-                  check_content(fd, std::uint64_t(st.st_size), "upload", extension, refusal);
+  const bool ok = ::fstat(fd, &st) == 0 && check_content(fd, std::uint64_t(st.st_size), "upload", extension, refusal);
   ::close(fd);
   return ok;
 }

@@ -150,7 +150,8 @@ Status check_body_bounds(std::string_view body) {
       continue;
     }
     if (c == '[' || c == '{') {
-      if (++depth > kMaxJsonDepth) return bad("JSON nested deeper than " + std::to_string(kMaxJsonDepth) + " levels" + at);
+      if (++depth > kMaxJsonDepth)
+        return bad("JSON nested deeper than " + std::to_string(kMaxJsonDepth) + " levels" + at);
     } else if (c == ']' || c == '}') {
       --depth;
     } else if (c == '-' || (c >= '0' && c <= '9')) {

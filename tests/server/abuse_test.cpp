@@ -210,9 +210,8 @@ class ServeAbuse : public ::testing::Test {
  protected:
   void SetUp() override {
     ASSERT_TRUE(fs::exists(PARE_BINARY)) << PARE_BINARY;
-    dir_ = fs::temp_directory_path() /
-           ("pare_abuse_" + std::to_string(getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = fs::temp_directory_path() / ("pare_abuse_" + std::to_string(getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_ / "data");
     good_ = (dir_ / "data" / "good.ply").string();
@@ -263,15 +262,15 @@ TEST_F(ServeAbuse, MalformedRequestsAre4xxWithOurMessage) {
       {"nested 5,000 deep", d.request("POST", "/jobs", deep), 400, "nested deeper than"},
       {"100 KB body string", d.request("POST", "/jobs", job(std::string(100000, 'a'))), 413, "larger than"},
       {"5 KB string in a body", d.request("POST", "/jobs", job("/" + std::string(5000, 'a'))), 400, "a string of"},
-      {"100 KB header value",
-       "GET /health HTTP/1.1\r\nHost: x\r\nX-Big: " + std::string(100000, 'h') + "\r\n\r\n", 431, "request head"},
+      {"100 KB header value", "GET /health HTTP/1.1\r\nHost: x\r\nX-Big: " + std::string(100000, 'h') + "\r\n\r\n", 431,
+       "request head"},
       {"100 KB query string", d.request("GET", "/jobs?x=" + std::string(100000, 'q')), 431, "request head"},
       {"number beyond double",
        d.request("POST", "/jobs", "{\"input\": \"" + good_ + "\", \"options\": {\"ratio\": 1e999}}"), 400,
        "beyond the range of a double"},
-      {"5,000-digit number", d.request("POST", "/jobs", "{\"input\": \"" + good_ + "\", \"options\": {\"ratio\": " +
-                                                           digits + "}}"),
-       400, "a number of 5000 characters"},
+      {"5,000-digit number",
+       d.request("POST", "/jobs", "{\"input\": \"" + good_ + "\", \"options\": {\"ratio\": " + digits + "}}"), 400,
+       "a number of 5000 characters"},
       {"unknown key", d.request("POST", "/jobs", json{{"input", good_}, {"priority", 9}}.dump()), 400,
        "unknown field 'priority'"},
       {"unknown option", d.request("POST", "/jobs", json{{"input", good_}, {"options", {{"rm", "-rf"}}}}.dump()), 400,
@@ -279,8 +278,8 @@ TEST_F(ServeAbuse, MalformedRequestsAre4xxWithOurMessage) {
       {"'..' in the URL path", d.request("GET", "/jobs/../health"), 400, "'..' segment"},
       {"encoded '..' in the URL path", d.request("GET", "/jobs/%2e%2e/%2e%2e/etc/passwd"), 400, "'..' segment"},
       {"encoded '..' as a job id", d.request("DELETE", "/jobs/%2E%2E"), 400, "'..' segment"},
-      {"'..' in the input path", d.request("POST", "/jobs", job(dir_.string() + "/data/../../../proc/self/mem")),
-       400, "kernel file system"},
+      {"'..' in the input path", d.request("POST", "/jobs", job(dir_.string() + "/data/../../../proc/self/mem")), 400,
+       "kernel file system"},
       {"5,000-digit id", d.request("GET", "/jobs/" + digits), 404, "ids are 16 hex digits"},
       {"5,000-digit id, result", d.request("GET", "/jobs/" + digits + "/result"), 404, "ids are 16 hex digits"},
       {"id not UTF-8", d.request("GET", "/jobs/%ff%fe%fd"), 404, "no job"},
@@ -325,8 +324,9 @@ TEST_F(ServeAbuse, InputsAJobCannotReadAreRefusedBefore202) {
   ASSERT_TRUE(d.up()) << d.log();
   EXPECT_NE(d.log().find("jobs may read inputs under " + fs::canonical(dir_ / "data").string()), std::string::npos)
       << d.log();
-  const std::string stl_text = "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\n"
-                               "endloop\nendfacet\nendsolid x\n";
+  const std::string stl_text =
+      "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 1 0\n"
+      "endloop\nendfacet\nendsolid x\n";
   const std::vector<Case> cases = {
       {"/proc/self/mem", d.request("POST", "/jobs", job("/proc/self/mem")), 400, "under /proc, a kernel file system"},
       {"/proc/cpuinfo", d.request("POST", "/jobs", job("/proc/cpuinfo")), 400, "kernel file system"},
@@ -353,13 +353,13 @@ TEST_F(ServeAbuse, InputsAJobCannotReadAreRefusedBefore202) {
        "none of its first 1 files is DICOM"},
       {"4-byte upload", d.request("POST", "/jobs?ratio=2", "abcd", "application/octet-stream"), 415,
        "upload: its first bytes are not a format pare reads"},
-      {"upload STL as input_format=ply", d.request("POST", "/jobs?input_format=ply", stl_text, "application/octet-stream"),
-       415, "upload: named .ply but"},
+      {"upload STL as input_format=ply",
+       d.request("POST", "/jobs?input_format=ply", stl_text, "application/octet-stream"), 415,
+       "upload: named .ply but"},
   };
   expect_refused(d, cases);
   // Accepted: a mesh inside --allow, an OBJ by its extension, and an upload.
-  for (const std::string& body :
-       {job(good_), job(file("tri.obj", "# one\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"))}) {
+  for (const std::string& body : {job(good_), job(file("tri.obj", "# one\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"))}) {
     const Reply r = d.call("POST", "/jobs", body);
     EXPECT_EQ(r.status, 202) << body << " " << r.body;
   }
@@ -509,9 +509,10 @@ TEST_F(ServeAbuse, SlowClientsAndMixedLoadWhileAJobRuns) {
   } stopper{stop, slow};
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // let the 200 connect
   Latency held = probe_health(d, hold_seconds);
-  std::printf("abuse: /health with 200 slow clients for %.0f s: %zu answered (p50 %.2f ms, p99 %.2f ms), %d not "
-              "within 10 s\n",
-              hold_seconds, held.ms.size(), held.pct(0.5), held.pct(0.99), held.failed);
+  std::printf(
+      "abuse: /health with 200 slow clients for %.0f s: %zu answered (p50 %.2f ms, p99 %.2f ms), %d not "
+      "within 10 s\n",
+      hold_seconds, held.ms.size(), held.pct(0.5), held.pct(0.99), held.failed);
 
   const json running_body = {{"input", big_in}, {"options", {{"ratio", 10}, {"threads", 1}}}};
   const Reply submitted = d.call("POST", "/jobs", running_body.dump());
@@ -524,8 +525,8 @@ TEST_F(ServeAbuse, SlowClientsAndMixedLoadWhileAJobRuns) {
   // 1,000 mixed requests from 32 threads, the slow clients still held.
   const std::string small_in = (dir_ / "data" / "small.ply").string();
   ASSERT_TRUE(io::write_mesh(test::icosphere(2, 3.0f), small_in).is_ok());
-  const std::vector<std::string> kinds = {"status", "status", "status", "health", "list", "bad_json", "hostile_path",
-                                          "missing", "result_now", "submit"};
+  const std::vector<std::string> kinds = {"status",   "status",       "status",  "health",     "list",
+                                          "bad_json", "hostile_path", "missing", "result_now", "submit"};
   std::mutex mutex;
   std::map<std::string, std::map<int, int>> statuses;
   std::vector<std::string> submitted_ids;
@@ -548,12 +549,14 @@ TEST_F(ServeAbuse, SlowClientsAndMixedLoadWhileAJobRuns) {
         if (kind == "hostile_path") r = d.call("GET", "/jobs/%2e%2e/" + std::string(5000, '9'));
         if (kind == "missing") r = d.call("DELETE", "/jobs/00000000deadbeef");
         if (kind == "result_now") r = d.call("GET", "/jobs/" + running + "/result?wait=0");
-        if (kind == "submit") r = d.call("POST", "/jobs", json{{"input", small_in}, {"options", {{"ratio", 2}}}}.dump());
+        if (kind == "submit")
+          r = d.call("POST", "/jobs", json{{"input", small_in}, {"options", {{"ratio", 2}}}}.dump());
         const double ms = ms_since(t0);
         std::lock_guard lock(mutex);
         ++statuses[kind][r.status];
         if (kind == "status" && r.status == 200) status_ms_total += ms, ++status_count;
-        if (kind == "submit" && r.status == 202) submitted_ids.push_back(json::parse(r.body).at("id").get<std::string>());
+        if (kind == "submit" && r.status == 202)
+          submitted_ids.push_back(json::parse(r.body).at("id").get<std::string>());
       }
     });
   for (std::thread& t : threads) t.join();
@@ -561,12 +564,11 @@ TEST_F(ServeAbuse, SlowClientsAndMixedLoadWhileAJobRuns) {
   stop = true;
   slow.join();
   EXPECT_TRUE(d.alive()) << d.log();
-  EXPECT_EQ(state_before_mix, "running")
-      << "the job ended before the mixed load: " << state_before_mix;
+  EXPECT_EQ(state_before_mix, "running") << "the job ended before the mixed load: " << state_before_mix;
 
   // Every answer is the one its kind must get; none is a 5xx or lost.
-  const std::map<std::string, int> expected = {{"status", 200},     {"health", 200},  {"list", 200},
-                                               {"bad_json", 400},   {"hostile_path", 400}, {"missing", 404},
+  const std::map<std::string, int> expected = {{"status", 200},   {"health", 200},       {"list", 200},
+                                               {"bad_json", 400}, {"hostile_path", 400}, {"missing", 404},
                                                {"submit", 202}};
   for (const auto& [kind, by_status] : statuses) {
     for (const auto& [status, n] : by_status) {
@@ -594,8 +596,8 @@ TEST_F(ServeAbuse, SlowClientsAndMixedLoadWhileAJobRuns) {
   ASSERT_EQ(result.status, 200);
 
   const fs::path cli_out = dir_ / "cli.ply";
-  const std::string cmd = std::string(PARE_BINARY) + " decimate '" + big_in + "' -o '" + cli_out.string() +
-                          "' --ratio 10 --threads 1 -q";
+  const std::string cmd =
+      std::string(PARE_BINARY) + " decimate '" + big_in + "' -o '" + cli_out.string() + "' --ratio 10 --threads 1 -q";
   ASSERT_EQ(std::system(cmd.c_str()), 0);
   EXPECT_TRUE(result.body == read_all(cli_out)) << "the job under load differs from pare decimate";
 

@@ -507,8 +507,9 @@ TEST_F(ServeTest, FinishedJobsExpire) {
   ASSERT_TRUE(finishes(id));
   auto c = client();
   // note: the janitor forgets a job before it removes its folder; wait for both.
-  EXPECT_TRUE(eventually([&] { return c.Get(("/jobs/" + id).c_str())->status == 404 && !fs::exists(spool_ / "jobs" / id); },
-                         std::chrono::seconds(30)));
+  EXPECT_TRUE(
+      eventually([&] { return c.Get(("/jobs/" + id).c_str())->status == 404 && !fs::exists(spool_ / "jobs" / id); },
+                 std::chrono::seconds(30)));
 }
 
 TEST_F(ServeTest, SubmitTakesDecimatesOptionNames) {

@@ -42,8 +42,8 @@ struct ServeOptions {
   // Directories jobs may read inputs under (realpath, subdirectories included);
   // empty = any the user can read. Uploads are always allowed.
   std::vector<std::string> allow;
-  int status_threads = 4;             // requests without a body (health, status, list, cancel): never behind uploads
-  int header_timeout_ms = 3000;       // a request's head must arrive within this (its body has 30 s per silence)
+  int status_threads = 4;                // requests without a body (health, status, list, cancel): never behind uploads
+  int header_timeout_ms = 3000;          // a request's head must arrive within this (its body has 30 s per silence)
   int max_connections_per_client = 256;  // one more drops that client's oldest connection still sending its head
 };
 

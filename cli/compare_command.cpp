@@ -11,6 +11,7 @@
 #include "command_impl.h"
 #include "pare/io/mesh_io.h"
 #include "pare/metrics/compare.h"
+#include "pare/metrics/error_map.h"
 
 namespace pare::cli {
 namespace {
@@ -33,6 +34,8 @@ struct CompareArgs {
   metrics::CompareOptions options;
   bool json = false;
   bool no_vertices = false;
+  std::string error_map_path;
+  double error_scale = 0;
 };
 
 CompareArgs::CompareArgs(CLI::App& app) {
@@ -55,6 +58,13 @@ CompareArgs::CompareArgs(CLI::App& app) {
   s->add_flag("--no-vertices", a.no_vertices, "Do not add every vertex to the samples");
   s->add_option("--seed", a.options.seed, "Seed of the sample positions")->capture_default_str();
   s->add_option("--threads", a.options.threads, "Worker threads (0 = all cores); results do not depend on it")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  s->add_option("--error-map", a.error_map_path,
+                "Write B with each vertex's distance to A (PLY property float distance, mm) and a colour ramp "
+                "(blue 0 .. red at --error-scale); any output format, PLY keeps the distance")
+      ->capture_default_str();
+  s->add_option("--error-scale", a.error_scale, "Distance (mm) the ramp's red stands for (0 = the largest)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   s->footer(
@@ -98,6 +108,16 @@ int CompareArgs::run() {
     return kExitFailure;
   }
   spdlog::debug("compare: read {:.2f} s, measured {:.2f} s", t_read, seconds_since(t1));
+  if (!a.error_map_path.empty()) {
+    Result<metrics::ErrorMap> map = metrics::error_map(mesh_b->value(), mesh_a->value(), a.error_scale);
+    Status written = map ? io::write_mesh(map->mesh, a.error_map_path) : map.status();
+    if (!written) {
+      spdlog::error("--error-map {}: {}", a.error_map_path, written.message());
+      return kExitFailure;
+    }
+    spdlog::info("error map: {} (vertex distances of B to A: max {:.4g} mm, mean {:.4g} mm; red = {:.4g} mm)",
+                 a.error_map_path, map->max_mm, map->mean_mm, map->scale_mm);
+  }
 
   if (a.json) {
     std::printf("%s\n", metrics::compare_to_json(result.value()).c_str());

@@ -1,0 +1,44 @@
+// Where a decimation's error lies: each vertex of a mesh coloured by its
+// distance to another surface (`pare compare A B --error-map out.ply`, and the
+// daemon's viewer, which draws the same colours).
+//
+// Definitions:
+// - distance of vertex v of `mesh` = the exact distance (closest point on a
+//   triangle, in double, through a BVH) from v to the surface of `reference`,
+//   in mesh units (mm). A vertex no triangle uses gets 0.
+// - The ramp runs from 0 (blue) through green and yellow to `scale_mm` (red);
+//   farther vertices are red too. scale_mm <= 0 means the largest distance.
+// - The same meshes give the same distances and colours for any thread count
+//   (one independent query a vertex).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "pare/core/mesh.h"
+#include "pare/core/status.h"
+
+namespace pare::metrics {
+
+// Distances of every vertex of `mesh` to `reference`, mm. InvalidArgument when
+// `reference` has no triangles, InvalidInput when an index is out of range or
+// a coordinate is not finite (in either mesh).
+Result<std::vector<float>> vertex_distances(const Mesh& mesh, const Mesh& reference);
+
+// The ramp's colour (sRGB, 0..255) for a distance on a scale.
+std::array<std::uint8_t, 3> error_colour(double distance_mm, double scale_mm);
+
+struct ErrorMap {
+  Mesh mesh;            // the input mesh with "distance" (float, mm) and a colour per vertex
+  double max_mm = 0;    // the largest distance
+  double mean_mm = 0;   // over the vertices triangles use
+  double scale_mm = 0;  // what red stands for
+};
+
+// `mesh` with a Generic float attribute "distance" (PLY: property float
+// distance) and its Color attribute (PLY red/green/blue, glTF COLOR_0)
+// replaced by the ramp. Errors as vertex_distances.
+Result<ErrorMap> error_map(const Mesh& mesh, const Mesh& reference, double scale_mm = 0);
+
+}  // namespace pare::metrics

@@ -1,5 +1,8 @@
 #include "client_commands.h"
 
+#include <spawn.h>
+#include <sys/wait.h>
+
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 #include <chrono>
@@ -17,6 +20,8 @@
 #include "pare/server/daemon.h"
 #include "pare/server/job_options.h"
 
+extern char** environ;
+
 namespace pare::cli {
 namespace {
 
@@ -33,6 +38,26 @@ std::string error_of(const server::HttpReply& r) {
   }
 }
 
+// Prints the URL, then hands it to xdg-open when a desktop session is there
+// (DISPLAY or WAYLAND_DISPLAY); on a server the printed URL is the answer.
+int open_page(const std::string& url) {
+  std::printf("%s\n", url.c_str());
+  std::fflush(stdout);
+  const char* x = std::getenv("DISPLAY");
+  const char* w = std::getenv("WAYLAND_DISPLAY");
+  if (!(x && *x) && !(w && *w)) return 0;
+  pid_t pid = -1;
+  const char* argv[] = {"xdg-open", url.c_str(), nullptr};
+  if (::posix_spawnp(&pid, "xdg-open", nullptr, nullptr, const_cast<char* const*>(argv), environ) != 0) {
+    spdlog::warn("xdg-open not found: open the URL above in a browser");
+    return 0;
+  }
+  int status = 0;
+  ::waitpid(pid, &status, 0);
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) spdlog::warn("xdg-open failed: open the URL above in a browser");
+  return 0;
+}
+
 bool finished(const std::string& state) { return state == "done" || state == "failed" || state == "cancelled"; }
 
 }  // namespace
@@ -43,6 +68,7 @@ struct ClientArgs {
   int run();
 
   CLI::App *submit = nullptr, *status = nullptr, *jobs = nullptr, *wait = nullptr, *cancel = nullptr, *fetch = nullptr;
+  CLI::App* open = nullptr;
   std::string spool;
   std::string id, input, output, format;
   bool wait_flag = false, json_flag = false;
@@ -101,12 +127,15 @@ ClientArgs::ClientArgs(CLI::App& app) {
   a.fetch->add_option("id", a.id, "Job id")->required();
   a.fetch->add_option("-o,--output", a.output, "Output file")->required();
   a.add_spool(a.fetch);
+
+  a.open = app.add_subcommand("open", "Print the daemon's page URL (token included) and open it in a desktop browser");
+  a.add_spool(a.open);
 }
 
 bool ClientArgs::parsed() const {
   const ClientArgs& a = *this;
   return a.submit->parsed() || a.status->parsed() || a.jobs->parsed() || a.wait->parsed() || a.cancel->parsed() ||
-         a.fetch->parsed();
+         a.fetch->parsed() || a.open->parsed();
 }
 
 int ClientArgs::run_submit(server::Client& c) const {
@@ -198,6 +227,7 @@ int ClientArgs::run() {
     spdlog::error("{}", address.status().message());
     return kExitFailure;
   }
+  if (a.open->parsed()) return open_page(address->page_url);
   server::Client c(address.value());
   try {
     if (a.submit->parsed()) return a.run_submit(c);

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
+#include <cstdio>
 #include <string>
 
 #include "command_impl.h"
@@ -69,6 +70,11 @@ int ServeArgs::run() {
     return 2;
   }
   o.max_upload_bytes = std::uint64_t(n * mult);
+  // Like Jupyter: the page's URL, token included, on stdout for the user to open (also `pare open`).
+  o.on_listening = [](const std::string& page_url) {
+    std::printf("pare serve: the page is at\n    %s\n", page_url.c_str());
+    std::fflush(stdout);
+  };
   if (Status s = server::serve(o); !s) {
     spdlog::error("pare serve: {}", s.message());
     return 1;

@@ -3,6 +3,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET GLOBAL cpp-httplib)
 
 add_library(pare_server STATIC
+  src/access.cpp
   src/client.cpp
   src/daemon.cpp
   src/http_api.cpp

@@ -57,3 +57,9 @@ if(PARE_NODE)
 else()
   message(STATUS "tests: node not found, the browser .glb test is not registered")
 endif()
+
+# The daemon's access rules are internal to server; server/src/access.h is
+# their documented internal header, for these tests only.
+if(TARGET test_server)
+  target_include_directories(test_server PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
+endif()

@@ -23,6 +23,7 @@ Result<DaemonAddress> find_daemon(const std::string& spool) {
     a.token = j.at("token").get<std::string>();
     a.pid = j.at("pid").get<long>();
     a.port = j.at("port").get<int>();
+    a.page_url = j.value("page_url", a.url + "/?token=" + a.token);
   } catch (const std::exception& e) {
     return Status(ErrorCode::IoError, path + ": not a daemon.json: " + e.what());
   }

@@ -147,8 +147,11 @@ Status serve(const ServeOptions& options) {
   } else if (port < 0 || port > 65535 || !http.bind_to_port(host, port)) {
     return Status(ErrorCode::IoError, "cannot listen on " + host + ":" + std::to_string(port) + " (in use?)");
   }
+  config.port = port;
   const std::string url = "http://" + host + ":" + std::to_string(port);
+  const std::string page_url = url + "/?token=" + config.token;
   nlohmann::ordered_json info{{"url", url},
+                              {"page_url", page_url},
                               {"token", config.token},
                               {"pid", long(::getpid())},
                               {"port", port},
@@ -158,6 +161,8 @@ Status serve(const ServeOptions& options) {
   const std::string info_path = spool + "/daemon.json";
   PARE_RETURN_IF_ERROR(io::write_file_atomically(info_path, info.dump(2) + "\n"));
   ::chmod(info_path.c_str(), 0600);
+
+  if (options.on_listening) options.on_listening(page_url);
 
   std::atomic<bool> listening_done{false};
   std::thread signals([&] {

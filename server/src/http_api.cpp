@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pare/io/mesh_io.h"
+#include "access.h"
 #include "pare/pipeline/options.h"
 #include "util.h"
 
@@ -47,13 +48,16 @@ void reply_queue_full(httplib::Response& res, const std::string& message) {
   reply_error(res, 503, message);
 }
 
-bool authorized(const httplib::Request& req, const ApiConfig& config) {
-  return constant_time_equal(req.get_header_value("Authorization"), "Bearer " + config.token);
-}
-
-void reply_unauthorized(httplib::Response& res) {
-  res.set_header("WWW-Authenticate", "Bearer realm=\"pare\"");
-  reply_error(res, 401, "missing or wrong bearer token (see daemon.json in the spool directory)");
+// Applies the access rules (access.h); true when the request may go on to its route.
+bool admitted(const httplib::Request& req, httplib::Response& res, const ApiConfig& config) {
+  const AccessDecision d = check_access(req, AccessConfig{config.token, config.port});
+  for (const auto& [name, value] : d.headers) res.set_header(name, value);
+  if (d.status == 0) return true;
+  if (d.status == 302)
+    res.status = 302;
+  else
+    reply_error(res, d.status, d.message);
+  return false;
 }
 
 bool is_upload_route(const httplib::Request& req) { return req.method == "POST" && req.path == "/jobs"; }
@@ -277,12 +281,11 @@ void Api::result(const httplib::Request& req, httplib::Response& res) {
 void install_routes(httplib::Server& server, JobManager& jobs, const ApiConfig& config) {
   auto api = std::make_shared<Api>(jobs, config);
 
-  // Authentication first, before any body is read; then the size rule for
+  // Access (Host, token, cross-site guard) first, before any body is read; then the size rule for
   // every route but the upload, whose limit the route enforces as it reads.
   server.set_pre_routing_handler([&config](const httplib::Request& req, httplib::Response& res) {
-    if (!authorized(req, config)) {
-      reply_unauthorized(res);
-      res.set_header("Connection", "close");
+    if (!admitted(req, res, config)) {
+      if (res.status != 302) res.set_header("Connection", "close");
       return httplib::Server::HandlerResponse::Handled;
     }
     if (!is_upload_route(req)) {
@@ -298,10 +301,7 @@ void install_routes(httplib::Server& server, JobManager& jobs, const ApiConfig& 
   });
   // curl asks before sending a large upload: say no at once to a stranger.
   server.set_expect_100_continue_handler([&config](const httplib::Request& req, httplib::Response& res) {
-    if (!authorized(req, config)) {
-      reply_unauthorized(res);
-      return 401;
-    }
+    if (!admitted(req, res, config)) return res.status;
     return 100;
   });
   // Every error leaves as JSON, including httplib's own (404 for an unknown

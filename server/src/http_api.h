@@ -14,6 +14,7 @@ struct ApiConfig {
   std::string token;
   std::uint64_t max_json_bytes = 64u << 10;
   std::uint64_t max_upload_bytes = 4ull << 30;
+  int port = 0;  // set once bound, before listening: it names the page's cookie
 };
 
 // Installs authentication, size limits, JSON errors and every route on `server`.

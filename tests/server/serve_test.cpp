@@ -540,3 +540,65 @@ TEST_F(ServeTest, SubmitTakesDecimatesOptionNames) {
 
 }  // namespace
 }  // namespace pare
+
+namespace pare {
+namespace {
+
+// The page's access rules on a real daemon: the printed token URL, the cookie
+// it sets, and each refusal (foreign Host, no token, a cross-site form's POST).
+TEST_F(ServeTest, PageTokenUrlCookieAndRefusals) {
+  start_daemon();
+  const json info = json::parse(slurp(spool_ / "daemon.json"));
+  const std::string page_url = info.at("page_url").get<std::string>();
+  EXPECT_EQ(page_url, "http://127.0.0.1:" + std::to_string(port_) + "/?token=" + token_);
+  EXPECT_TRUE(eventually([&] { return slurp(dir_ / "daemon.out").find(page_url) != std::string::npos; }))
+      << "pare serve prints the page's URL";
+  ::unsetenv("DISPLAY");
+  ::unsetenv("WAYLAND_DISPLAY");
+  const CliRun open = cli({"open", "--spool", spool_.string()});
+  EXPECT_EQ(open.code, 0) << open.err;
+  EXPECT_EQ(open.out, page_url + "\n");
+
+  httplib::Client c("127.0.0.1", port_);
+  auto r = c.Get(("/?token=" + token_).c_str());
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 302);
+  const std::string set_cookie = r->get_header_value("Set-Cookie");
+  EXPECT_NE(set_cookie.find("HttpOnly"), std::string::npos) << set_cookie;
+  EXPECT_NE(set_cookie.find("SameSite=Strict"), std::string::npos) << set_cookie;
+  const httplib::Headers with_cookie = {{"Cookie", set_cookie.substr(0, set_cookie.find(';'))}};
+  r = c.Get("/options", with_cookie);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+
+  r = c.Get("/");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 401) << "the page without the token";
+  r = c.Get("/web/app.js");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 401) << "an asset without the token";
+
+  httplib::Headers rebound = with_cookie;
+  rebound.emplace("Host", "attacker.example:" + std::to_string(port_));
+  rebound.emplace("Authorization", "Bearer " + token_);
+  r = c.Get("/jobs", rebound);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 403) << "a DNS-rebound Host";
+
+  const std::string body = R"({"input": ")" + big() + R"("})";
+  r = c.Post("/jobs", with_cookie, body, "text/plain");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 403) << "a cross-site form's POST: " << r->body;
+  r = c.Delete("/jobs/0123456789abcdef", with_cookie);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 403) << "a DELETE without the custom header";
+  httplib::Headers page = with_cookie;
+  page.emplace("X-Pare-Client", "page");
+  r = c.Delete("/jobs/0123456789abcdef", page);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 404) << "the page's own DELETE reaches the route";
+  EXPECT_EQ(get_json("/jobs").at("jobs").size(), 0u) << "no refused request made a job";
+}
+
+}  // namespace
+}  // namespace pare

@@ -15,6 +15,7 @@ struct DaemonAddress {
   std::string host;
   int port = 0;
   std::string token;
+  std::string page_url;  // http://127.0.0.1:PORT/?token=TOKEN, what `pare open` prints
   long pid = 0;
 };
 

@@ -2,9 +2,10 @@
 // HTTP/JSON on the loopback interface. The API is in docs/api.md.
 //
 // Contract:
-// - Listens on 127.0.0.1 only. Every request carries the bearer token that
-//   serve() writes, with the URL and its pid, to SPOOL/daemon.json (mode 0600,
-//   written atomically, removed on a clean exit).
+// - Listens on 127.0.0.1 only. Every request carries the token that serve()
+//   writes, with the URL, the page's URL (http://127.0.0.1:PORT/?token=...)
+//   and its pid, to SPOOL/daemon.json (mode 0600, written atomically, removed
+//   on a clean exit); the access rules are in src/access.h.
 // - Jobs are durable: each lives in SPOOL/jobs/ID/ (job.json, an uploaded
 //   input, result.EXT), and every state change is written atomically before
 //   it is answered. A daemon started on a spool runs the queued jobs it finds,
@@ -20,6 +21,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <string_view>
 
@@ -38,6 +40,8 @@ struct ServeOptions {
   std::uint64_t max_upload_bytes = 4ull << 30;    // a mesh sent as the request body
   std::uint64_t max_json_bytes = 64u << 10;       // a JSON request body
   int http_threads = 16;                          // connections served at once
+  // Called once the port is bound, with the page's URL (it carries the token).
+  std::function<void(const std::string& page_url)> on_listening;
 };
 
 // Runs until SIGTERM/SIGINT; returns an error only when it cannot start

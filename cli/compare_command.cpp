@@ -61,8 +61,9 @@ CompareArgs::CompareArgs(CLI::App& app) {
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   s->add_option("--error-map", a.error_map_path,
-                "Write B with each vertex's distance to A (PLY property float distance, mm) and a colour ramp "
-                "(blue 0 .. red at --error-scale); any output format, PLY keeps the distance")
+                "Write B with each vertex's error (PLY property float distance, mm: its distance to A, or the "
+                "largest distance of A's vertices nearest its triangles) and a colour ramp (blue 0 .. red at "
+                "--error-scale); any output format, PLY keeps the distance")
       ->capture_default_str();
   s->add_option("--error-scale", a.error_scale, "Distance (mm) the ramp's red stands for (0 = the largest)")
       ->check(CLI::NonNegativeNumber)
@@ -115,8 +116,8 @@ int CompareArgs::run() {
       spdlog::error("--error-map {}: {}", a.error_map_path, written.message());
       return kExitFailure;
     }
-    spdlog::info("error map: {} (vertex distances of B to A: max {:.4g} mm, mean {:.4g} mm; red = {:.4g} mm)",
-                 a.error_map_path, map->max_mm, map->mean_mm, map->scale_mm);
+    spdlog::info("error map: {} (B's vertices: max {:.4g} mm, mean {:.4g} mm; red = {:.4g} mm)", a.error_map_path,
+                 map->max_mm, map->mean_mm, map->scale_mm);
   }
 
   if (a.json) {

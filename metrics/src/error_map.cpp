@@ -56,6 +56,37 @@ Result<std::vector<float>> vertex_distances(const Mesh& mesh, const Mesh& refere
   return d;
 }
 
+Result<std::vector<float>> vertex_errors(const Mesh& mesh, const Mesh& reference) {
+  Result<std::vector<float>> own = vertex_distances(mesh, reference);
+  if (!own) return own.status();
+  if (mesh.triangle_count() == 0) return Status(ErrorCode::InvalidArgument, "mesh: has no triangles");
+  // Each reference vertex's closest triangle of `mesh` and its distance, in parallel; then the
+  // maxima gathered in vertex order.
+  const TriangleBvh bvh(mesh);
+  const std::size_t n = reference.vertex_count();
+  std::vector<ClosestHit> hits(n);
+  const std::vector<bool> used = used_vertices(reference);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 2048), [&](const tbb::blocked_range<std::size_t>& r) {
+    std::uint32_t hint = TriangleBvh::kNoHint;
+    for (std::size_t v = r.begin(); v != r.end(); ++v) {
+      if (!used[v]) continue;
+      const double p[3] = {reference.positions[3 * v], reference.positions[3 * v + 1], reference.positions[3 * v + 2]};
+      hits[v] = bvh.closest(p, hint);
+      hint = hits[v].slot;
+    }
+  });
+  std::vector<float> e = std::move(own.value());
+  for (std::size_t v = 0; v < n; ++v) {
+    if (!used[v]) continue;
+    const float d = float(std::sqrt(hits[v].distance_squared));
+    for (int k = 0; k < 3; ++k) {
+      float& slot = e[mesh.triangles[3 * std::size_t(hits[v].triangle) + std::size_t(k)]];
+      slot = std::max(slot, d);
+    }
+  }
+  return e;
+}
+
 std::array<std::uint8_t, 3> error_colour(double distance_mm, double scale_mm) {
   // Blue, cyan, green, yellow, red at equal steps: a ramp that reads without a legend's help.
   static constexpr double kStops[5][3] = {
@@ -71,7 +102,7 @@ std::array<std::uint8_t, 3> error_colour(double distance_mm, double scale_mm) {
 }
 
 Result<ErrorMap> error_map(const Mesh& mesh, const Mesh& reference, double scale_mm) {
-  Result<std::vector<float>> d = vertex_distances(mesh, reference);
+  Result<std::vector<float>> d = vertex_errors(mesh, reference);
   if (!d) return d.status();
   ErrorMap out;
   const std::vector<bool> used = used_vertices(mesh);

@@ -44,29 +44,38 @@ float distance_of(const Mesh& m, VertexIndex v) {
 
 TEST(ErrorMap, RaisedVertexIsItsLiftAwayAndTheRestOnTheSurface) {
   const Mesh flat = test::grid(kN, 10.0f);
-  const Result<std::vector<float>> d = metrics::vertex_distances(lifted_grid(0.3f), flat);
+  Result<std::vector<float>> d = metrics::vertex_distances(lifted_grid(0.3f), flat);
   ASSERT_TRUE(d) << d.status().message();
   ASSERT_EQ(d->size(), flat.vertex_count());
   for (std::size_t v = 0; v < d->size(); ++v) EXPECT_FLOAT_EQ((*d)[v], v == kCentre ? 0.3f : 0.0f) << "vertex " << v;
 }
 
-TEST(ErrorMap, RampRunsBlueToRedAndTheMeshCarriesDistanceAndColour) {
+// The decimation case: a result that keeps only vertices of the input (here
+// the flat grid, every vertex on the input) still shows the error where an
+// input vertex (the raised centre) is off it.
+TEST(ErrorMap, DeletedVertexErrorShowsOnTheResultAndTheRampRunsBlueToRed) {
   const auto blue = metrics::error_colour(0, 1), red = metrics::error_colour(1, 1), past = metrics::error_colour(5, 1);
   EXPECT_GT(blue[2], blue[0]);
   EXPECT_GT(red[0], red[2]);
   EXPECT_EQ(past, red);
 
-  const Result<metrics::ErrorMap> map = metrics::error_map(lifted_grid(0.3f), test::grid(kN, 10.0f));
+  const Result<metrics::ErrorMap> map = metrics::error_map(test::grid(kN, 10.0f), lifted_grid(0.3f));
   ASSERT_TRUE(map) << map.status().message();
   EXPECT_FLOAT_EQ(float(map->max_mm), 0.3f);
   EXPECT_FLOAT_EQ(float(map->scale_mm), 0.3f);
   EXPECT_FLOAT_EQ(distance_of(map->mesh, kCentre), 0.3f);
+  EXPECT_FLOAT_EQ(distance_of(map->mesh, 0), 0.0f) << "a corner far from the raised vertex";
   const VertexAttribute* colour = nullptr;
   for (const VertexAttribute& a : map->mesh.attributes)
     if (a.semantic == AttributeSemantic::Color) colour = &a;
   ASSERT_NE(colour, nullptr);
   EXPECT_EQ(std::uint8_t(colour->data[3 * kCentre]), red[0]);
   EXPECT_EQ(std::uint8_t(colour->data[0 + 2]), blue[2]);
+
+  // Same meshes, same values, whatever the order of the work.
+  Result<std::vector<float>> again = metrics::vertex_errors(test::grid(kN, 10.0f), lifted_grid(0.3f));
+  ASSERT_TRUE(again);
+  for (std::size_t v = 0; v < again->size(); ++v) EXPECT_EQ((*again)[v], distance_of(map->mesh, VertexIndex(v)));
 }
 
 TEST(ErrorMap, ReferenceWithoutTrianglesAndBadIndicesAreErrors) {
@@ -83,8 +92,9 @@ TEST(ErrorMap, CompareWritesThePlyMeshLabReads) {
   const fs::path dir = fs::temp_directory_path() / ("pare_error_map_" + std::to_string(getpid()));
   fs::create_directories(dir);
   const std::string a = (dir / "a.ply").string(), b = (dir / "b.ply").string(), out = (dir / "map.ply").string();
-  ASSERT_TRUE(io::write_mesh(test::grid(kN, 10.0f), a));
-  ASSERT_TRUE(io::write_mesh(lifted_grid(0.25f), b));
+  // A: the input with a raised vertex; B: a result that left it out (here: kept flat).
+  ASSERT_TRUE(io::write_mesh(lifted_grid(0.25f), a));
+  ASSERT_TRUE(io::write_mesh(test::grid(kN, 10.0f), b));
   const std::string cmd = std::string("'") + PARE_BINARY + "' compare '" + a + "' '" + b + "' --json --error-map '" +
                           out + "' >/dev/null 2>'" + (dir / "err.txt").string() + "'";
   const int status = std::system(cmd.c_str());

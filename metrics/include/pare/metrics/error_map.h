@@ -6,10 +6,18 @@
 // - distance of vertex v of `mesh` = the exact distance (closest point on a
 //   triangle, in double, through a BVH) from v to the surface of `reference`,
 //   in mesh units (mm). A vertex no triangle uses gets 0.
+// - The error map's value at vertex v of `mesh` is the larger of v's own
+//   distance to `reference` and the largest distance of any `reference` vertex
+//   whose closest point on `mesh` lies on a triangle of v (ties: the smaller
+//   triangle index). Both sides count because a decimation that only deletes
+//   vertices (pare's) keeps every vertex of the result on the input, exactly:
+//   its error is where the deleted vertices were, and the second term puts it
+//   on the result's vertices around them. A mesh whose vertices moved (another
+//   tool's, a smoothing) shows the first term too.
 // - The ramp runs from 0 (blue) through green and yellow to `scale_mm` (red);
-//   farther vertices are red too. scale_mm <= 0 means the largest distance.
-// - The same meshes give the same distances and colours for any thread count
-//   (one independent query a vertex).
+//   farther vertices are red too. scale_mm <= 0 means the largest value.
+// - The same meshes give the same values and colours for any thread count
+//   (each query is independent; the gathering is a maximum, done in order).
 #pragma once
 
 #include <array>
@@ -36,9 +44,13 @@ struct ErrorMap {
   double scale_mm = 0;  // what red stands for
 };
 
+// The error map's value of every vertex of `mesh` (see above), mm. Errors as
+// vertex_distances, and InvalidArgument when `mesh` has no triangles.
+Result<std::vector<float>> vertex_errors(const Mesh& mesh, const Mesh& reference);
+
 // `mesh` with a Generic float attribute "distance" (PLY: property float
-// distance) and its Color attribute (PLY red/green/blue, glTF COLOR_0)
-// replaced by the ramp. Errors as vertex_distances.
+// distance) holding vertex_errors, and its Color attribute (PLY
+// red/green/blue, glTF COLOR_0) replaced by the ramp.
 Result<ErrorMap> error_map(const Mesh& mesh, const Mesh& reference, double scale_mm = 0);
 
 }  // namespace pare::metrics

@@ -40,6 +40,8 @@ ServeArgs::ServeArgs(CLI::App& app) {
       ->capture_default_str();
   s->add_option("--max-upload", a.max_upload, "Largest mesh accepted as a request body (e.g. 512M, 4G)")
       ->capture_default_str();
+  s->add_option("--web", a.options.web_dir,
+                "The page's files (default: $PARE_WEB_DIR, else beside the binary: ../share/pare/web or ../web)");
   s->footer(
       "SIGTERM or SIGINT: stop accepting, cancel running jobs at their next chunk and put them back\n"
       "in the queue, save every state and exit 0; the next `pare serve` on the spool runs them.\n");

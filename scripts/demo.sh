@@ -7,6 +7,10 @@
 source "$(dirname "${BASH_SOURCE[0]}")/common.sh"
 
 pare_install_deps "${PARE_DEMO_PACKAGES[@]}"
+# three.js for the page `pare serve` shows (pinned by server/web/package-lock.json);
+# the demo itself does not need it, so a machine without the npm registry still runs it.
+(cd "$PARE_ROOT/server/web" && npm ci --no-audit --no-fund) ||
+  echo "warning: npm ci in server/web failed: pare serve's page will have no viewer"
 pare_build "$PARE_BUILD" -DCMAKE_BUILD_TYPE=Release -DPARE_BUILD_TESTS=OFF -DPARE_BUILD_BENCH=OFF
 
 out="${PARE_OUT:-$PWD/out}"

@@ -12,6 +12,8 @@ pare_install_deps
 
 echo "== Node modules for the browser test (tests/browser, pinned by package-lock.json)"
 (cd "$PARE_ROOT/tests/browser" && npm ci --no-audit --no-fund)
+echo "== Node modules the daemon's page serves (server/web, pinned by package-lock.json; the build copies them)"
+(cd "$PARE_ROOT/server/web" && npm ci --no-audit --no-fund)
 
 echo "== Release build and tests"
 # note: the tests are asked for explicitly: scripts/demo.sh configures the

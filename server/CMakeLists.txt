@@ -10,6 +10,7 @@ add_library(pare_server STATIC
   src/job_manager.cpp
   src/job_record.cpp
   src/job_options.cpp
+  src/page.cpp
   src/spool.cpp
   src/util.cpp)
 target_include_directories(pare_server PUBLIC include PRIVATE src)
@@ -19,5 +20,17 @@ if(_httplib_includes)
   target_include_directories(pare_server SYSTEM PRIVATE ${_httplib_includes})
 endif()
 target_link_libraries(pare_server PUBLIC pare_pipeline pare_io pare_core
-                      PRIVATE PkgConfig::HTTPLIB nlohmann_json::nlohmann_json spdlog::spdlog)
+                      PRIVATE pare_metrics PkgConfig::HTTPLIB nlohmann_json::nlohmann_json spdlog::spdlog)
 pare_precompile(pare_server <nlohmann/json.hpp> <spdlog/spdlog.h>)
+
+# The page's files beside the binary's directory (BUILD/web; the daemon looks
+# for BINDIR/../web and BINDIR/../share/pare/web): server/web/ as it is, and
+# the few files of three.js the page imports, from server/web/node_modules
+# (`npm ci` there, pinned by package-lock.json). Runs every build: it copies
+# only what changed, and says so when the modules are missing.
+add_custom_target(pare_web ALL
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_CURRENT_SOURCE_DIR}/web -DDST=${PROJECT_BINARY_DIR}/web
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/web/copy_web.cmake
+  COMMENT "The page's files into ${PROJECT_BINARY_DIR}/web"
+  VERBATIM)
+add_dependencies(pare_server pare_web)

@@ -20,6 +20,7 @@
 
 #include "http_api.h"
 #include "job_manager.h"
+#include "page.h"
 #include "pare/io/mesh_io.h"
 #include "util.h"
 
@@ -138,6 +139,7 @@ Status serve(const ServeOptions& options) {
   http.set_write_timeout(30);
   detail::ApiConfig config{detail::random_hex(32), options.max_json_bytes, options.max_upload_bytes};
   detail::install_routes(http, jobs, config);
+  detail::install_page_routes(http, jobs, detail::find_web_dir(options.web_dir));
 
   const std::string host = "127.0.0.1";
   int port = options.port;

@@ -567,6 +567,10 @@ TEST_F(ServeTest, PageTokenUrlCookieAndRefusals) {
   EXPECT_NE(set_cookie.find("HttpOnly"), std::string::npos) << set_cookie;
   EXPECT_NE(set_cookie.find("SameSite=Strict"), std::string::npos) << set_cookie;
   const httplib::Headers with_cookie = {{"Cookie", set_cookie.substr(0, set_cookie.find(';'))}};
+  r = c.Get("/", with_cookie);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200) << r->body;
+  EXPECT_NE(r->body.find("<title>pare</title>"), std::string::npos);
   r = c.Get("/options", with_cookie);
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 200);

@@ -40,6 +40,9 @@ struct ServeOptions {
   std::uint64_t max_upload_bytes = 4ull << 30;    // a mesh sent as the request body
   std::uint64_t max_json_bytes = 64u << 10;       // a JSON request body
   int http_threads = 16;                          // connections served at once
+  // The page's files (index.html, app.js, lib/three/...); "" = $PARE_WEB_DIR,
+  // else beside the binary (../share/pare/web), else the build tree's web/.
+  std::string web_dir;
   // Called once the port is bound, with the page's URL (it carries the token).
   std::function<void(const std::string& page_url)> on_listening;
 };

@@ -54,6 +54,11 @@ if(PARE_NODE)
            COMMAND ${PARE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/glb_browser_test.mjs
                    --pare $<TARGET_FILE:pare> --out ${CMAKE_CURRENT_BINARY_DIR}/browser)
   set_tests_properties(browser.glb_three_chromium PROPERTIES TIMEOUT 300)
+  # The daemon's page: token URL, upload through the form, progress, viewer, error map, download.
+  add_test(NAME browser.page_chromium
+           COMMAND ${PARE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/page_browser_test.mjs
+                   --pare $<TARGET_FILE:pare> --out ${CMAKE_CURRENT_BINARY_DIR}/browser)
+  set_tests_properties(browser.page_chromium PROPERTIES TIMEOUT 600)
 else()
   message(STATUS "tests: node not found, the browser .glb test is not registered")
 endif()

@@ -14,14 +14,10 @@ import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 
 import validator from 'gltf-validator';
-import { chromium } from 'playwright-core';
+import { arg, launchChromium } from './common.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 
-function arg(name, fallback) {
-  const i = process.argv.indexOf(name);
-  return i >= 0 && i + 1 < process.argv.length ? process.argv[i + 1] : fallback;
-}
 
 const pare = arg('--pare');
 const outDir = path.resolve(arg('--out', '.'));
@@ -199,10 +195,7 @@ const server = http.createServer((req, res) => {
 await new Promise((resolve) => server.listen(0, '127.0.0.1', resolve));
 const port = server.address().port;
 
-const browser = await chromium.launch({
-  executablePath: chromiumPath,
-  args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--ignore-gpu-blocklist'],
-});
+const browser = await launchChromium(chromiumPath);
 let failed = false;
 try {
   const tab = await browser.newPage({ viewport: { width: 800, height: 600 } });

@@ -54,7 +54,7 @@ void serve_file(httplib::Response& res, const std::string& web_dir, const std::s
   Result<std::string> body = read_small_file(web_dir + "/" + rel, kMaxWebFile);
   if (!body) return reply_error(res, 404, "no such file: /web/" + rel);
   res.status = 200;
-  res.set_content(std::move(body.value()), content_type(rel));
+  res.set_content(body.value(), content_type(rel));
 }
 
 // The job's input as its record names it (the uploaded copy for an upload).
@@ -172,7 +172,7 @@ class Views {
     }
     res.status = 200;
     res.set_header("X-Pare-View", meta.value());
-    res.set_content(std::move(glb.value()), "model/gltf-binary");
+    res.set_content(glb.value(), "model/gltf-binary");
   }
 
   // The result in another format than the job wrote (that one is GET /jobs/ID/result, as written).
@@ -185,7 +185,7 @@ class Views {
     if (!bytes) return reply_error(res, 422, bytes.status().message());
     res.status = 200;
     res.set_header("Content-Disposition", "attachment; filename=\"" + id + "." + ext + "\"");
-    res.set_content(std::move(bytes.value()), "application/octet-stream");
+    res.set_content(bytes.value(), "application/octet-stream");
   }
 
  private:

@@ -9,8 +9,8 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
-#include "pare/io/mesh_io.h"
 #include "access.h"
+#include "pare/io/mesh_io.h"
 #include "pare/pipeline/options.h"
 #include "util.h"
 

@@ -7,8 +7,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <mutex>
-#include <optional>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "pare/io/mesh_io.h"
 #include "pare/metrics/error_map.h"

@@ -235,5 +235,8 @@ if (failed) {
   console.error(`daemon log:\n${daemonLog}`);
   process.exit(1);
 }
+// What a pass leaves: the screenshots and the two results, not the spool or the knot.
+fs.rmSync(spool, { recursive: true, force: true });
+fs.rmSync(path.join(outDir, 'page_knot.ply'), { force: true });
 console.log(`screenshots: ${shots.join(' ')}`);
 console.log('PASS');

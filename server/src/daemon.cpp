@@ -179,7 +179,9 @@ Status serve(const ServeOptions& options) {
                options.keep_results_seconds > 0 ? std::to_string(options.keep_results_seconds) + " s" : "forever");
   const bool listened = http.listen_after_bind();
   listening_done = true;
-  pthread_kill(signals.native_handle(), SIGTERM);  // wakes the signal thread if listening ended on its own
+  // Wakes the signal thread if listening ended on its own; it sigwaits SIGTERM (blocked in
+  // every thread), so nothing is killed.
+  pthread_kill(signals.native_handle(), SIGTERM);  // NOLINT(bugprone-bad-signal-to-kill-thread)
   signals.join();
 
   jobs.shutdown();

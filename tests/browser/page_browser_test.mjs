@@ -131,31 +131,36 @@ try {
   const optionRows = await tab.locator('#options tr').count();
   check(optionRows > 5, `the form has ${optionRows} options from GET /options`);
 
-  // 3. A job by path, long enough to be seen running (a knot tube drawn here,
-  // one thread): the list with its progress bar, then its cancel button.
+  // 3. Jobs by path: a knot tube drawn here, on one thread, long enough to be
+  // seen running, and a second one queued behind it (the daemon runs one job
+  // at a time) and cancelled from its button. A running job is cancelled only
+  // between chunks and levels, so the queued one is the cancel that always lands.
   const knot = path.join(outDir, 'page_knot.ply');
-  knotPly(knot, 1500, 100);
+  knotPly(knot, 2000, 100);
   await tab.fill('#path', knot);
   await tab.fill('#opt-threads', '1');
-  // note: cancellation is seen between chunks; small chunks let the cancel land at once.
-  await tab.fill('#opt-chunk-triangles', '20000');
-  await tab.click('#submit-btn');
-  await tab.waitForFunction(() => window.__pare.events.some((e) => e.what === 'submitted'), null, { timeout: 60000 });
-  const knotId = await tab.evaluate(() => window.__pare.events.find((e) => e.what === 'submitted').id);
-  const knotRow = `#jobs tr[data-id="${knotId}"]`;
+  const submitted = async () => {
+    const before = await tab.evaluate(() => window.__pare.events.filter((e) => e.what === 'submitted').length);
+    await tab.click('#submit-btn');
+    await tab.waitForFunction((n) => window.__pare.events.filter((e) => e.what === 'submitted').length > n, before,
+                              { timeout: 60000 });
+    return tab.evaluate(() => window.__pare.events.filter((e) => e.what === 'submitted').pop().id);
+  };
+  const runningId = await submitted();
+  const queuedId = await submitted();
+  const rowOf = (jid) => `#jobs tr[data-id="${jid}"]`;
   try {
-    await tab.waitForSelector(`${knotRow}[data-state="running"]`, { timeout: 60000 });
-    await tab.waitForFunction((sel) => /[1-9][0-9]*\.[0-9]%/.test(document.querySelector(sel)?.innerText || ''),
-                              knotRow, { timeout: 20000 }).catch(() => {});
+    await tab.waitForSelector(`${rowOf(runningId)}[data-state="running"]`, { timeout: 60000 });
+    await tab.waitForSelector(`${rowOf(queuedId)}[data-state="queued"]`, { timeout: 60000 });
+    await tab.click(`${rowOf(queuedId)} button.cancel`, { timeout: 5000 });
+    await tab.waitForSelector(`${rowOf(queuedId)}[data-state="cancelled"]`, { timeout: 60000 });
     await shot(tab, 'jobs_running');
-    await tab.click(`${knotRow} button.cancel`);
-    await tab.waitForSelector(`${knotRow}[data-state="cancelled"]`, { timeout: 60000 });
-    check(true, 'a running job was shown and cancelled from its button');
+    check(true, 'a job was seen running, and the one queued behind it cancelled from its button');
+    await tab.waitForSelector(`${rowOf(runningId)}[data-state="done"]`, { timeout: 300000 });
   } catch (e) {
-    check(false, `the path job was not seen running and cancelled: ${e.message}`);
+    check(false, `the path jobs were not seen running, queued and cancelled: ${e.message}`);
   }
   await tab.fill('#opt-threads', '');
-  await tab.fill('#opt-chunk-triangles', '');
   await tab.evaluate(() => { window.__pare.events = []; });
 
   // 4. Upload through the form.

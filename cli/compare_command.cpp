@@ -13,6 +13,7 @@
 #include "option_checks.h"
 #include "pare/io/mesh_io.h"
 #include "pare/metrics/compare.h"
+#include "pare/metrics/error_map.h"
 
 namespace pare::cli {
 namespace {
@@ -35,6 +36,8 @@ struct CompareArgs {
   metrics::CompareOptions options;
   bool json = false;
   bool no_vertices = false;
+  std::string error_map_path;
+  double error_scale = 0;
 };
 
 CompareArgs::CompareArgs(CLI::App& app) {
@@ -58,6 +61,14 @@ CompareArgs::CompareArgs(CLI::App& app) {
   s->add_option("--seed", a.options.seed, "Seed of the sample positions")->capture_default_str();
   s->add_option("--threads", a.options.threads, "Worker threads (0 = all cores); results do not depend on it")
       ->check(table_check(job_option("threads")))
+      ->capture_default_str();
+  s->add_option("--error-map", a.error_map_path,
+                "Write B with each vertex's error (PLY property float distance, mm: its distance to A, or the "
+                "largest distance of A's vertices nearest its triangles) and a colour ramp (blue 0 .. red at "
+                "--error-scale); any output format, PLY keeps the distance")
+      ->capture_default_str();
+  s->add_option("--error-scale", a.error_scale, "Distance (mm) the ramp's red stands for (0 = the largest)")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   s->footer(
       "Distances are in mesh units and as a percentage of the bounding-box diagonal of both meshes.\n"
@@ -100,6 +111,16 @@ int CompareArgs::run() {
     return kExitFailure;
   }
   spdlog::debug("compare: read {:.2f} s, measured {:.2f} s", t_read, seconds_since(t1));
+  if (!a.error_map_path.empty()) {
+    Result<metrics::ErrorMap> map = metrics::error_map(mesh_b->value(), mesh_a->value(), a.error_scale);
+    Status written = map ? io::write_mesh(map->mesh, a.error_map_path) : map.status();
+    if (!written) {
+      spdlog::error("--error-map {}: {}", a.error_map_path, written.message());
+      return kExitFailure;
+    }
+    spdlog::info("error map: {} (B's vertices: max {:.4g} mm, mean {:.4g} mm; red = {:.4g} mm)", a.error_map_path,
+                 map->max_mm, map->mean_mm, map->scale_mm);
+  }
 
   if (a.json) {
     std::printf("%s\n", metrics::compare_to_json(result.value(), a.path_a, a.path_b).c_str());

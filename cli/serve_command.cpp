@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
+#include <cstdio>
 #include <string>
 
 #include "command_impl.h"
@@ -42,6 +43,8 @@ ServeArgs::ServeArgs(CLI::App& app) {
       ->capture_default_str();
   s->add_option("--allow", a.options.allow,
                 "A directory jobs may read inputs under (repeatable; default: any directory this user can read)");
+  s->add_option("--web", a.options.web_dir,
+                "The page's files (default: $PARE_WEB_DIR, else beside the binary: ../share/pare/web or ../web)");
   s->footer(
       "SIGTERM or SIGINT: stop accepting, cancel running jobs at their next chunk and put them back\n"
       "in the queue, save every state and exit 0; the next `pare serve` on the spool runs them.\n");
@@ -72,6 +75,11 @@ int ServeArgs::run() {
     return 2;
   }
   o.max_upload_bytes = std::uint64_t(n * mult);
+  // Like Jupyter: the page's URL, token included, on stdout for the user to open (also `pare open`).
+  o.on_listening = [](const std::string& page_url) {
+    std::printf("pare serve: the page is at\n    %s\n", page_url.c_str());
+    std::fflush(stdout);
+  };
   if (Status s = server::serve(o); !s) {
     spdlog::error("pare serve: {}", s.message());
     return s.code() == ErrorCode::InvalidArgument ? 2 : 1;

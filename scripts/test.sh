@@ -17,6 +17,8 @@ trap 'echo "== Summary"; cat "$PARE_TEST_SUMMARY"; rm -f "$PARE_TEST_SUMMARY"' E
 
 echo "== Node modules for the browser test (tests/browser, pinned by package-lock.json)"
 (cd "$PARE_ROOT/tests/browser" && npm ci --no-audit --no-fund)
+echo "== Node modules the daemon's page serves (server/web, pinned by package-lock.json; the build copies them)"
+(cd "$PARE_ROOT/server/web" && npm ci --no-audit --no-fund)
 
 echo "== Release build and tests"
 # note: the options are explicit: scripts/demo.sh configures the same

@@ -56,6 +56,17 @@ if(PARE_NODE)
            COMMAND ${PARE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/glb_browser_test.mjs
                    --pare $<TARGET_FILE:pare> --out ${CMAKE_CURRENT_BINARY_DIR}/browser)
   set_tests_properties(browser.glb_three_chromium PROPERTIES TIMEOUT 300)
+  # The daemon's page: token URL, upload through the form, progress, viewer, error map, download.
+  add_test(NAME browser.page_chromium
+           COMMAND ${PARE_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/page_browser_test.mjs
+                   --pare $<TARGET_FILE:pare> --out ${CMAKE_CURRENT_BINARY_DIR}/browser)
+  set_tests_properties(browser.page_chromium PROPERTIES TIMEOUT 600)
 else()
   message(STATUS "tests: node not found, the browser .glb test is not registered")
+endif()
+
+# The daemon's access rules are internal to server; server/src/access.h is
+# their documented internal header, for these tests only.
+if(TARGET test_server)
+  target_include_directories(test_server PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
 endif()

@@ -22,6 +22,7 @@
 #include "http_api.h"
 #include "input_check.h"
 #include "job_manager.h"
+#include "page.h"
 #include "pare/io/mesh_io.h"
 #include "util.h"
 
@@ -160,6 +161,7 @@ Status serve(const ServeOptions& options) {
   http.set_write_timeout(30);
   detail::ApiConfig config{detail::random_hex(32), options.max_json_bytes, options.max_upload_bytes, allowed.value()};
   detail::install_routes(http, jobs, config);
+  detail::install_page_routes(http, jobs, detail::find_web_dir(options.web_dir));
 
   const std::string host = "127.0.0.1";
   int port = options.port;
@@ -170,8 +172,11 @@ Status serve(const ServeOptions& options) {
     return Status(ErrorCode::IoError, "cannot listen on " + host + ":" + std::to_string(port) + " (in use?)");
   }
   http.widen_backlog(1024);
+  config.port = port;
   const std::string url = "http://" + host + ":" + std::to_string(port);
+  const std::string page_url = url + "/?token=" + config.token;
   nlohmann::ordered_json info{{"url", url},
+                              {"page_url", page_url},
                               {"token", config.token},
                               {"pid", long(::getpid())},
                               {"port", port},
@@ -181,6 +186,8 @@ Status serve(const ServeOptions& options) {
   const std::string info_path = spool + "/daemon.json";
   PARE_RETURN_IF_ERROR(io::write_file_atomically(info_path, info.dump(2) + "\n"));
   ::chmod(info_path.c_str(), 0600);
+
+  if (options.on_listening) options.on_listening(page_url);
 
   std::atomic<bool> listening_done{false};
   std::thread signals([&] {
@@ -195,7 +202,9 @@ Status serve(const ServeOptions& options) {
   spdlog::info("pare serve: jobs may read inputs under {}", detail::describe_allowed_dirs(config.allowed_dirs));
   const bool listened = http.listen_after_bind();
   listening_done = true;
-  pthread_kill(signals.native_handle(), SIGTERM);  // wakes the signal thread if listening ended on its own
+  // Wakes the signal thread if listening ended on its own; it sigwaits SIGTERM (blocked in
+  // every thread), so nothing is killed.
+  pthread_kill(signals.native_handle(), SIGTERM);  // NOLINT(bugprone-bad-signal-to-kill-thread)
   signals.join();
 
   jobs.shutdown();

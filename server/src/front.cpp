@@ -235,7 +235,11 @@ RequestHead scan_request_head(std::string_view bytes, std::size_t max_bytes) {
     }
   }
   const std::string_view path = target.substr(0, target.find('?'));
-  h.streams = h.has_body || (path.size() >= 7 && path.substr(path.size() - 7) == "/result");
+  // note: the page's views and downloads build or re-encode meshes for seconds, and its
+  // files are the largest answers: they go with the streams, never ahead of /health.
+  h.streams = h.has_body || (path.size() >= 7 && path.substr(path.size() - 7) == "/result") ||
+              path.find("/view/") != std::string_view::npos || path.find("/download/") != std::string_view::npos ||
+              path.substr(0, 5) == "/web/";
   return h;
 }
 

@@ -2,9 +2,10 @@
 // HTTP/JSON on the loopback interface. The API is in docs/api.md.
 //
 // Contract:
-// - Listens on 127.0.0.1 only. Every request carries the bearer token that
-//   serve() writes, with the URL and its pid, to SPOOL/daemon.json (mode 0600,
-//   written atomically, removed on a clean exit).
+// - Listens on 127.0.0.1 only. Every request carries the token that serve()
+//   writes, with the URL, the page's URL (http://127.0.0.1:PORT/?token=...)
+//   and its pid, to SPOOL/daemon.json (mode 0600, written atomically, removed
+//   on a clean exit); the access rules are in src/access.h.
 // - Jobs are durable: each lives in SPOOL/jobs/ID/ (job.json, an uploaded
 //   input, result.EXT), and every state change is written atomically before
 //   it is answered. A daemon started on a spool runs the queued jobs it finds,
@@ -20,6 +21,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -45,6 +47,11 @@ struct ServeOptions {
   int status_threads = 4;                // requests without a body (health, status, list, cancel): never behind uploads
   int header_timeout_ms = 3000;          // a request's head must arrive within this (its body has 30 s per silence)
   int max_connections_per_client = 256;  // one more drops that client's oldest connection still sending its head
+  // The page's files (index.html, app.js, lib/three/...); "" = $PARE_WEB_DIR,
+  // else beside the binary (../share/pare/web), else the build tree's web/.
+  std::string web_dir;
+  // Called once the port is bound, with the page's URL (it carries the token).
+  std::function<void(const std::string& page_url)> on_listening;
 };
 
 // Runs until SIGTERM/SIGINT; returns an error only when it cannot start

@@ -32,7 +32,7 @@ pare_module_tests(partition pare_partition pare_metrics pare_io pare_testutil)
 pare_module_tests(pipeline pare_pipeline pare_metrics pare_io pare_testutil)
 pare_module_tests(cli pare_termination pare_io pare_metrics pare_testutil nlohmann_json::nlohmann_json)
 pare_module_tests(extract pare_extract pare_pipeline pare_io pare_metrics pare_testutil pare_test_dicom)
-pare_module_tests(server pare_server pare_pipeline pare_io pare_testutil PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
+pare_module_tests(server pare_server pare_pipeline pare_io pare_testutil pare_test_dicom PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
 # The io tests write .nii.gz and gzip NRRD files with zlib.
 if(TARGET test_io)
   target_link_libraries(test_io PRIVATE ZLIB::ZLIB)

@@ -224,9 +224,12 @@ Result<JobRequest> parse_upload_request(const OptionList& params) {
     else
       r.options.emplace_back(key, value);
   }
-  if (!r.input_format.empty() && !is_output_format(r.input_format))
-    return bad("input_format '" + r.input_format + "' is not one of " + output_formats_text());
-  if (r.format.empty()) r.format = r.input_format.empty() ? "ply" : r.input_format;
+  // note: a volume that is one file (NIfTI, NRRD with its data inside) may be
+  // uploaded too; a DICOM series is a folder and goes by path.
+  const bool volume = r.input_format == "nii" || r.input_format == "nii.gz" || r.input_format == "nrrd";
+  if (!r.input_format.empty() && !volume && !is_output_format(r.input_format))
+    return bad("input_format '" + r.input_format + "' is not one of " + output_formats_text() + ", nii, nii.gz, nrrd");
+  if (r.format.empty()) r.format = r.input_format.empty() || volume ? "ply" : r.input_format;
   PARE_RETURN_IF_ERROR(check_format(r.format, "format"));
   Result<pipeline::DecimateJob> job = job_from_options(r.options);
   if (!job) return job.status();

@@ -92,8 +92,9 @@ async function submit(ev) {
     if (state.file) {
       const q = new URLSearchParams();
       for (const [k, v] of Object.entries(options)) q.set(k, String(v));
-      const ext = state.file.name.split('.').pop().toLowerCase();
-      if (['ply', 'stl', 'obj', 'drc', 'pdrc', 'glb'].includes(ext)) q.set('input_format', ext);
+      const name = state.file.name.toLowerCase();
+      const ext = name.endsWith('.nii.gz') ? 'nii.gz' : name.split('.').pop();
+      if (['ply', 'stl', 'obj', 'drc', 'pdrc', 'glb', 'nii', 'nii.gz', 'nrrd'].includes(ext)) q.set('input_format', ext);
       if (format) q.set('format', format);
       msg.textContent = 'uploading…';
       reply = await json(`/jobs?${q}`, { method: 'POST', body: state.file,

@@ -22,6 +22,7 @@
 #include <thread>
 #include <vector>
 
+#include "common/dicom_series.h"
 #include "common/shapes.h"
 #include "pare/io/mesh_io.h"
 
@@ -280,6 +281,41 @@ TEST_F(ServeTest, UploadedMeshMatchesTheCli) {
   const CliRun cl = cli({"decimate", in, "-o", (dir_ / "cli.ply").string(), "--ratio", "5", "--relative", "-q"});
   ASSERT_EQ(cl.code, 0) << cl.err;
   EXPECT_TRUE(res->body == slurp(dir_ / "cli.ply"));
+}
+
+// A volume in one file is uploaded like a mesh; the job extracts and decimates it as the CLI does.
+TEST_F(ServeTest, UploadedVolumeMatchesTheCli) {
+  Volume v;
+  v.dims = {40, 36, 32};
+  v.type = ScalarType::UInt8;
+  v.data.resize(v.voxel_count());
+  for (std::uint64_t k = 0; k < v.dims[2]; ++k)
+    for (std::uint64_t j = 0; j < v.dims[1]; ++j)
+      for (std::uint64_t i = 0; i < v.dims[0]; ++i) {
+        const double x = double(i) - 19.5, y = (double(j) - 17.5) * 1.2, z = double(k) - 15.5;
+        v.data[(k * v.dims[1] + j) * v.dims[0] + i] = std::byte(std::sqrt(x * x + y * y + z * z) < 13.0 ? 200 : 0);
+      }
+  const std::string in = (dir_ / "ball.nii").string();
+  test::write_nifti(v, in);
+  start_daemon();
+  auto c = client();
+  auto r = c.Post("/jobs?input_format=nii&iso=100&ratio=4", slurp(in), "application/octet-stream");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 202) << r->body;
+  const std::string id = json::parse(r->body).at("id").get<std::string>();
+  ASSERT_TRUE(finishes(id));
+  ASSERT_EQ(state(id), "done") << get_json("/jobs/" + id).dump();
+  auto res = c.Get(("/jobs/" + id + "/result").c_str());
+  ASSERT_TRUE(res);
+  ASSERT_EQ(res->status, 200);
+  const CliRun cl = cli({"decimate", in, "-o", (dir_ / "cli.ply").string(), "--iso", "100", "--ratio", "4", "-q"});
+  ASSERT_EQ(cl.code, 0) << cl.err;
+  EXPECT_TRUE(res->body == slurp(dir_ / "cli.ply"));
+  // A volume format the upload route does not take is named in the refusal.
+  auto bad = c.Post("/jobs?input_format=nhdr&iso=100", slurp(in), "application/octet-stream");
+  ASSERT_TRUE(bad);
+  EXPECT_EQ(bad->status, 400);
+  EXPECT_NE(bad->body.find("nii.gz"), std::string::npos) << bad->body;
 }
 
 TEST_F(ServeTest, CancelRunningJobAndFollowAResult) {

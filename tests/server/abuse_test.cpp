@@ -285,7 +285,8 @@ TEST_F(ServeAbuse, MalformedRequestsAre4xxWithOurMessage) {
       {"id not UTF-8", d.request("GET", "/jobs/%ff%fe%fd"), 404, "no job"},
       {"NUL in the URL path", d.request("GET", "/jobs/%00"), 400, "NUL"},
       {"request line not HTTP", "HELLO\r\n\r\n", 400, "malformed request"},
-      {"no token", "GET /health HTTP/1.1\r\nHost: x\r\n\r\n", 401, "bearer token"},
+      {"no token", "GET /health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n", 401, "wrong token"},
+      {"Host not loopback", "GET /health HTTP/1.1\r\nHost: x\r\n\r\n", 403, "not a loopback address"},
       {"JSON with trailing garbage", d.request("POST", "/jobs", job(good_) + "}}"), 400, "malformed JSON at byte"},
       {"body too big for a status route", d.request("GET", "/jobs", std::string(70000, ' ')), 413, "too large"},
   };

@@ -184,6 +184,21 @@ class ServeTest : public ::testing::Test {
     });
   }
 
+  // Uploads `body` to POST /jobs?query, waits for the job to end done and
+  // returns its result's bytes (a failed assertion leaves them empty).
+  std::string upload_result(const std::string& query, const std::string& body) {
+    auto c = client();
+    auto r = c.Post(("/jobs?" + query).c_str(), body, "application/octet-stream");
+    EXPECT_TRUE(r && r->status == 202) << (r ? r->body : "no answer");
+    if (!r || r->status != 202) return "";
+    const std::string id = json::parse(r->body).at("id").get<std::string>();
+    EXPECT_TRUE(finishes(id));
+    EXPECT_EQ(state(id), "done") << get_json("/jobs/" + id).dump();
+    auto res = c.Get(("/jobs/" + id + "/result").c_str());
+    EXPECT_TRUE(res && res->status == 200);
+    return res ? res->body : "";
+  }
+
   CliRun cli(const std::vector<std::string>& args) {
     std::vector<std::string> all = {PARE_BINARY};
     all.insert(all.end(), args.begin(), args.end());
@@ -268,19 +283,10 @@ TEST_F(ServeTest, TwentyJobsFromSeveralClientsMatchTheCli) {
 TEST_F(ServeTest, UploadedMeshMatchesTheCli) {
   const std::string in = write("torus.ply", test::torus(60, 30, 20, 6));
   start_daemon();
-  auto c = client();
-  auto r = c.Post("/jobs?ratio=5&relative", slurp(in), "application/octet-stream");
-  ASSERT_TRUE(r);
-  ASSERT_EQ(r->status, 202) << r->body;
-  const std::string id = json::parse(r->body).at("id").get<std::string>();
-  ASSERT_TRUE(finishes(id));
-  ASSERT_EQ(state(id), "done") << get_json("/jobs/" + id).dump();
-  auto res = c.Get(("/jobs/" + id + "/result").c_str());
-  ASSERT_TRUE(res);
-  ASSERT_EQ(res->status, 200);
+  const std::string result = upload_result("ratio=5&relative", slurp(in));
   const CliRun cl = cli({"decimate", in, "-o", (dir_ / "cli.ply").string(), "--ratio", "5", "--relative", "-q"});
   ASSERT_EQ(cl.code, 0) << cl.err;
-  EXPECT_TRUE(res->body == slurp(dir_ / "cli.ply"));
+  EXPECT_TRUE(!result.empty() && result == slurp(dir_ / "cli.ply"));
 }
 
 // A volume in one file is uploaded like a mesh; the job extracts and decimates it as the CLI does.
@@ -298,20 +304,12 @@ TEST_F(ServeTest, UploadedVolumeMatchesTheCli) {
   const std::string in = (dir_ / "ball.nii").string();
   test::write_nifti(v, in);
   start_daemon();
-  auto c = client();
-  auto r = c.Post("/jobs?input_format=nii&iso=100&ratio=4", slurp(in), "application/octet-stream");
-  ASSERT_TRUE(r);
-  ASSERT_EQ(r->status, 202) << r->body;
-  const std::string id = json::parse(r->body).at("id").get<std::string>();
-  ASSERT_TRUE(finishes(id));
-  ASSERT_EQ(state(id), "done") << get_json("/jobs/" + id).dump();
-  auto res = c.Get(("/jobs/" + id + "/result").c_str());
-  ASSERT_TRUE(res);
-  ASSERT_EQ(res->status, 200);
+  const std::string result = upload_result("input_format=nii&iso=100&ratio=4", slurp(in));
   const CliRun cl = cli({"decimate", in, "-o", (dir_ / "cli.ply").string(), "--iso", "100", "--ratio", "4", "-q"});
   ASSERT_EQ(cl.code, 0) << cl.err;
-  EXPECT_TRUE(res->body == slurp(dir_ / "cli.ply"));
+  EXPECT_TRUE(!result.empty() && result == slurp(dir_ / "cli.ply"));
   // A volume format the upload route does not take is named in the refusal.
+  auto c = client();
   auto bad = c.Post("/jobs?input_format=nhdr&iso=100", slurp(in), "application/octet-stream");
   ASSERT_TRUE(bad);
   EXPECT_EQ(bad->status, 400);

@@ -537,6 +537,10 @@ TEST_F(ServeAbuse, SlowClientsAndMixedLoadWhileAJobRuns) {
   const std::string state_before_mix = d.status(running).value("state", "");
   const auto mixed_start = Clock::now();
   std::vector<std::thread> threads;
+  // note: built once, outside the threads; GCC 12's -Warray-bounds misreads
+  // `"literal" + std::string(5000, '9')` inlined in the lambda as an overflow.
+  std::string hostile_path = "/jobs/%2e%2e/";
+  hostile_path.append(5000, '9');
   for (int t = 0; t < 32; ++t)
     threads.emplace_back([&] {
       for (int i; (i = next++) < 1000;) {
@@ -547,7 +551,7 @@ TEST_F(ServeAbuse, SlowClientsAndMixedLoadWhileAJobRuns) {
         if (kind == "health") r = d.call("GET", "/health");
         if (kind == "list") r = d.call("GET", "/jobs");
         if (kind == "bad_json") r = d.call("POST", "/jobs", "{\"input\": \"\xff\"}");
-        if (kind == "hostile_path") r = d.call("GET", "/jobs/%2e%2e/" + std::string(5000, '9'));
+        if (kind == "hostile_path") r = d.call("GET", hostile_path);
         if (kind == "missing") r = d.call("DELETE", "/jobs/00000000deadbeef");
         if (kind == "result_now") r = d.call("GET", "/jobs/" + running + "/result?wait=0");
         if (kind == "submit")

@@ -7,6 +7,14 @@
 //
 // PARE_ABUSE_SECONDS (default 4) sets how long the slow clients are held for
 // the /health measurement; the figures are printed as one "abuse:" line.
+// note: GCC 12 at -O3 misreads the long strings these tests build
+// ("literal" + std::string(5000, ...)) once they are inlined, as overflows
+// (-Warray-bounds, -Wstringop-overflow); which line it picks moves with every
+// edit. The strings are ordinary std::string values.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Warray-bounds"
+#pragma GCC diagnostic ignored "-Wstringop-overflow"
+#endif
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <netinet/in.h>
@@ -537,10 +545,6 @@ TEST_F(ServeAbuse, SlowClientsAndMixedLoadWhileAJobRuns) {
   const std::string state_before_mix = d.status(running).value("state", "");
   const auto mixed_start = Clock::now();
   std::vector<std::thread> threads;
-  // note: built once, outside the threads; GCC 12's -Warray-bounds misreads
-  // `"literal" + std::string(5000, '9')` inlined in the lambda as an overflow.
-  std::string hostile_path = "/jobs/%2e%2e/";
-  hostile_path.append(5000, '9');
   for (int t = 0; t < 32; ++t)
     threads.emplace_back([&] {
       for (int i; (i = next++) < 1000;) {
@@ -551,7 +555,7 @@ TEST_F(ServeAbuse, SlowClientsAndMixedLoadWhileAJobRuns) {
         if (kind == "health") r = d.call("GET", "/health");
         if (kind == "list") r = d.call("GET", "/jobs");
         if (kind == "bad_json") r = d.call("POST", "/jobs", "{\"input\": \"\xff\"}");
-        if (kind == "hostile_path") r = d.call("GET", hostile_path);
+        if (kind == "hostile_path") r = d.call("GET", "/jobs/%2e%2e/" + std::string(5000, '9'));
         if (kind == "missing") r = d.call("DELETE", "/jobs/00000000deadbeef");
         if (kind == "result_now") r = d.call("GET", "/jobs/" + running + "/result?wait=0");
         if (kind == "submit")

@@ -123,7 +123,7 @@ std::string orientation(const Volume& v) {
     int axis = 0;
     double best = 0;
     for (int r = 0; r < 3; ++r) {
-      const double x = v.affine[std::size_t(4 * r + c)];
+      const double x = v.affine[4 * std::size_t(r) + std::size_t(c)];
       if (std::abs(x) > std::abs(best)) best = x, axis = r;
     }
     code += best >= 0 ? "RAS"[axis] : "LPI"[axis];
@@ -212,8 +212,8 @@ int run_volume_info(const std::string& path, bool json, const std::string& serie
               bmax[2]);
   for (int r = 0; r < 3; ++r)
     std::printf("  %s [%9.4f %9.4f %9.4f %10.4f]\n", r == 0 ? "affine (RAS, mm)     " : "                     ",
-                v.affine[std::size_t(4 * r)], v.affine[std::size_t(4 * r + 1)], v.affine[std::size_t(4 * r + 2)],
-                v.affine[std::size_t(4 * r + 3)]);
+                v.affine[4 * std::size_t(r)], v.affine[4 * std::size_t(r) + 1], v.affine[4 * std::size_t(r) + 2],
+                v.affine[4 * std::size_t(r) + 3]);
   std::printf("  orientation           %s (the way voxel axes i, j, k run)\n", orientation(v).c_str());
   std::uint64_t most = 1;
   for (std::uint64_t c : hist) most = std::max(most, c);

@@ -83,7 +83,7 @@ class GzipSource final : public ByteSource {
 };
 
 // The same message with another code (io_common's helpers make InvalidInput).
-inline Status with_code(Status s, ErrorCode code) { return Status(code, s.message()); }
+inline Status with_code(const Status& s, ErrorCode code) { return Status(code, s.message()); }
 
 inline bool is_gzip(Bytes b) { return b.size() >= 2 && b[0] == std::byte{0x1f} && b[1] == std::byte{0x8b}; }
 

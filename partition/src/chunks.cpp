@@ -506,8 +506,10 @@ std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wa
   };
   const std::uint64_t target = wave.target;
   std::vector<std::uint64_t> share(wn);
-  for (std::size_t i = 0; i < wn; ++i)
-    share[i] = std::uint64_t(double(target) * double(inputs[i].tris.size() / 3) / double(std::max<std::uint64_t>(1, wave.triangles)));
+  for (std::size_t i = 0; i < wn; ++i) {
+    const std::uint64_t chunk_tris = inputs[i].tris.size() / 3;
+    share[i] = std::uint64_t(double(target) * double(chunk_tris) / double(std::max<std::uint64_t>(1, wave.triangles)));
+  }
   auto chunks_done = [&] {
     std::uint32_t n = 0;
     for (std::size_t i = 0; i < wn; ++i) n += steppers[i]->live_triangles() <= share[i];

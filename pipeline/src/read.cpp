@@ -9,7 +9,6 @@
 namespace pare::pipeline {
 
 using partition::Partitioner;
-using partition::TriangleStore;
 
 Result<Partitioned> read_and_partition(const DecimateJob& job, bool spill, const ProgressFn& progress,
                                        const CancelToken* cancel) {

@@ -115,7 +115,7 @@ class ServeTest : public ::testing::Test {
   std::string big() const { return (shared_ / "big.ply").string(); }
 
   std::string write(const std::string& name, const Mesh& m) {
-    const std::string path = (dir_ / name).string();
+    std::string path = (dir_ / name).string();
     EXPECT_TRUE(io::write_mesh(m, path).is_ok());
     return path;
   }

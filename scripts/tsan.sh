@@ -20,12 +20,15 @@ cmake --build "$PARE_BUILD-tsan" --parallel "$(nproc)" --target test_partition t
 # test is left to the other two runs (it takes many minutes under TSan), and
 # so is the spilled-chunks byte test: 1.5 s in Release, but over 7 minutes
 # under TSan, nearly all inside TSan's own race bookkeeping
-# (__tsan::FindRacyAddress) for the oneTBB hand-overs it cannot see.
+# (__tsan::FindRacyAddress) for the oneTBB hand-overs it cannot see; and so,
+# for the same reason, are the two .pdrc streaming tests since the seam pass
+# runs as parallel chunks (over 8 minutes each, 82% in FindRacyAddress, every
+# report so far inside oneTBB).
 tsan_logs="$PARE_BUILD-tsan/tsan-logs"
 rm -rf "$tsan_logs" && mkdir -p "$tsan_logs"
 TSAN_OPTIONS="halt_on_error=0:exitcode=0:suppressions=$PARE_ROOT/scripts/tsan.supp:log_path=$tsan_logs/tsan" \
   ctest --test-dir "$PARE_BUILD-tsan" --output-on-failure --parallel "$(nproc)" --timeout 1800 \
-  -R '^(Pipeline|DecimateChunks|PlanChunks|TriangleStore|Modes/StreamOutput)\.' -E 'DefaultChunkSizeDoesNotDependOnThreads|SpilledChunksGiveTheSameBytesAsChunksInMemory'
+  -R '^(Pipeline|DecimateChunks|PlanChunks|TriangleStore|Modes/StreamOutput)\.' -E 'DefaultChunkSizeDoesNotDependOnThreads|SpilledChunksGiveTheSameBytesAsChunksInMemory|StreamOutput.ChunksAreWrittenAsTheSeamPassFinishesThem'
 { cat "$tsan_logs"/tsan.* 2>/dev/null || true; } | awk 'BEGIN { RS = "==================" }
   /WARNING: ThreadSanitizer/ { n++; if ($0 !~ /tbb/) { bad++; print } }
   END { printf "TSan: %d report(s) inside oneTBB task hand-overs, %d elsewhere\n", n - bad, bad; exit bad > 0 }'

@@ -68,7 +68,8 @@ void whole_request(std::string_view bytes) {
     std::fprintf(stderr, "%.300s\n", reply.c_str());
     fuzz::broken("a request got a 5xx");
   }
-  if (status < 400 || status == 416) return;
+  // note: a reply to HEAD has no body by HTTP's rule, so its error message is not checked.
+  if (status < 400 || status == 416 || bytes.rfind("HEAD ", 0) == 0) return;
   const std::size_t blank = reply.find("\r\n\r\n");
   if (blank == std::string::npos) fuzz::broken("an error reply without a body");
   const nlohmann::json body = nlohmann::json::parse(reply.substr(blank + 4), nullptr, false);

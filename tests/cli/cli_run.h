@@ -107,10 +107,15 @@ inline std::vector<std::string> pare_args(std::initializer_list<std::string> res
 }
 
 // Runs pare to the end; the exit code (-signal when killed) and the log.
-inline int run_pare(std::initializer_list<std::string> args, const fs::path& log) {
-  Child c(pare_args(args), log);
+inline int run_pare(const std::vector<std::string>& args, const fs::path& log) {
+  std::vector<std::string> all = {PARE_BINARY};
+  all.insert(all.end(), args.begin(), args.end());
+  Child c(all, log);
   const int st = c.wait();
   return WIFEXITED(st) ? WEXITSTATUS(st) : -WTERMSIG(st);
+}
+inline int run_pare(std::initializer_list<std::string> args, const fs::path& log) {
+  return run_pare(std::vector<std::string>(args), log);
 }
 
 inline int run_bash(const std::string& script, const fs::path& log) {

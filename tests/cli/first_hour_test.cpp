@@ -29,6 +29,7 @@ class FirstHour : public ::testing::Test {
  protected:
   void SetUp() override { ASSERT_TRUE(fs::exists(PARE_BINARY)) << "build the `pare` target first: " << PARE_BINARY; }
   int pare(std::initializer_list<std::string> args) { return run_pare(args, dir_ / "log.txt"); }
+  int pare(const std::vector<std::string>& args) { return run_pare(args, dir_ / "log.txt"); }
   int bash(const std::string& script) { return run_bash(script, dir_ / "log.txt"); }
   std::string log() const { return slurp(dir_ / "log.txt"); }
   std::string path(const std::string& leaf) const { return (dir_ / leaf).string(); }
@@ -129,12 +130,7 @@ TEST_F(FirstHour, OutputAndOptionMistakesStopTheJobBeforeTheInputIsRead) {
       {{"partition", mesh, "--out", path("chunks"), "--ratio", "2", "--target-triangles", "9"}, "two targets"},
   };
   for (const auto& [args, message] : cases) {
-    std::vector<std::string> argv = {PARE_BINARY};
-    argv.insert(argv.end(), args.begin(), args.end());
-    Child c(argv, dir_ / "log.txt");
-    const int st = c.wait();
-    ASSERT_TRUE(WIFEXITED(st));
-    EXPECT_EQ(WEXITSTATUS(st), 2) << args[0] << " " << args[3] << ": " << log();
+    EXPECT_EQ(pare(args), 2) << args[0] << " " << args[3] << ": " << log();
     EXPECT_NE(log().find(message), npos) << log();
     EXPECT_EQ(log().find("not_there.ply:"), npos) << "the input was read first: " << log();
   }
@@ -156,12 +152,7 @@ TEST_F(FirstHour, NonsenseValuesAreRefusedInWordsAPersonWouldWrite) {
       {{"serve", "--port", "70000"}, "--port: '70000' is not a whole number from 0 to 65535"},
   };
   for (const auto& [args, message] : cases) {
-    std::vector<std::string> argv = {PARE_BINARY};
-    argv.insert(argv.end(), args.begin(), args.end());
-    Child c(argv, dir_ / "log.txt");
-    const int st = c.wait();
-    ASSERT_TRUE(WIFEXITED(st));
-    EXPECT_EQ(WEXITSTATUS(st), 2) << log();
+    EXPECT_EQ(pare(args), 2) << log();
     EXPECT_NE(log().find(message), npos) << log();
     EXPECT_EQ(log().find("179769"), npos) << "a 300-digit bound: " << log();
   }

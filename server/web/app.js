@@ -109,6 +109,9 @@ async function submit(ev) {
       return;
     }
     msg.textContent = `queued ${reply.id}`;
+    // Watched from the reply on: a job that is done before the next poll would
+    // otherwise never be seen queued or running, and so never shown.
+    state.watched.add(reply.id);
     window.__pare.events.push({ what: 'submitted', id: reply.id, at: performance.now() });
     pickFile(null);
     await refresh();

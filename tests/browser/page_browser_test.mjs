@@ -100,11 +100,13 @@ async function shot(tab, name) {
   console.log(`screenshot: ${file}`);
 }
 
+let tab = null;
 try {
   const context = await browser.newContext({ viewport: { width: 1280, height: 1000 }, acceptDownloads: true });
-  const tab = await context.newPage();
+  tab = await context.newPage();
   tab.on('console', (m) => console.log(`  [chromium] ${m.text()}`));
   tab.on('pageerror', (e) => console.log(`  [chromium error] ${e.message}`));
+  tab.on('requestfailed', (r) => console.log(`  [chromium request failed] ${r.url()}: ${r.failure()?.errorText}`));
   const loaded = new Map();  // url path -> bytes, everything the page fetched
   tab.on('response', async (r) => {
     try {
@@ -171,13 +173,13 @@ try {
   const id = await tab.evaluate(() => window.__pare.events.find((e) => e.what === 'submitted').id);
   console.log(`job ${id} submitted through the form`);
   const row = `#jobs tr[data-id="${id}"]`;
-  await tab.waitForSelector(`${row}[data-state="done"], ${row}[data-state="failed"]`, { timeout: 600000 });
+  await tab.waitForSelector(`${row}[data-state="done"], ${row}[data-state="failed"]`, { timeout: 120000 });
   const rowText = await tab.locator(row).innerText();
   check(/done/.test(rowText) && /100\.0%/.test(rowText), `the job's row reached 100%: ${rowText.replace(/\s+/g, ' ')}`);
 
   // 5. The viewer: the result drawn, then the error map.
   await tab.waitForFunction((jid) => window.__pare.rendered && window.__pare.rendered.id === jid &&
-                              window.__pare.rendered.mode === 'result', id, { timeout: 600000 });
+                              window.__pare.rendered.mode === 'result', id, { timeout: 120000 });
   const timing = await tab.evaluate((jid) => {
     const ev = window.__pare.events;
     const done = ev.find((e) => e.what === 'done' && e.id === jid);
@@ -193,7 +195,7 @@ try {
   await shot(tab, 'viewer');
 
   await tab.check('input[name=view][value=error]');
-  await tab.waitForFunction(() => window.__pare.rendered.mode === 'error', null, { timeout: 600000 });
+  await tab.waitForFunction(() => window.__pare.rendered.mode === 'error', null, { timeout: 120000 });
   const error = await tab.evaluate(() => window.__pare.snapshot());
   let changed = 0;
   for (let i = 0; i < result.sample.length; i += 3) {
@@ -207,7 +209,7 @@ try {
   await shot(tab, 'error_map');
 
   await tab.check('input[name=view][value=side]');
-  await tab.waitForFunction(() => window.__pare.rendered.mode === 'side', null, { timeout: 600000 });
+  await tab.waitForFunction(() => window.__pare.rendered.mode === 'side', null, { timeout: 120000 });
   await shot(tab, 'side_by_side');
 
   // 6. The download button gives the bytes `pare decimate` writes with the same options.
@@ -231,6 +233,12 @@ try {
               `meshes ${views}, API ${api}, total ${own + libs + views + api}`);
 } catch (e) {
   check(false, `unexpected: ${e.stack || e}`);
+  // What the page had seen, so a wait that ran out says which step never came.
+  try {
+    const seen = await tab.evaluate(() => ({ events: window.__pare.events, note: document.getElementById('view-note')?.textContent,
+                                              rendered: window.__pare.rendered }));
+    console.error(`page state: ${JSON.stringify(seen)}`);
+  } catch { /* the page itself is gone */ }
 } finally {
   await browser.close();
   daemon.kill('SIGTERM');

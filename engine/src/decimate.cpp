@@ -28,6 +28,9 @@
 //    triangles (Klein, Liebich & Strasser, "Mesh reduction with error
 //    control", 1996). The accumulated bound overstated error where removals
 //    pile up, and held back exactly the flat regions that should go first.
+//  - Besides the split planes' fill, a fan from each loop vertex may fill
+//    the hole; its cost is weighed by how far its triangles turn from the
+//    ones they replace (kFanTurnDegrees).
 // Levels run through Decimator::run_level, which engine::Stepper exposes so
 // chunks can share one schedule.
 #include "pare/engine/decimate.h"
@@ -67,6 +70,16 @@ enum class Verdict : std::uint8_t { Removed, Never, Held, TooFar, Normal, NoSpli
 constexpr std::uint32_t kNoPoint = 0xFFFFFFFFu;
 constexpr std::uint8_t kNoHint = 0xFF, kSplitFill = 0xFE;
 
+// note: a fan is a half-edge collapse, and on the voxel staircase of a
+// Marching Cubes surface the collapse with the smallest attached distance
+// often lays a triangle across the steps, at a steep angle to the triangles
+// it replaces. Weighing that turn (as the normal test weighs a vertex normal's)
+// cut the mean distance by 7.5% and the normal deviation by 1.2 degrees on a
+// scalp at 8.5:1, and 2% and 0.9 degrees on a cortex. 30 degrees was the best
+// of 20, 30 and 45 measured; as a veto, or on the split fill too, it cost
+// mean distance.
+constexpr double kFanTurnDegrees = 30.0;
+
 double cos_degrees(double deg) {
   // note: at 180 degrees or more nothing may exceed the angle; -2 is below
   // any rounded dot product of unit vectors.
@@ -94,7 +107,7 @@ class Decimator {
   Verdict screen(VertexIndex v, double level, double& d, double& carried);
   double attached_error2(double give_up2 = std::numeric_limits<double>::infinity(), bool assign = false);
   double best_fill(double d, double e);
-  bool fan_fill(std::size_t j, std::vector<VertexIndex>& out) const;
+  bool fan_fill(std::size_t j, std::vector<VertexIndex>& out, double& turn) const;
   bool fan_edges_free(std::size_t j) const;
   double hinted_fill(VertexIndex v, double d, double min_ratio);
   void relink_points();
@@ -554,10 +567,13 @@ double Decimator::best_fill(double d, double e) {
     // note: on a crease only a fan from one end of the feature edges keeps
     // the crease as an edge (the line between its two ends).
     if (crease && int(j) != fan_.feature[0] && int(j) != fan_.feature[1]) continue;
-    if (!fan_fill(j, fan_tris_)) continue;
+    double w = 1.0;
+    if (!fan_fill(j, fan_tris_, w)) continue;
+    if (!(d * w < best)) continue;
     out.assign(fan_tris_.begin(), fan_tris_.end());
     // A fan wins only below the best error so far: past it, stop measuring.
-    const double fe = std::max(d, std::sqrt(attached_error2(best * best)));
+    const double lim = best / w;
+    const double fe = w * std::max(d, std::sqrt(attached_error2(lim * lim)));
     // note: the mesh is read for existing edges only for a fan that would
     // win; those reads were a quarter of the engine's time.
     if (fe < best && fan_edges_free(j)) {
@@ -571,16 +587,25 @@ double Decimator::best_fill(double d, double e) {
 }
 
 // The fan from loop position j: false if a triangle of it would face
-// against the average plane.
-bool Decimator::fan_fill(std::size_t j, std::vector<VertexIndex>& out) const {
+// against the average plane. `turn` is its cost factor: how far its
+// triangles turn from the ones they replace on the same loop edges, past
+// kFanTurnDegrees, in proportion (twice the angle, twice the cost).
+bool Decimator::fan_fill(std::size_t j, std::vector<VertexIndex>& out, double& turn) const {
   const std::size_t k = fan_.loop.size();
   out.clear();
+  double worst = 1.0;
   for (std::size_t i = 1; i + 1 < k; ++i) {
     const std::size_t b = (j + i) % k, c = (j + i + 1) % k;
     const Vec3 cr = cross(fan_.pts[b] - fan_.pts[j], fan_.pts[c] - fan_.pts[j]);
     if (!(dot(cr, fan_.normal) > 0)) return false;
+    // The fan triangle on loop edge (b, c) is the one this triangle replaces
+    // there; a boundary's closing edge replaces none.
+    const double l = b < fan_.tris.size() ? length(cr) * fan_.tri_len[b] : 0.0;
+    if (l > 0) worst = std::min(worst, dot(cr, fan_.tri_cross[b]) / l);
     out.insert(out.end(), {fan_.loop[j], fan_.loop[b], fan_.loop[c]});
   }
+  const double turned = std::acos(std::clamp(worst, -1.0, 1.0)) * 180.0 / kPi;
+  turn = std::max(1.0, turned / kFanTurnDegrees);
   return true;
 }
 
@@ -606,12 +631,15 @@ double Decimator::hinted_fill(VertexIndex v, double d, double min_ratio) {
     if (retri_.run(m_, fan_, min_ratio) != Retri::Ok) return std::numeric_limits<double>::infinity();
   } else {
     auto& out = retri_.mutable_triangles();
-    if (h >= fan_.loop.size() || !fan_fill(h, out) || !fan_edges_free(h)) {
+    double w = 1.0;
+    if (h >= fan_.loop.size() || !fan_fill(h, out, w) || !fan_edges_free(h)) {
       out.clear();
       return std::numeric_limits<double>::infinity();
     }
+    winner_ = int(h);
+    return w * std::max(d, std::sqrt(attached_error2()));
   }
-  winner_ = h == kSplitFill ? -1 : int(h);
+  winner_ = -1;
   return std::max(d, std::sqrt(attached_error2()));
 }
 

@@ -1,0 +1,70 @@
+// Decimation of a voxel staircase: a Marching Cubes surface of a binary
+// volume, where every step is a 45 or 90 degree turn between triangles. Fans
+// (half-edge collapses) that lay a triangle across the steps follow the
+// surface's distance but not its orientation; the engine weighs how far a
+// fan's triangles turn from the ones they replace, and this is where it shows.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "pare/core/volume.h"
+#include "pare/engine/decimate.h"
+#include "pare/extract/extract.h"
+#include "pare/metrics/compare.h"
+#include "pare/metrics/topology.h"
+
+namespace pare {
+namespace {
+
+// An ellipsoid of voxels, 1 inside and 0 outside: its iso-0.5 surface is all steps.
+Volume binary_ellipsoid(std::uint64_t n) {
+  Volume v;
+  v.dims = {n, n, n};
+  v.type = ScalarType::Float32;
+  v.data.resize(n * n * n * sizeof(float));
+  float* p = reinterpret_cast<float*>(v.data.data());
+  const double c = 0.5 * double(n - 1);
+  for (std::uint64_t k = 0; k < n; ++k)
+    for (std::uint64_t j = 0; j < n; ++j)
+      for (std::uint64_t i = 0; i < n; ++i) {
+        const double x = (double(i) - c) / (0.45 * double(n)), y = (double(j) - c) / (0.35 * double(n)),
+                     z = (double(k) - c) / (0.28 * double(n));
+        *p++ = x * x + y * y + z * z <= 1.0 ? 1.0f : 0.0f;
+      }
+  return v;
+}
+
+engine::Input input_of(const Mesh& m) {
+  engine::Input in;
+  in.positions = m.positions;
+  in.triangles = m.triangles;
+  return in;
+}
+
+TEST(StaircaseDecimation, TheStepsKeepTheirOrientationAtATarget) {
+  extract::ExtractOptions o;
+  o.iso = 0.5;
+  auto extracted = extract::extract_mesh(binary_ellipsoid(64), o);
+  ASSERT_TRUE(extracted) << extracted.status().message();
+  const Mesh& in = extracted.value();
+  engine::ParameterSpec spec;
+  spec.ratio = 8.5;
+  const engine::Parameters p = engine::resolve(spec, compute_bounds(in.positions).diagonal(), in.triangle_count());
+  const engine::Output out = engine::decimate(input_of(in), p);
+  ASSERT_TRUE(out.stats.target_met);
+  Mesh dec;
+  dec.positions = out.positions;
+  dec.triangles = out.triangles;
+  auto cmp = metrics::compare_meshes(in, dec);
+  ASSERT_TRUE(cmp) << cmp.status().message();
+  EXPECT_EQ(cmp->b.euler, cmp->a.euler);
+  EXPECT_EQ(cmp->b.non_manifold_edges, 0u);
+  // Measured when the weight came in (19,612 -> 2,306 triangles): 13.06
+  // degrees and 0.0513 with it, 13.83 and 0.0545 without. The bounds lie
+  // between, so the test fails without the weight.
+  EXPECT_LT(cmp->normal_deviation_mean_deg.symmetric, 13.45);
+  EXPECT_LT(cmp->mean_distance.symmetric, 0.053);
+}
+
+}  // namespace
+}  // namespace pare

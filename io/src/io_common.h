@@ -324,13 +324,15 @@ struct PlyStream {
 
 Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info, PlyStream* stream = nullptr);
 Result<Mesh> read_stl(Bytes bytes, std::string_view name, ReadInfo& info);
-// A binary STL handed over as read_stl reads it, without its triangles in
-// memory: a first pass welds the corners (positions only), the vertices go
-// to `stream.vertices`, a second pass hands the triangles over in blocks.
-// The first pass's release offsets run to the end, then the second's again.
-Status stream_binary_stl(Bytes bytes, std::string_view name, ReadInfo& info, const PlyStream& stream);
-bool is_binary_stl(Bytes bytes);
 Result<Mesh> read_obj(Bytes bytes, std::string_view name, ReadInfo& info);
+// Two-pass streaming readers: an STL (binary or ASCII) or OBJ handed over as
+// read_stl / read_obj read it, without its triangles in memory. A first pass
+// parses and checks the whole file and finds the vertices (an STL's corners
+// welded by position), which go to `stream.vertices`; a second pass hands the
+// triangles over in blocks. The first pass's release offsets run to the end,
+// then the second's again from the start.
+Status stream_stl(Bytes bytes, std::string_view name, ReadInfo& info, const PlyStream& stream);
+Status stream_obj(Bytes bytes, std::string_view name, ReadInfo& info, const PlyStream& stream);
 
 bool looks_like_ply(Bytes bytes);
 bool looks_like_stl(Bytes bytes);

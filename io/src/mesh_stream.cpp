@@ -87,8 +87,7 @@ Status stream_mesh(const std::string& path, const MeshStreamSink& sink, ReadInfo
   if (!file.open(path, mappable)) return Status(ErrorCode::IoError, path + ": cannot open: " + errno_text(errno));
   if (mappable && format == Format::Unknown && detail::looks_like_ply(file.bytes())) format = Format::Ply;
   if (mappable && format == Format::Unknown && detail::looks_like_stl(file.bytes())) format = Format::Stl;
-  const bool binary_stl = mappable && format == Format::Stl && detail::is_binary_stl(file.bytes());
-  if (!mappable || (format != Format::Ply && !binary_stl)) {
+  if (!mappable || (format != Format::Ply && format != Format::Stl && format != Format::Obj)) {
     PARE_ASSIGN_OR_RETURN(Mesh m, read_mesh(path, &ri));
     if (sink.progress) sink.progress(1.0);
     return hand_over(m, sink);
@@ -105,8 +104,9 @@ Status stream_mesh(const std::string& path, const MeshStreamSink& sink, ReadInfo
     file.release_before(offset);
     if (sink.progress) sink.progress(double(offset) / total);
   };
-  if (binary_stl) {
-    // Two passes over the file (weld, then hand over): progress runs to half in the first.
+  if (format == Format::Stl || format == Format::Obj) {
+    // Two passes over the file (check and find the vertices, then hand the
+    // triangles over): progress runs to half in the first.
     int pass = 0;
     std::size_t last = 0;
     stream.release = [&](std::size_t offset) {
@@ -116,7 +116,8 @@ Status stream_mesh(const std::string& path, const MeshStreamSink& sink, ReadInfo
       if (offset >= file.bytes().size()) ++pass;
       if (sink.progress) sink.progress(std::min(1.0, 0.5 * (pass + double(offset) / total)));
     };
-    PARE_RETURN_IF_ERROR(detail::stream_binary_stl(file.bytes(), path, ri, stream));
+    const auto read = format == Format::Stl ? detail::stream_stl : detail::stream_obj;
+    PARE_RETURN_IF_ERROR(read(file.bytes(), path, ri, stream));
     if (sink.progress) sink.progress(1.0);
     return Status::ok();
   }

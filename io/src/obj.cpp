@@ -106,13 +106,24 @@ struct Corner {
   std::uint32_t v, t, n;
 };
 
+// Reads the whole file in one pass (InCore), or in two for streaming: the
+// first (Vertices) parses and checks every statement as InCore does but keeps
+// no triangle, the second (Faces) only counts v/vt/vn and hands the faces'
+// triangles over in blocks. Both streaming passes see the lines exactly as the
+// in-core pass does, so the triangles, their order and the errors are its own.
 class ObjReader {
  public:
-  ObjReader(std::string_view name, ReadInfo& info) : name_(name), info_(info) {}
+  enum class Pass { InCore, Vertices, Faces };
+
+  // `base`: the offset of `text` in the file (a byte order mark before it).
+  ObjReader(std::string_view name, ReadInfo& info, Pass pass = Pass::InCore, const PlyStream* stream = nullptr,
+            std::size_t base = 0)
+      : name_(name), info_(info), pass_(pass), stream_(stream), base_(base) {}
 
   Result<Mesh> run(std::string_view text) {
     std::size_t pos = 0;
     std::string joined;
+    if (pass_ == Pass::Faces) tris_.reserve(std::min<std::size_t>(block(), text.size() / 4));
     while (pos < text.size()) {
       const std::size_t first_line = ++line_;
       std::string_view line = next_line(text, pos);
@@ -129,7 +140,13 @@ class ObjReader {
         }
         line = joined;
       }
-      PARE_RETURN_IF_ERROR(statement(line, first_line));
+      PARE_RETURN_IF_ERROR(pass_ == Pass::Faces ? faces_only(line, first_line) : statement(line, first_line));
+      if (stream_ && stream_->release && (line_ & 0xFFFF) == 0) stream_->release(base_ + pos);
+    }
+    if (stream_ && stream_->release) stream_->release(base_ + text.size());
+    if (pass_ == Pass::Faces) {
+      if (!tris_.empty()) PARE_RETURN_IF_ERROR(stream_->triangles(tris_));
+      return Mesh{};
     }
     if (lines_ignored_ > 0)
       add_note(info_.warnings, std::to_string(lines_ignored_) + " line/point (l/p) statements ignored");
@@ -168,6 +185,25 @@ class ObjReader {
 
   Status err(std::size_t line, std::string_view what) const { return error_at_line(name_, line, what); }
 
+  std::size_t block() const { return 3 * std::max<std::size_t>(1, stream_ ? stream_->block_triangles : 1); }
+
+  // The second streaming pass: the first checked every statement, so here a
+  // vertex line is only counted (relative indices count the elements so far).
+  Status faces_only(std::string_view line, std::size_t ln) {
+    Tokenizer tk(line);
+    std::string_view kw;
+    if (!tk.next(kw)) return Status::ok();
+    if (kw == "v")
+      ++nv_;
+    else if (kw == "vt")
+      ++nvt_;
+    else if (kw == "vn")
+      ++nvn_;
+    else if (kw == "f")
+      return face(tk, ln);
+    return Status::ok();
+  }
+
   // Reads up to `max` numbers; false (with an error) on a bad one.
   Status numbers(Tokenizer& tk, std::size_t line, float* out, std::size_t max, std::size_t& n) {
     n = 0;
@@ -192,8 +228,9 @@ class ObjReader {
         return err(ln, "'v' takes 3, 4 (x y z w) or 6 (x y z r g b) numbers, found " + std::to_string(n));
       if (!(std::isfinite(f[0]) && std::isfinite(f[1]) && std::isfinite(f[2])))
         return err(ln, "non-finite vertex coordinate");
-      if (mesh_.vertex_count() >= kInvalidVertex - 1) return err(ln, "more than 2^32-2 vertices are not supported");
+      if (nv_ >= kInvalidVertex - 1) return err(ln, "more than 2^32-2 vertices are not supported");
       mesh_.positions.insert(mesh_.positions.end(), f, f + 3);
+      ++nv_;
       if (n == 6) {
         // Colours are only kept if every vertex has one; pad the gap so indices stay aligned.
         colors_.resize(3 * (mesh_.vertex_count() - 1), 0.0f);
@@ -207,12 +244,14 @@ class ObjReader {
       if (n == 0) return err(ln, "'vt' needs at least one number");
       if (n == 1) f[1] = 0.0f;
       vt_.insert(vt_.end(), f, f + 2);
+      ++nvt_;
       return Status::ok();
     }
     if (kw == "vn") {
       PARE_RETURN_IF_ERROR(numbers(tk, ln, f, 3, n));
       if (n != 3) return err(ln, "'vn' takes 3 numbers, found " + std::to_string(n));
       vn_.insert(vn_.end(), f, f + 3);
+      ++nvn_;
       return Status::ok();
     }
     if (kw == "f") return face(tk, ln);
@@ -259,38 +298,54 @@ class ObjReader {
           if (pn.empty()) return err(ln, "bad face corner " + quoted(tok));
         }
       }
-      PARE_RETURN_IF_ERROR(index(tok, pv, mesh_.vertex_count(), "vertex", ln, c.v));
-      if (!pt.empty()) PARE_RETURN_IF_ERROR(index(tok, pt, vt_.size() / 2, "texture coordinate", ln, c.t));
-      if (!pn.empty()) PARE_RETURN_IF_ERROR(index(tok, pn, vn_.size() / 3, "normal", ln, c.n));
+      PARE_RETURN_IF_ERROR(index(tok, pv, nv_, "vertex", ln, c.v));
+      if (!pt.empty()) PARE_RETURN_IF_ERROR(index(tok, pt, nvt_, "texture coordinate", ln, c.t));
+      if (!pn.empty()) PARE_RETURN_IF_ERROR(index(tok, pn, nvn_, "normal", ln, c.n));
       corners_.push_back(c);
     }
     if (corners_.empty()) return err(ln, "'f' with no vertices");
-    for (const Corner& c : corners_) {
-      tex_.corner(c.v, c.t, vt_);
-      nrm_.corner(c.v, c.n, vn_);
-    }
+    // The second streaming pass keeps the triangles and nothing else: the
+    // first one counted and tracked this face already.
+    const bool count = pass_ != Pass::Faces;
+    if (count)
+      for (const Corner& c : corners_) {
+        tex_.corner(c.v, c.t, vt_);
+        nrm_.corner(c.v, c.n, vn_);
+      }
     const std::size_t n = corners_.size();
     if (n < 3) {
-      ++info_.dropped_degenerate_faces;
+      if (count) ++info_.dropped_degenerate_faces;
       return Status::ok();
     }
-    info_.extra_triangles_from_polygons += n - 3;
+    if (count) info_.extra_triangles_from_polygons += n - 3;
+    std::vector<VertexIndex>* out = pass_ == Pass::InCore ? &mesh_.triangles : pass_ == Pass::Faces ? &tris_ : nullptr;
     for (std::size_t k = 1; k + 1 < n; ++k) {
       const std::uint32_t a = corners_[0].v, b = corners_[k].v, c = corners_[k + 1].v;
       if (a == b || b == c || a == c) {
-        ++info_.dropped_degenerate_faces;
+        if (count) ++info_.dropped_degenerate_faces;
         continue;
       }
-      mesh_.triangles.push_back(a);
-      mesh_.triangles.push_back(b);
-      mesh_.triangles.push_back(c);
+      if (!out) continue;
+      out->push_back(a);
+      out->push_back(b);
+      out->push_back(c);
+    }
+    if (pass_ == Pass::Faces && tris_.size() >= block()) {
+      Status s = stream_->triangles(tris_);
+      tris_.clear();
+      return s;
     }
     return Status::ok();
   }
 
   std::string_view name_;
   ReadInfo& info_;
+  Pass pass_;
+  const PlyStream* stream_;
+  std::size_t base_;
   Mesh mesh_;
+  std::size_t nv_ = 0, nvt_ = 0, nvn_ = 0;  // v, vt and vn statements so far
+  std::vector<VertexIndex> tris_;           // the Faces pass's block being filled
   std::size_t line_ = 0;
   std::vector<float> colors_, vt_, vn_;
   std::size_t with_color_ = 0;
@@ -310,16 +365,35 @@ float color_value(const VertexAttribute& a, std::size_t v, std::uint32_t c) {
   }
 }
 
-}  // namespace
-
-Result<Mesh> read_obj(Bytes bytes, std::string_view name, ReadInfo& info) {
+// The file as text, after a UTF-8 byte order mark.
+Result<std::string_view> obj_text(Bytes bytes, std::string_view name, ReadInfo& info) {
   std::string_view text = as_text(bytes);
   if (text.size() >= 2 && ((text[0] == '\xfe' && text[1] == '\xff') || (text[0] == '\xff' && text[1] == '\xfe')))
     return error_at_line(name, 1, "UTF-16 encoded OBJ is not supported (convert it to UTF-8)");
   if (text.substr(0, 3) == "\xef\xbb\xbf") text.remove_prefix(3);
   info.binary = false;
+  return text;
+}
+
+}  // namespace
+
+Result<Mesh> read_obj(Bytes bytes, std::string_view name, ReadInfo& info) {
+  PARE_ASSIGN_OR_RETURN(const std::string_view text, obj_text(bytes, name, info));
   ObjReader r(name, info);
   return r.run(text);
+}
+
+Status stream_obj(Bytes bytes, std::string_view name, ReadInfo& info, const PlyStream& stream) {
+  PARE_ASSIGN_OR_RETURN(const std::string_view text, obj_text(bytes, name, info));
+  const std::size_t base = bytes.size() - text.size();
+  {
+    // The vertices' own scope: once handed over (or moved out) they are not kept.
+    ObjReader first(name, info, ObjReader::Pass::Vertices, &stream, base);
+    PARE_ASSIGN_OR_RETURN(Mesh vertices, first.run(text));
+    PARE_RETURN_IF_ERROR(stream.vertices(vertices));
+  }
+  ObjReader second(name, info, ObjReader::Pass::Faces, &stream, base);
+  return second.run(text).status();
 }
 
 Status encode_obj(const Mesh& mesh, OutBuffer& out) {

@@ -209,6 +209,7 @@ class TokenStream {
     while (pos_ < t_.size() && t_[pos_] != '\n') ++pos_;
   }
   std::size_t line() const { return line_; }
+  std::size_t offset() const { return pos_; }
 
  private:
   std::string_view t_;
@@ -223,14 +224,15 @@ bool keyword(std::string_view tok, std::string_view kw) {
   return true;
 }
 
-Result<Mesh> read_ascii(Bytes b, std::string_view name, ReadInfo& info) {
+// Every triangle of an ASCII STL in file order (a loop of more than three
+// corners fanned from its first), f(corners) for each; the facets dropped for
+// fewer than three corners and the triangles a fan adds are counted in
+// `counts`. Every so many facets `release` is told the offset reached.
+template <typename F>
+Status each_ascii_triangle(Bytes b, std::string_view name, ReadInfo& counts, F&& f,
+                           const std::function<void(std::size_t)>& release = {}) {
   const std::string_view text = as_text(b);
   TokenStream ts(text);
-  // Every vertex needs "vertex a b c" plus a separator, at least 13 bytes: that
-  // bounds the distinct positions, hence the weld table.
-  const std::size_t max_vertices = text.size() / 13 + 3;
-  Mesh mesh;
-  TriangleSink sink(mesh, max_vertices, info);
   const std::uint64_t declared = binary_count(b);
   // Control bytes near the start mean a binary file whose header says "solid".
   bool binary_bytes = false;
@@ -247,6 +249,7 @@ Result<Mesh> read_ascii(Bytes b, std::string_view name, ReadInfo& info) {
   std::string_view tok;
   std::vector<float> loop;
   std::size_t solids = 0;
+  std::uint64_t facets = 0;
   while (ts.next(tok)) {
     if (!keyword(tok, "solid")) return fail("expected 'solid', found " + quoted(tok));
     ++solids;
@@ -282,18 +285,90 @@ Result<Mesh> read_ascii(Bytes b, std::string_view name, ReadInfo& info) {
         }
       }
       if (!ts.next(tok) || !keyword(tok, "endfacet")) return fail("expected 'endfacet'");
+      if (release && (++facets & 0xFFFF) == 0) release(ts.offset());
       const std::size_t corners = loop.size() / 3;
       if (corners < 3) {
-        ++info.dropped_degenerate_faces;
+        ++counts.dropped_degenerate_faces;
         continue;
       }
-      info.extra_triangles_from_polygons += corners - 3;
-      for (std::size_t k = 1; k + 1 < corners; ++k) sink.triangle(&loop[0], &loop[3 * k], &loop[3 * k + 3]);
+      counts.extra_triangles_from_polygons += corners - 3;
+      for (std::size_t k = 1; k + 1 < corners; ++k) {
+        float c[9];
+        std::memcpy(c, &loop[0], 12);
+        std::memcpy(c + 3, &loop[3 * k], 24);
+        PARE_RETURN_IF_ERROR(f(static_cast<const float*>(c)));
+      }
     }
   }
   if (solids == 0) return fail("no 'solid' in an ASCII STL");
+  if (release) release(b.size());
+  return Status::ok();
+}
+
+// Every vertex needs "vertex a b c" plus a separator, at least 13 bytes: that
+// bounds the distinct positions of an ASCII STL, hence its weld table.
+std::size_t ascii_max_vertices(Bytes b) { return b.size() / 13 + 3; }
+
+Result<Mesh> read_ascii(Bytes b, std::string_view name, ReadInfo& info) {
+  Mesh mesh;
+  TriangleSink sink(mesh, ascii_max_vertices(b), info);
+  PARE_RETURN_IF_ERROR(each_ascii_triangle(b, name, info, [&](const float* c) {
+    sink.triangle(c, c + 3, c + 6);
+    return Status::ok();
+  }));
   sink.finish();
   return mesh;
+}
+
+// An STL handed over as read_stl reads it, without its triangles in memory:
+// `each(f, release, counts)` runs f over the file's triangles (corners, in
+// file order) and is called twice. The first pass welds the corners in
+// first-use order, as TriangleSink numbers them, and hands the vertices over;
+// the second finds every corner again and hands the triangles over in blocks.
+template <typename Each>
+Status stream_welded(Each&& each, std::size_t max_vertices, ReadInfo& info, const PlyStream& stream) {
+  Mesh welded;
+  Welder weld(welded, max_vertices, true);
+  std::uint64_t kept = 0;
+  auto keys = [](const float* c, std::uint32_t k[3][3]) {
+    for (int j = 0; j < 3; ++j) Welder::canonical(c + 3 * j, k[j]);
+    return !(same_key(k[0], k[1]) || same_key(k[1], k[2]) || same_key(k[0], k[2]));
+  };
+  PARE_RETURN_IF_ERROR(each(
+      [&](const float* c) {
+        std::uint32_t k[3][3];
+        if (!keys(c, k)) {
+          ++info.dropped_degenerate_faces;
+          return Status::ok();
+        }
+        for (auto& key : k) weld.vertex(key);
+        ++kept;
+        return Status::ok();
+      },
+      stream.release, info));
+  info.welded_vertices = 3 * kept - welded.vertex_count();
+  {
+    Mesh vertices;
+    vertices.positions = welded.positions;  // the welder keeps its own for the second pass
+    PARE_RETURN_IF_ERROR(stream.vertices(vertices));
+  }
+  const std::size_t block = 3 * std::max<std::size_t>(1, stream.block_triangles);
+  std::vector<VertexIndex> tris;
+  tris.reserve(std::min<std::size_t>(block, 3 * kept));
+  ReadInfo again;  // the first pass counted the file already
+  PARE_RETURN_IF_ERROR(each(
+      [&](const float* c) {
+        std::uint32_t k[3][3];
+        if (!keys(c, k)) return Status::ok();
+        for (auto& key : k) tris.push_back(weld.vertex(key));
+        if (tris.size() < block) return Status::ok();
+        Status s = stream.triangles(tris);
+        tris.clear();
+        return s;
+      },
+      stream.release, again));
+  if (!tris.empty()) PARE_RETURN_IF_ERROR(stream.triangles(tris));
+  return Status::ok();
 }
 
 // The unit normal of a triangle, computed in double; zero when degenerate.
@@ -311,55 +386,20 @@ bool looks_like_stl(Bytes bytes) {
   return (bytes.size() >= 84 && bytes.size() == 84 + 50 * binary_count(bytes)) || starts_with_solid(bytes);
 }
 
-bool is_binary_stl(Bytes bytes) { return is_binary(bytes); }
-
-Status stream_binary_stl(Bytes b, std::string_view name, ReadInfo& info, const PlyStream& stream) {
+Status stream_stl(Bytes b, std::string_view name, ReadInfo& info, const PlyStream& stream) {
+  info.binary = is_binary(b);
+  if (!info.binary)
+    return stream_welded(
+        [&](auto&& f, const std::function<void(std::size_t)>& release, ReadInfo& counts) {
+          return each_ascii_triangle(b, name, counts, f, release);
+        },
+        ascii_max_vertices(b), info, stream);
   PARE_RETURN_IF_ERROR(check_binary_size(b, name));
-  info.binary = true;
-  const std::uint64_t n = binary_count(b);
-  // Pass 1: the vertices, in first-use order, as read_binary numbers them.
-  Mesh welded;
-  Welder weld(welded, 3 * n, true);
-  std::uint64_t kept = 0;
-  auto keys = [](const float* c, std::uint32_t k[3][3]) {
-    for (int j = 0; j < 3; ++j) Welder::canonical(c + 3 * j, k[j]);
-    return !(same_key(k[0], k[1]) || same_key(k[1], k[2]) || same_key(k[0], k[2]));
-  };
-  PARE_RETURN_IF_ERROR(each_binary_triangle(
-      b, name,
-      [&](const float* c) {
-        std::uint32_t k[3][3];
-        if (!keys(c, k)) {
-          ++info.dropped_degenerate_faces;
-          return Status::ok();
-        }
-        for (auto& key : k) weld.vertex(key);
-        ++kept;
-        return Status::ok();
+  return stream_welded(
+      [&](auto&& f, const std::function<void(std::size_t)>& release, ReadInfo&) {
+        return each_binary_triangle(b, name, f, release);
       },
-      stream.release));
-  info.welded_vertices = 3 * kept - welded.vertex_count();
-  Mesh vertices;
-  vertices.positions = welded.positions;  // the welder keeps its own for the second pass
-  PARE_RETURN_IF_ERROR(stream.vertices(vertices));
-  // Pass 2: every corner is found again; the triangles go out in blocks.
-  const std::size_t block = 3 * std::max<std::size_t>(1, stream.block_triangles);
-  std::vector<VertexIndex> tris;
-  tris.reserve(std::min<std::size_t>(block, 3 * kept));
-  PARE_RETURN_IF_ERROR(each_binary_triangle(
-      b, name,
-      [&](const float* c) {
-        std::uint32_t k[3][3];
-        if (!keys(c, k)) return Status::ok();
-        for (auto& key : k) tris.push_back(weld.vertex(key));
-        if (tris.size() < block) return Status::ok();
-        Status s = stream.triangles(tris);
-        tris.clear();
-        return s;
-      },
-      stream.release));
-  if (!tris.empty()) PARE_RETURN_IF_ERROR(stream.triangles(tris));
-  return Status::ok();
+      3 * binary_count(b), info, stream);
 }
 
 Result<Mesh> read_stl(Bytes bytes, std::string_view name, ReadInfo& info) {

@@ -178,3 +178,203 @@ TEST(MeshStream, BinaryStlComesInBlocksWeldedAsReadMeshWeldsIt) {
   EXPECT_EQ(c.mesh.triangles, whole.value().triangles);
   EXPECT_EQ(info.welded_vertices, 3 * m.triangle_count() - m.vertex_count());
 }
+
+namespace {
+
+// An OBJ the way real files mix things: vertices and faces interleaved (each
+// row's faces after the next row's vertices), quads and pentagons, negative
+// (relative) and positive indices, v/vt/vn, v//vn and bare corners, comments,
+// blank lines, CRLF, '\' continuations, ignored statements and degenerate
+// faces. Over 65536 lines, so the reader drops pages behind itself and starts
+// its second pass over the mapping again. `attributes`: every corner carries
+// vt and vn (so both survive, with vertex colours); otherwise corner forms are
+// mixed and the reader drops them with a note.
+std::string mixed_obj(int n, bool attributes) {
+  std::string s = "\xef\xbb\xbf# generated\nmtllib none.mtl\n\n";
+  auto num = [&](double x) { s += std::to_string(x); };
+  std::size_t nv = 0;
+  auto row = [&](int j) {
+    for (int i = 0; i < n; ++i) {
+      s += "v ";
+      num(i * 0.5);
+      s += ' ';
+      num(j * 0.25 + 0.01 * (i % 3));
+      s += ' ';
+      num(0.001 * i * j);
+      if (attributes) s += " 0.5 0.25 1";
+      s += (i % 5 == 0) ? "\r\n" : "\n";
+      s += "vt " + std::to_string(i) + " " + std::to_string(j) + "\n";
+      s += "vn 0 0 1   # up\n";
+      ++nv;
+    }
+  };
+  // Corner of vertex v (0-based) written in one of the forms; `rel`: as a negative index.
+  auto corner = [&](std::size_t v, bool rel, int form) {
+    const std::string i = rel ? std::to_string(std::int64_t(v) - std::int64_t(nv)) : std::to_string(v + 1);
+    if (attributes || form == 0) return i + "/" + i + "/" + i;
+    if (form == 1) return i + "//" + i;
+    if (form == 2) return i + "/" + i;
+    return i;
+  };
+  row(0);
+  for (int j = 1; j < n; ++j) {
+    row(j);
+    s += (j % 7 == 0) ? "g part" + std::to_string(j) + "\ns off\n" : "";
+    const std::size_t a = std::size_t(j - 1) * n, b = std::size_t(j) * n;
+    for (int i = 0; i + 1 < n; ++i) {
+      const bool rel = (i + j) % 3 == 0;
+      const int form = (i * 7 + j) % 4;
+      const std::size_t c00 = a + i, c10 = a + i + 1, c01 = b + i, c11 = b + i + 1;
+      if (i % 4 == 0) {
+        s += "f " + corner(c00, rel, form) + " " + corner(c10, rel, form) + " " + corner(c11, rel, form) + " " +
+             corner(c01, rel, form) + "\r\n";
+      } else if (i % 4 == 1) {
+        s += "f " + corner(c00, rel, form) + " " + corner(c10, !rel, form) + " \\\n   " + corner(c11, rel, form) +
+             "\n";
+        s += "f " + corner(c00, rel, form) + " " + corner(c11, rel, form) + " " + corner(c01, rel, form) + "\n\n";
+      } else if (i % 4 == 2) {
+        // A pentagon whose fan repeats a corner: one fan triangle is dropped.
+        s += "f " + corner(c00, rel, form) + " " + corner(c10, rel, form) + " " + corner(c11, rel, form) + " " +
+             corner(c11, rel, form) + " " + corner(c01, rel, form) + "  # pentagon\n";
+      } else {
+        s += "f\t" + corner(c00, rel, form) + "\t" + corner(c10, rel, form) + "\t" + corner(c11, rel, form) + "\n";
+        s += "f " + corner(c00, rel, form) + " " + corner(c11, rel, form) + "\n";  // two corners: dropped
+        s += "f " + corner(c00, rel, form) + " " + corner(c11, rel, form) + " " + corner(c01, rel, form) + "\n";
+      }
+    }
+    s += "# end of row " + std::to_string(j) + "\n";
+  }
+  s += "l 1 2\n";  // no final newline after the last face
+  s += "f " + corner(0, false, 0) + " " + corner(1, true, 0) + " " + corner(std::size_t(n), false, 0);
+  return s;
+}
+
+void expect_same(const Collected& c, const Mesh& whole) {
+  EXPECT_TRUE(c.vertices_first);
+  EXPECT_EQ(c.mesh.positions, whole.positions);
+  EXPECT_EQ(c.mesh.triangles, whole.triangles);
+  ASSERT_EQ(c.mesh.attributes.size(), whole.attributes.size());
+  for (std::size_t a = 0; a < c.mesh.attributes.size(); ++a) {
+    EXPECT_EQ(c.mesh.attributes[a].name, whole.attributes[a].name);
+    EXPECT_EQ(c.mesh.attributes[a].data, whole.attributes[a].data);
+  }
+}
+
+void expect_same(const io::ReadInfo& s, const io::ReadInfo& w) {
+  EXPECT_EQ(s.format, w.format);
+  EXPECT_EQ(s.binary, w.binary);
+  EXPECT_EQ(s.file_bytes, w.file_bytes);
+  EXPECT_EQ(s.welded_vertices, w.welded_vertices);
+  EXPECT_EQ(s.extra_triangles_from_polygons, w.extra_triangles_from_polygons);
+  EXPECT_EQ(s.dropped_degenerate_faces, w.dropped_degenerate_faces);
+  EXPECT_EQ(s.dropped_attributes, w.dropped_attributes);
+  EXPECT_EQ(s.warnings, w.warnings);
+}
+
+// A file's stream against its in-core read; the in-core read's error when it has one.
+void expect_streams_as_read(const std::string& path, std::size_t block) {
+  io::ReadInfo whole_info, info;
+  auto whole = io::read_mesh(path, &whole_info);
+  const Collected c = stream(path, block, &info);
+  if (!whole) {
+    ASSERT_FALSE(c.status);
+    EXPECT_EQ(c.status.message(), whole.status().message());
+    // Every line was checked before the first triangle went out.
+    EXPECT_EQ(c.blocks, 0u);
+    return;
+  }
+  ASSERT_TRUE(c.status) << c.status.message();
+  expect_same(c, whole.value());
+  expect_same(info, whole_info);
+  EXPECT_LE(c.largest_block, block);
+  EXPECT_GE(c.blocks, whole.value().triangle_count() / block);
+}
+
+}  // namespace
+
+// OBJ streams in two passes; the mesh (vertex order, triangles, attributes)
+// and what ReadInfo says are read_mesh's, so a decimation's output is too.
+TEST(MeshStream, ObjWithInterleavedFacesStreamsAsReadMeshReadsIt) {
+  ScratchDir dir;
+  for (bool attributes : {true, false}) {
+    SCOPED_TRACE(attributes ? "with vt/vn and colours" : "mixed corner forms");
+    const std::string path = dir.file("mixed.obj");
+    write_file_bytes(path, mixed_obj(120, attributes));
+    auto whole = io::read_mesh(path);
+    ASSERT_TRUE(whole) << whole.status().message();
+    // The file is what the test claims: big, attributes kept or not, faces dropped.
+    EXPECT_GT(whole.value().triangle_count(), 20000u);
+    EXPECT_EQ(whole.value().attributes.size(), attributes ? 3u : 0u);
+    expect_streams_as_read(path, 1000);
+  }
+}
+
+TEST(MeshStream, AsciiStlStreamsWeldedAsReadMeshWeldsIt) {
+  ScratchDir dir;
+  const Mesh m = test::icosphere(4);
+  io::WriteOptions w;
+  w.encoding = io::Encoding::Ascii;
+  ASSERT_TRUE(io::write_mesh(m, dir.file("s.stl"), w));
+  expect_streams_as_read(dir.file("s.stl"), 700);
+  // Several solids, a quad loop, a two-corner loop, a facet whose corners weld, odd spacing and case.
+  std::string hand = read_file_bytes(dir.file("s.stl"));
+  hand +=
+      "SOLID second\r\n facet normal nan nan nan\r\n  outer loop\r\n   vertex 0 0 0\r\n vertex 1 0 0\r\n"
+      "   vertex 1 1 0\r\n   vertex 0 1 0\r\n  endloop\r\n endfacet\r\n"
+      "facet normal 0 0 1 outer loop vertex 0 0 0 vertex 1 0 0 endloop endfacet\n"
+      "facet\touter loop\n vertex 2 2 2\n vertex -0 2 2\n vertex 0 2 2\n endloop\n endfacet\n"
+      "endsolid second\n";
+  write_file_bytes(dir.file("hand.stl"), hand);
+  expect_streams_as_read(dir.file("hand.stl"), 700);
+  io::ReadInfo info;
+  ASSERT_TRUE(io::read_mesh(dir.file("hand.stl"), &info));
+  EXPECT_EQ(info.extra_triangles_from_polygons, 1u);
+  EXPECT_EQ(info.dropped_degenerate_faces, 2u);
+}
+
+// A streamed file fails as read_mesh fails it, naming the same line, and
+// before any triangle is handed over, however far into the file the error is.
+TEST(MeshStream, ErrorsNameTheLineReadMeshNames) {
+  ScratchDir dir;
+  const std::string good = mixed_obj(40, true);
+  const std::string path = dir.file("bad.obj");
+  std::size_t lines = 0;
+  for (char ch : good) lines += ch == '\n';
+  struct Case {
+    const char* what;
+    std::string text;
+    std::size_t line;
+  };
+  const std::vector<Case> cases = {
+      {"a face index past the vertices so far", good + "\nf 1 2 99999\n", lines + 2},
+      {"a relative index before the first vertex", good + "\r\n# x\nf -1 -2 -4801\n", lines + 3},
+      {"a bad texture index", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/2\n", 5},
+      // The face on line 4 comes before the bad vertex on line 5: the face is the first error.
+      {"a face error before a vertex error", "v 0 0 0\r\nv 1 0 0\r\n\r\nf 1 2 3\r\nv 1 2 x\r\n", 4},
+      {"a continued face", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 \\\n 2 \\\n 0\nf 1 2 3\n", 4},
+      {"a vertex late in the file", good + "\nv 1 2\n", lines + 2},
+      {"an unknown statement", good.substr(0, good.size() / 2) + "\nvx 1 2 3\n" + good.substr(good.size() / 2), 0},
+  };
+  for (const Case& k : cases) {
+    SCOPED_TRACE(k.what);
+    write_file_bytes(path, k.text);
+    auto whole = io::read_mesh(path);
+    ASSERT_FALSE(whole);
+    if (k.line > 0) {
+      EXPECT_TRUE(at_line(whole.status(), path, k.line)) << whole.status().message();
+    }
+    expect_streams_as_read(path, 50);
+  }
+  // ASCII STL: a bad coordinate well after the first block's worth of facets.
+  io::WriteOptions w;
+  w.encoding = io::Encoding::Ascii;
+  ASSERT_TRUE(io::write_mesh(test::icosphere(3), dir.file("bad.stl"), w));
+  std::string stl = read_file_bytes(dir.file("bad.stl"));
+  const std::size_t at = stl.rfind("vertex ");
+  stl.insert(at + 7, "q");
+  write_file_bytes(dir.file("bad.stl"), stl);
+  auto whole = io::read_mesh(dir.file("bad.stl"));
+  ASSERT_FALSE(whole);
+  EXPECT_TRUE(is_located_error(whole.status(), dir.file("bad.stl")));
+  expect_streams_as_read(dir.file("bad.stl"), 50);
+}

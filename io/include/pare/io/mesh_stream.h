@@ -6,10 +6,14 @@
 // - Binary PLY (and ASCII PLY) is mapped and parsed in place; the pages of a
 //   binary file are released as the parser passes them, so memory is the
 //   vertices plus one block of triangles, not the file.
-// - Binary STL is mapped and read twice: once to weld the corners by position
-//   (the vertices), once to hand the triangles over; its pages are released
-//   in both passes, so memory is the vertices and their weld table.
-// - ASCII STL and OBJ are read in core and then handed over the same way.
+// - STL (binary and ASCII) and OBJ are mapped and read twice: once to check
+//   the whole file and find the vertices (an STL's corners welded by
+//   position), once to hand the triangles over; the pages are released in
+//   both passes, so memory is the vertices (and an STL's weld table, an OBJ's
+//   vt/vn) plus one block. The vertices, triangles and their order are
+//   read_mesh's, and so is the first error, with its line.
+// - Other formats, and files that cannot be mapped (a pipe), are read in core
+//   and then handed over the same way.
 // - The checks and errors are read_mesh's: every index is range-checked before
 //   its block is handed over, and an error names the file and the byte or line.
 // - A callback's error stops the read and is returned as it is.

@@ -234,3 +234,76 @@ TEST(Pipeline, TheSeamPassIsChunkedAndTheReportTimesEachStage) {
   for (const char* key : {"\"stages\"", "\"first_pass\"", "\"seam_pass\"", "\"cpu_use\""})
     EXPECT_NE(json.find(key), std::string::npos) << key;
 }
+
+namespace {
+
+// A mesh as an OBJ whose faces follow the vertices they use (each face right
+// after its last vertex), every other face in relative indices, pairs of
+// triangles sharing an edge written as one quad where they can.
+std::string interleaved_obj(const Mesh& m) {
+  std::vector<std::vector<std::size_t>> after(m.vertex_count());
+  for (std::size_t t = 0; t < m.triangle_count(); ++t) {
+    const VertexIndex* c = &m.triangles[3 * t];
+    after[std::max({c[0], c[1], c[2]})].push_back(t);
+  }
+  std::string s = "# interleaved\r\n";
+  for (std::size_t v = 0; v < m.vertex_count(); ++v) {
+    s += 'v';
+    for (int k = 0; k < 3; ++k) {
+      s += ' ';
+      s += std::to_string(m.positions[3 * v + k]);
+    }
+    s += '\n';
+    for (std::size_t t : after[v]) {
+      s += 'f';
+      for (int k = 0; k < 3; ++k) {
+        const std::int64_t i = m.triangles[3 * t + k];
+        s += ' ';
+        s += std::to_string(t % 2 ? i - std::int64_t(v) - 1 : i + 1);
+      }
+      s += t % 3 ? "\n" : "\r\n\n";
+    }
+  }
+  return s;
+}
+
+}  // namespace
+
+// OBJ and ASCII STL are streamed, not read whole: the decimated bytes are
+// those of the same mesh read in core (written out as PLY and decimated).
+TEST(Pipeline, StreamedObjAndAsciiStlDecimateAsTheirInCoreMeshes) {
+  TempDir dir;
+  Mesh m = test::icosphere(5);
+  test::jitter_radial(m, 0.004f, 5);
+  // Reordered so the interleaving is not simply all vertices then all faces.
+  for (std::size_t t = 0; t + 1 < m.triangle_count(); t += 2)
+    for (int k = 0; k < 3; ++k) std::swap(m.triangles[3 * t + k], m.triangles[3 * t + 3 + k]);
+  const auto obj = dir.path / "in.obj", stl = dir.path / "in.stl";
+  std::ofstream(obj, std::ios::binary) << interleaved_obj(m);
+  io::WriteOptions ascii;
+  ascii.encoding = io::Encoding::Ascii;
+  ASSERT_TRUE(io::write_mesh(m, stl.string(), ascii));
+  for (const auto& in : {obj, stl}) {
+    SCOPED_TRACE(in.string());
+    auto whole = io::read_mesh(in.string());
+    ASSERT_TRUE(whole) << whole.status().message();
+    const auto ply = dir.path / "in_core.ply";
+    ASSERT_TRUE(io::write_mesh(whole.value(), ply.string()));
+    std::string bytes[2];
+    for (int k = 0; k < 2; ++k) {
+      pipeline::DecimateJob job;
+      job.input = k ? ply.string() : in.string();
+      job.output = (dir.path / ("out" + std::to_string(k) + ".ply")).string();
+      job.spec.ratio = 6;
+      job.chunk_triangles = 5000;
+      job.memory_bytes = 1ull << 30;
+      job.temp_dir = dir.path.string();
+      auto r = pipeline::run_decimate(job);
+      ASSERT_TRUE(r) << r.status().message();
+      EXPECT_GT(r.value().chunks, 2u);
+      bytes[k] = slurp(job.output);
+    }
+    ASSERT_FALSE(bytes[0].empty());
+    EXPECT_TRUE(bytes[0] == bytes[1]) << "the streamed read decimates differently from the in-core one";
+  }
+}

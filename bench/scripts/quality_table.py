@@ -109,9 +109,19 @@ class Tools:
         kv = kv_line(run([self.meshopt, self.inp, "--ratio", ratio, "--target-error", "max", "-o", out]))
         return result(int(kv["tris_out"]), float(kv["median_s"]), out)
 
+    def vtk_input(self):
+        # vtk_decimate.py reads PLY only: another format goes through `pare weld`
+        # once, which gives the welded mesh pare itself reads from an STL.
+        if self.inp.lower().endswith(".ply"):
+            return self.inp
+        ply = os.path.join(self.tmp, "input_welded.ply")
+        if not os.path.exists(ply):
+            run([self.pare, "weld", self.inp, "-o", ply])
+        return ply
+
     def run_vtk(self, ratio, out, quadric=False):
         mode = ["--quadric"] if quadric else ["--preserve-topology", "on"]
-        kv = kv_line(run([PYTHON, self.vtk, self.inp, "--ratio", ratio] + mode + ["-o", out]))
+        kv = kv_line(run([PYTHON, self.vtk, self.vtk_input(), "--ratio", ratio] + mode + ["-o", out]))
         return result(int(kv["tris_out"]), float(kv["median_s"]), out)
 
     def run_openmesh(self, n, out):

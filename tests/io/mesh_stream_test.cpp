@@ -210,7 +210,7 @@ std::string mixed_obj(int n, bool attributes) {
   };
   // Corner of vertex v (0-based) written in one of the forms; `rel`: as a negative index.
   auto corner = [&](std::size_t v, bool rel, int form) {
-    const std::string i = rel ? std::to_string(std::int64_t(v) - std::int64_t(nv)) : std::to_string(v + 1);
+    std::string i = rel ? std::to_string(std::int64_t(v) - std::int64_t(nv)) : std::to_string(v + 1);
     if (attributes || form == 0) return i + "/" + i + "/" + i;
     if (form == 1) return i + "//" + i;
     if (form == 2) return i + "/" + i;

@@ -7,6 +7,7 @@
 
 #include <cmath>
 
+#include "engine/engine_fixtures.h"
 #include "pare/core/volume.h"
 #include "pare/engine/decimate.h"
 #include "pare/extract/extract.h"
@@ -34,13 +35,6 @@ Volume binary_ellipsoid(std::uint64_t n) {
   return v;
 }
 
-engine::Input input_of(const Mesh& m) {
-  engine::Input in;
-  in.positions = m.positions;
-  in.triangles = m.triangles;
-  return in;
-}
-
 TEST(StaircaseDecimation, TheStepsKeepTheirOrientationAtATarget) {
   extract::ExtractOptions o;
   o.iso = 0.5;
@@ -50,11 +44,9 @@ TEST(StaircaseDecimation, TheStepsKeepTheirOrientationAtATarget) {
   engine::ParameterSpec spec;
   spec.ratio = 8.5;
   const engine::Parameters p = engine::resolve(spec, compute_bounds(in.positions).diagonal(), in.triangle_count());
-  const engine::Output out = engine::decimate(input_of(in), p);
+  const engine::Output out = engine::decimate(test::input_of(in), p);
   ASSERT_TRUE(out.stats.target_met);
-  Mesh dec;
-  dec.positions = out.positions;
-  dec.triangles = out.triangles;
+  const Mesh dec = test::mesh_of(out);
   auto cmp = metrics::compare_meshes(in, dec);
   ASSERT_TRUE(cmp) << cmp.status().message();
   EXPECT_EQ(cmp->b.euler, cmp->a.euler);

@@ -89,7 +89,9 @@ Status check_draco_counts(Bytes bytes, std::string_view where) {
     return Status::ok();  // Draco refuses a short header itself, before allocating
   const unsigned version = unsigned(major << 8 | minor);
   if (version > 0x0202 || type != 1) return Status::ok();  // refused by Draco, or a point cloud (refused by us)
-  if ((flags_hi << 8 | flags_lo) & 0x8000)
+  // Draco reads metadata only from 1.3 on; before that the flag means nothing,
+  // and skipping "metadata" there would misread the counts.
+  if (version >= 0x0103 && ((flags_hi << 8 | flags_lo) & 0x8000))
     if (!skip_metadata(r)) return Status::ok();  // Draco fails on the same bytes
 
   // Counts are 32-bit words before 2.0 and varints since; 2.2 dropped the

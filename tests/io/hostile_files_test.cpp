@@ -880,6 +880,21 @@ TEST_F(HostileFiles, DrcConnectivityCountsIn36BytesMakeDracoAllocate400MB) {
   }
 }
 
+// fuzz_drc (out-of-memory, malloc(3.2 GB), 42 bytes, in CI): a Draco 1.1
+// edgebreaker header whose flags have the metadata bit set. Draco reads
+// metadata only from 1.3 on, but check_draco_counts skipped it for any
+// version, failed on the "metadata", and let the buffer through unchecked;
+// Draco then reserved 0x30303030 ints for the faces. The counts must be read
+// where Draco reads them, and refused.
+TEST_F(HostileFiles, DrcOldVersionWithTheMetadataFlagHidItsCountsFromTheCheck) {
+  const auto t0 = std::chrono::steady_clock::now();
+  Result<Mesh> m = mesh("old_metadata_flag.drc",
+                        from_hex("445241434f0101010101fb010100005b0000303030303030303030303030303030fe000000000000000c"));
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 0.5);
+  ASSERT_FALSE(m);
+  EXPECT_NE(m.status().message().find("claims"), std::string::npos) << m.status().message();
+}
+
 // fuzz_glb (heap-buffer-overflow under ASan, 22 bytes): a GLB whose header
 // length (byte 8) is smaller than the 20 bytes of header and JSON chunk header.
 // read_glb cut the input to that length, then `bytes.size() - 20` wrapped

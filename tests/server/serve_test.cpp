@@ -538,12 +538,19 @@ TEST_F(ServeTest, FinishedJobsExpire) {
   const std::string small = write("small.ply", test::icosphere(2, 3.0f));
   start_daemon({"--keep-results", "1s"});
   const std::string id = submit({{"input", small}});
-  ASSERT_TRUE(finishes(id));
   auto c = client();
-  // note: the janitor forgets a job before it removes its folder; wait for both.
-  EXPECT_TRUE(
-      eventually([&] { return c.Get(("/jobs/" + id).c_str())->status == 404 && !fs::exists(spool_ / "jobs" / id); },
-                 std::chrono::seconds(30)));
+  // note: not finishes(id) first: under load a poll can come more than the 1 s
+  // after the job ended, when it is already gone. The log says it ran.
+  // The janitor forgets a job before it removes its folder; wait for both.
+  EXPECT_TRUE(eventually(
+      [&] {
+        const auto r = c.Get(("/jobs/" + id).c_str());  // no reply under load: asked again
+        return r && r->status == 404 && !fs::exists(spool_ / "jobs" / id);
+      },
+      std::chrono::seconds(60)));
+  const std::string log = slurp(spool_ / "daemon.log");
+  EXPECT_NE(log.find("job " + id + ": done"), std::string::npos) << log;
+  EXPECT_NE(log.find("job " + id + ": expired, removed"), std::string::npos) << log;
 }
 
 TEST_F(ServeTest, SubmitTakesDecimatesOptionNames) {

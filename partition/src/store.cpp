@@ -102,6 +102,7 @@ class DiskStore final : public TriangleStore {
   std::uint64_t triangles(ChunkId c) const override { return counts_[c]; }
   std::uint32_t chunk_count() const override { return std::uint32_t(counts_.size()); }
   void drop(ChunkId c) override { extents_[c] = {}; }
+  std::uint64_t disk_bytes() const override { return end_; }
 
  private:
   static constexpr std::size_t kBufferIds = 3 * 4096;  // 48 KiB per chunk

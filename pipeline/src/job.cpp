@@ -178,6 +178,7 @@ Result<FirstPass> first_pass(JobRun& run, Partitioned& p) {
   first.mesh = std::move(p.vertices);
   Result<ChunkPassStats> stats = partition::decimate_stored(first.mesh, first.error, *p.store, p.locked, r.parameters,
                                                             r.diagonal, pass, progress, run.cancel);
+  r.temp_disk_bytes = p.store->disk_bytes();
   p.store.reset();  // removes the spill files
   p.locked = {};
   if (!stats) return stats.status();

@@ -35,6 +35,7 @@ std::string report_to_json(const JobReport& r) {
   j["cpu_seconds"] = r.cpu_seconds;
   j["cpu_use"] = use(r.cpu_seconds, r.seconds);
   j["peak_rss_bytes"] = r.peak_rss_bytes;
+  j["temp_disk_bytes"] = r.temp_disk_bytes;
   j["threads"] = r.threads;
   j["chunks"] = r.chunks;
   j["chunk_triangles"] = r.chunk_triangles;

@@ -117,6 +117,9 @@ TEST(Pipeline, SpilledChunksGiveTheSameBytesAsChunksInMemory) {
     auto r = pipeline::run_decimate(job);
     ASSERT_TRUE(r) << r.status().message();
     EXPECT_GT(r.value().chunks, 4u);
+    // Every input triangle goes to the spill file once, as three 32-bit ids.
+    EXPECT_EQ(r.value().temp_disk_bytes, spilled ? 12 * r.value().input_triangles : 0u);
+    EXPECT_NE(pipeline::report_to_json(r.value()).find("\"temp_disk_bytes\""), std::string::npos);
     bytes[spilled] = slurp(job.output);
   }
   ASSERT_FALSE(bytes[0].empty());

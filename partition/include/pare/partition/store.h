@@ -29,6 +29,10 @@ class TriangleStore {
   virtual std::uint32_t chunk_count() const = 0;
   // Drops chunk c's triangles once they are no longer needed.
   virtual void drop(ChunkId c) = 0;
+  // Bytes written to disk so far. The spill file only grows (a dropped
+  // chunk's extents are not reused), so after seal() this is the store's
+  // peak disk use; an in-memory store uses none.
+  virtual std::uint64_t disk_bytes() const { return 0; }
 };
 
 std::unique_ptr<TriangleStore> memory_store(std::uint32_t chunks);

@@ -87,6 +87,7 @@ struct JobReport {
   StageTime time_read, time_first_pass, time_seam_pass, time_write, time_measure;
   double cpu_seconds = 0;  // the process's CPU over the whole job
   std::uint64_t peak_rss_bytes = 0;
+  std::uint64_t temp_disk_bytes = 0;  // the spill file at its largest (0: nothing spilled)
   int threads = 1;
   std::uint64_t chunks = 1;           // chunks of the first pass
   std::uint64_t chunk_triangles = 0;  // the chunk size used (0: one chunk)

@@ -30,7 +30,9 @@
 //    pile up, and held back exactly the flat regions that should go first.
 //  - Besides the split planes' fill, a fan from each loop vertex may fill
 //    the hole; its cost is weighed by how far its triangles turn from the
-//    ones they replace (kFanTurnDegrees).
+//    ones they replace (kFanTurnShare). That is target mode's normal
+//    criterion: it measures what a removal does to the normals, where
+//    Keeve's test looks at the vertex normals around it.
 // Levels run through Decimator::run_level, which engine::Stepper exposes so
 // chunks can share one schedule.
 #include "pare/engine/decimate.h"
@@ -73,12 +75,13 @@ constexpr std::uint8_t kNoHint = 0xFF, kSplitFill = 0xFE;
 // note: a fan is a half-edge collapse, and on the voxel staircase of a
 // Marching Cubes surface the collapse with the smallest attached distance
 // often lays a triangle across the steps, at a steep angle to the triangles
-// it replaces. Weighing that turn (as the normal test weighs a vertex normal's)
-// cut the mean distance by 7.5% and the normal deviation by 1.2 degrees on a
-// scalp at 8.5:1, and 2% and 0.9 degrees on a cortex. 30 degrees was the best
-// of 20, 30 and 45 measured; as a veto, or on the split fill too, it cost
-// mean distance.
-constexpr double kFanTurnDegrees = 30.0;
+// it replaces. Weighing that turn cut the mean distance by 7.5% and the
+// normal deviation by 1.2 degrees on a scalp at 8.5:1, and 2% and 0.9
+// degrees on a cortex. It is target mode's form of the normal criterion;
+// half the normal variation angle (30 degrees by default) was the best of
+// 20, 30 and 45 measured; as a veto, or on the split fill too, it cost mean
+// distance.
+constexpr double kFanTurnShare = 0.5;
 
 double cos_degrees(double deg) {
   // note: at 180 degrees or more nothing may exceed the angle; -2 is below
@@ -92,6 +95,7 @@ class Decimator {
     cos_feature_ = std::cos(p.feature_angle * kPi / 180.0);
     cos_normal_ = std::cos(p.normal_variation * kPi / 180.0);
     min_ratio_ = p.aspect_ratio > 0 ? 1.0 / p.aspect_ratio : 0.0;
+    fan_turn_degrees_ = p.normal_criterion ? std::max(kFanTurnShare * p.normal_variation, 1e-3) : 0.0;
   }
 
   Output run(const ProgressFn& progress, const CancelToken* cancel);
@@ -117,6 +121,8 @@ class Decimator {
   void record(VertexIndex v, Verdict r);
   void add_plane(const VertexIndex* corners, double sign);
   void refresh_normal(VertexIndex v);
+  // Vertex normals serve the paper's normal test alone (fixed thresholds).
+  bool keeps_normals() const { return p_.normal_criterion && !target_mode_; }
   bool plane_too_far(VertexIndex v, double level);
   double new_edge_distance2(double budget) const;
   void sweep(double threshold, std::uint64_t target, const ProgressFn& progress, const CancelToken* cancel,
@@ -141,6 +147,7 @@ class Decimator {
   const Parameters p_;
   bool target_mode_ = false;
   double cos_feature_ = 0, cos_normal_ = 0, min_ratio_ = 0;
+  double fan_turn_degrees_ = 0;  // 0: fans are not weighed by their turn
 
   MeshState m_;
   LargeVector<std::uint8_t> flags_;
@@ -176,8 +183,7 @@ class Decimator {
   Scratch<Vec3> attached_pts_;
   VertexIndex attached_for_ = kInvalidVertex;  // the fan attached_ was gathered for
   std::size_t worst_at_ = 0;
-  Scratch<Vec3> tri_pts_;       // corners of the new triangles
-  double normal_weight_ = 1.0;  // target mode: the normal test's factor on the cost
+  Scratch<Vec3> tri_pts_;  // corners of the new triangles
   // Target mode: which fill won a vertex's last evaluation that kept it
   // (kSplitFill, or the loop position a fan starts from), while its fan is
   // unchanged; kNoHint once a removal changes the fan.
@@ -214,7 +220,7 @@ void Decimator::build() {
     pt_next_.assign(nv, kNoPoint);
     hint_.assign(nv, kNoHint);
   }
-  normal_.assign(3 * nv, 0.0f);
+  if (keeps_normals()) normal_.assign(3 * nv, 0.0f);
   plane_.assign(nv, PlaneSums{});
   class_.assign(nv, VertexClass::Complex);
   for (std::size_t t = 0; t < m_.tris.size(); t += 3) add_plane(m_.tris.data() + t, 1.0);
@@ -239,7 +245,7 @@ void Decimator::build() {
 void Decimator::classify_all(double level) {
   const std::size_t nv = flags_.size();
   for (std::size_t v = 0; v < nv; ++v)
-    if (!(flags_[v] & kDead)) refresh_normal(VertexIndex(v));
+    if (keeps_normals() && !(flags_[v] & kDead)) refresh_normal(VertexIndex(v));
   for (std::size_t v = 0; v < nv; ++v) {
     if (flags_[v] & kDead) continue;
     if (flags_[v] & kLocked) {
@@ -368,27 +374,20 @@ Verdict Decimator::screen(VertexIndex v, double level, double& d, double& carrie
 
   // Keeve's normal criterion: keep the vertex if its normal and any
   // neighbour's differ by more than NORMAL VARIATION ANGLE.
-  normal_weight_ = 1.0;
-  if (p_.normal_criterion) {
-    const double cos_normal = relaxed == 1.0 ? cos_normal_ : cos_degrees(p_.normal_variation * relaxed);
+  // note: in target mode the criterion is measured on the fill instead (how
+  // far its triangles turn from the ones they replace: fan_fill). Weighing
+  // the cost by the vertex normals' angle as well cost 5% in mean distance
+  // on two cortices at 8.5:1 (and 0.24 mm of Hausdorff distance on one), and
+  // did not improve their normals: on the voxel steps of a Marching Cubes
+  // surface neighbouring vertex normals differ by up to 90 degrees anywhere.
+  if (p_.normal_criterion && !target_mode_) {
     const Vec3 nv = fan_.normal;
-    double worst = 2.0;
     for (VertexIndex u : fan_.loop) {
       const float* nu = &normal_[3 * std::size_t(u)];
-      const double cu = nv.x * nu[0] + nv.y * nu[1] + nv.z * nu[2];
-      if (cu < cos_normal && !target_mode_) {
+      if (nv.x * nu[0] + nv.y * nu[1] + nv.z * nu[2] < cos_normal_) {
         cost_[v] = kNever;
         return Verdict::Normal;
       }
-      worst = std::min(worst, cu);
-    }
-    // note: in target mode the test weighs instead of vetoing: a normal
-    // that turns past the angle raises the vertex's cost in proportion
-    // (twice the angle, twice the cost). As a veto scheduled by level it
-    // cost 8% in mean error on a cortex and 2.5% in normal deviation.
-    if (worst < cos_normal) {
-      const double angle = std::acos(std::clamp(worst, -1.0, 1.0)) * 180.0 / kPi;
-      normal_weight_ = angle / p_.normal_variation;
     }
   }
 
@@ -408,8 +407,8 @@ Verdict Decimator::screen(VertexIndex v, double level, double& d, double& carrie
   if (target_mode_) {
     // The error measured in this pass; `carried` holds an earlier pass's.
     carried = carried_in(v);
-    if (std::max(d * normal_weight_, carried) > limit) {
-      cost_[v] = float(std::max(d * normal_weight_, carried));
+    if (std::max(d, carried) > limit) {
+      cost_[v] = float(std::max(d, carried));
       return Verdict::TooFar;
     }
     return Verdict::Candidate;
@@ -466,7 +465,7 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   }
 
   if (target_mode_) {
-    e = std::max(e * normal_weight_, carried);
+    e = std::max(e, carried);
   } else {
     // Schroeder's implementation: the error of the removal is how far the
     // vertex ends up from the new triangles, which can exceed its plane
@@ -589,7 +588,8 @@ double Decimator::best_fill(double d, double e) {
 // The fan from loop position j: false if a triangle of it would face
 // against the average plane. `turn` is its cost factor: how far its
 // triangles turn from the ones they replace on the same loop edges, past
-// kFanTurnDegrees, in proportion (twice the angle, twice the cost).
+// fan_turn_degrees_, in proportion (twice the angle, twice the cost); 1
+// without the normal criterion.
 bool Decimator::fan_fill(std::size_t j, std::vector<VertexIndex>& out, double& turn) const {
   const std::size_t k = fan_.loop.size();
   out.clear();
@@ -604,8 +604,9 @@ bool Decimator::fan_fill(std::size_t j, std::vector<VertexIndex>& out, double& t
     if (l > 0) worst = std::min(worst, dot(cr, fan_.tri_cross[b]) / l);
     out.insert(out.end(), {fan_.loop[j], fan_.loop[b], fan_.loop[c]});
   }
-  const double turned = std::acos(std::clamp(worst, -1.0, 1.0)) * 180.0 / kPi;
-  turn = std::max(1.0, turned / kFanTurnDegrees);
+  turn = 1.0;
+  if (fan_turn_degrees_ > 0)
+    turn = std::max(1.0, std::acos(std::clamp(worst, -1.0, 1.0)) * 180.0 / kPi / fan_turn_degrees_);
   return true;
 }
 
@@ -659,9 +660,7 @@ void Decimator::relink_points() {
 
 // A removal changed the loop vertices' fans: they get a fresh key, a lower
 // bound where one is cheap (a SIMPLE vertex's plane distance) and the current
-// level otherwise, so they are evaluated again when that key comes up. The
-// vertices around them that the normal test held see changed normals; their
-// key follows the normal test alone.
+// level otherwise, so they are evaluated again when that key comes up.
 void Decimator::rekey_after_removal() {
   const float now = float(watermark_);
   float* key = cost_.data();
@@ -673,26 +672,6 @@ void Decimator::rekey_after_removal() {
     hint_[u] = kNoHint;
     heap_.update(u, key);
   }
-  if (!p_.normal_criterion) return;
-  for (VertexIndex u : fan_.loop)
-    for (TriIndex t : m_.rings.ring(u)) {
-      const VertexIndex* c = m_.corners(t);
-      for (int j = 0; j < 3; ++j) {
-        const VertexIndex w = c[j];
-        if (verdict_[w] != Verdict::Normal || (flags_[w] & (kDead | kLocked))) continue;
-        verdict_[w] = Verdict::Candidate;  // once per removal
-        const Vec3 nw = load(&normal_[3 * std::size_t(w)]);
-        double worst = 1.0;
-        for (TriIndex tw : m_.rings.ring(w)) {
-          const VertexIndex* cw = m_.corners(tw);
-          for (int i = 0; i < 3; ++i)
-            if (cw[i] != w) worst = std::min(worst, dot(nw, load(&normal_[3 * std::size_t(cw[i])])));
-        }
-        const double angle = std::acos(std::clamp(worst, -1.0, 1.0)) * 180.0 / kPi;
-        key[w] = std::min(key[w], float(level_for_angle(angle, p_.normal_variation)));
-        heap_.update(w, key);
-      }
-    }
 }
 
 // Target mode's step: the cheapest vertex is evaluated at the level it brings
@@ -784,7 +763,7 @@ void Decimator::apply(VertexIndex v, float cost) {
   flags_[v] = kDead;
 
   for (VertexIndex u : fan_.loop) {
-    refresh_normal(u);
+    if (keeps_normals()) refresh_normal(u);
     if (p_.accumulate_error || target_mode_) error_[u] = std::max(error_[u], cost);
   }
   if (target_mode_) {
@@ -897,9 +876,9 @@ void Decimator::start(double initial_level) {
 }
 
 void Decimator::note_peak() {
-  peak_bytes_ =
-      std::max(peak_bytes_, m_.tris.capacity() * 4 + m_.rings.bytes() + heap_.bytes() + pt_head_.capacity() * 4 +
-                                pt_next_.capacity() * 4 + hint_.capacity() + flags_.size() * (1 + 4 + 4 + 12 + 1 + 1 + sizeof(PlaneSums)));
+  peak_bytes_ = std::max(peak_bytes_, m_.tris.capacity() * 4 + m_.rings.bytes() + heap_.bytes() +
+                                          pt_head_.capacity() * 4 + pt_next_.capacity() * 4 + hint_.capacity() +
+                                          flags_.size() * (1 + 4 + 4 + 12 + 1 + 1 + sizeof(PlaneSums)));
 }
 
 std::uint64_t Decimator::run_level(double level, std::uint64_t stop_at, const ProgressFn& progress,

@@ -50,7 +50,9 @@ constexpr std::array kOptions = {
                "TRIANGLE ASPECT RATIO: splits worse than split length / min distance = this are refused", true,
                [](DecimateJob& j, const V& v) { j.spec.aspect_ratio = v.number; }},
     OptionInfo{"normal-variation", OptionType::Number, "degrees", "from --quality", 0, 180, false,
-               "NORMAL VARIATION ANGLE: a vertex whose normal differs more from a neighbour's stays", true,
+               "NORMAL VARIATION ANGLE: a vertex whose normal differs more from a neighbour's stays "
+               "(target mode: a fill whose triangles turn past half of it costs more)",
+               true,
                [](DecimateJob& j, const V& v) { j.spec.normal_variation = v.number; }},
     OptionInfo{"iterations", OptionType::Integer, "", "from --quality", 1, 100000, false,
                "NUMBER OF ITERATIONS: sweeps over all vertices", true,

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "engine/engine_fixtures.h"
 #include "pare/core/volume.h"
@@ -35,27 +36,38 @@ Volume binary_ellipsoid(std::uint64_t n) {
   return v;
 }
 
+// Target mode's normal criterion is that weight; --no-normal-criterion drops it.
 TEST(StaircaseDecimation, TheStepsKeepTheirOrientationAtATarget) {
   extract::ExtractOptions o;
   o.iso = 0.5;
   auto extracted = extract::extract_mesh(binary_ellipsoid(64), o);
   ASSERT_TRUE(extracted) << extracted.status().message();
   const Mesh& in = extracted.value();
-  engine::ParameterSpec spec;
-  spec.ratio = 8.5;
-  const engine::Parameters p = engine::resolve(spec, compute_bounds(in.positions).diagonal(), in.triangle_count());
-  const engine::Output out = engine::decimate(test::input_of(in), p);
-  ASSERT_TRUE(out.stats.target_met);
-  const Mesh dec = test::mesh_of(out);
-  auto cmp = metrics::compare_meshes(in, dec);
-  ASSERT_TRUE(cmp) << cmp.status().message();
-  EXPECT_EQ(cmp->b.euler, cmp->a.euler);
-  EXPECT_EQ(cmp->b.non_manifold_edges, 0u);
-  // Measured when the weight came in (19,612 -> 2,306 triangles): 13.06
-  // degrees and 0.0513 with it, 13.83 and 0.0545 without. The bounds lie
-  // between, so the test fails without the weight.
-  EXPECT_LT(cmp->normal_deviation_mean_deg.symmetric, 13.45);
-  EXPECT_LT(cmp->mean_distance.symmetric, 0.053);
+  double normal_deg[2] = {0, 0}, mean[2] = {0, 0};
+  for (int criterion = 0; criterion < 2; ++criterion) {
+    SCOPED_TRACE(criterion ? "normal criterion" : "no normal criterion");
+    engine::ParameterSpec spec;
+    spec.ratio = 8.5;
+    spec.normal_criterion = criterion == 1;
+    const engine::Parameters p = engine::resolve(spec, compute_bounds(in.positions).diagonal(), in.triangle_count());
+    const engine::Output out = engine::decimate(test::input_of(in), p);
+    ASSERT_TRUE(out.stats.target_met);
+    const Mesh dec = test::mesh_of(out);
+    auto cmp = metrics::compare_meshes(in, dec);
+    ASSERT_TRUE(cmp) << cmp.status().message();
+    EXPECT_EQ(cmp->b.euler, cmp->a.euler);
+    EXPECT_EQ(cmp->b.non_manifold_edges, 0u);
+    normal_deg[criterion] = cmp->normal_deviation_mean_deg.symmetric;
+    mean[criterion] = cmp->mean_distance.symmetric;
+  }
+  std::printf("normal deviation %.2f / %.2f degrees, mean %.4f / %.4f (with / without the criterion)\n", normal_deg[1],
+              normal_deg[0], mean[1], mean[0]);
+  // Measured when the weight came in (19,612 -> 2,306 triangles) and again
+  // when it became the criterion: 13.06 degrees and 0.0513 with it, 13.83
+  // and 0.0545 without. The bounds lie between.
+  EXPECT_LT(normal_deg[1], 13.45);
+  EXPECT_LT(mean[1], 0.053);
+  EXPECT_GT(normal_deg[0], 13.45) << "--no-normal-criterion no longer drops the weight";
 }
 
 }  // namespace

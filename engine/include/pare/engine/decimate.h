@@ -31,6 +31,7 @@ struct Parameters {
   double feature_angle = 60.0;     // degrees; a dihedral angle above it makes a feature edge
   double aspect_ratio = 25.0;      // a split is rejected when split length / min distance exceeds it
   double normal_variation = 60.0;  // degrees; keep a vertex whose normal deviates more from a neighbour's
+                                   // (target mode: a fan fill turning past half of it costs more)
   int iterations = 10;             // sweeps over all vertices (fixed-threshold mode)
   bool normal_criterion = true;    // Keeve's extra test; off gives Schroeder's original algorithm
 

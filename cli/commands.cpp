@@ -201,7 +201,8 @@ int run_decimate(DecimateArgs& a) {
   spdlog::info("{}: {} -> {} triangles (ratio {:.2f}), {} chunk{}, {} thread{}, {:.2f} s, peak {}", r.output,
                r.input_triangles, r.output_triangles, r.ratio, r.chunks, r.chunks == 1 ? "" : "s", r.threads,
                r.threads == 1 ? "" : "s", r.seconds, human_bytes(r.peak_rss_bytes));
-  if (r.temp_disk_bytes) spdlog::info("{}: spilled {} to --temp-dir (removed)", r.output, human_bytes(r.temp_disk_bytes));
+  if (r.temp_disk_bytes)
+    spdlog::info("{}: spilled {} to --temp-dir (removed)", r.output, human_bytes(r.temp_disk_bytes));
   const std::uint64_t target = a.job.spec.target_triangles;
   if (target > 0 && target >= r.input_triangles)
     spdlog::warn("--target-triangles {} is not below the input's {} triangles: nothing was removed", target,

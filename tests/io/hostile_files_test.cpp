@@ -888,8 +888,9 @@ TEST_F(HostileFiles, DrcConnectivityCountsIn36BytesMakeDracoAllocate400MB) {
 // where Draco reads them, and refused.
 TEST_F(HostileFiles, DrcOldVersionWithTheMetadataFlagHidItsCountsFromTheCheck) {
   const auto t0 = std::chrono::steady_clock::now();
-  Result<Mesh> m = mesh("old_metadata_flag.drc",
-                        from_hex("445241434f0101010101fb010100005b0000303030303030303030303030303030fe000000000000000c"));
+  Result<Mesh> m =
+      mesh("old_metadata_flag.drc",
+           from_hex("445241434f0101010101fb010100005b0000303030303030303030303030303030fe000000000000000c"));
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 0.5);
   ASSERT_FALSE(m);
   EXPECT_NE(m.status().message().find("claims"), std::string::npos) << m.status().message();

@@ -876,9 +876,11 @@ void Decimator::start(double initial_level) {
 }
 
 void Decimator::note_peak() {
-  peak_bytes_ = std::max(peak_bytes_, m_.tris.capacity() * 4 + m_.rings.bytes() + heap_.bytes() +
-                                          pt_head_.capacity() * 4 + pt_next_.capacity() * 4 + hint_.capacity() +
-                                          flags_.size() * (1 + 4 + 4 + 12 + 1 + 1 + sizeof(PlaneSums)));
+  // note: the vertex normals are counted as held, not per vertex: target mode keeps none.
+  peak_bytes_ =
+      std::max(peak_bytes_, m_.tris.capacity() * 4 + m_.rings.bytes() + heap_.bytes() + pt_head_.capacity() * 4 +
+                                pt_next_.capacity() * 4 + hint_.capacity() + normal_.capacity() * 4 +
+                                flags_.size() * (1 + 4 + 4 + 1 + 1 + sizeof(PlaneSums)));
 }
 
 std::uint64_t Decimator::run_level(double level, std::uint64_t stop_at, const ProgressFn& progress,

@@ -236,6 +236,15 @@ void Decimator::build() {
     // ring; locking it keeps every decision around it exact.
     if (!valence.empty() && m_.rings.truncated(VertexIndex(v), valence[v])) flags_[v] |= kLocked;
   }
+  // An earlier pass's removed vertices rejoin the lists of the triangles
+  // they were attached to.
+  const std::size_t slots = m_.tris.size() / 3;
+  if (target_mode_ && in_.attached_to.size() == nv)
+    for (std::size_t v = 0; v < nv; ++v)
+      if ((flags_[v] & kDead) && in_.attached_to[v] < slots) {
+        pt_next_[v] = pt_head_[in_.attached_to[v]];
+        pt_head_[in_.attached_to[v]] = std::uint32_t(v);
+      }
 }
 
 // Normals first (the normal test reads the neighbours'), then every vertex is
@@ -854,8 +863,13 @@ Output Decimator::compact() {
       for (int k = 0; k < 3; ++k) out.positions[3 * std::size_t(out.vertex_map[v]) + k] = in_.positions[3 * v + k];
   out.error.assign(error_.begin(), error_.end());
   out.triangles.reserve(3 * m_.live_triangles);
+  const bool attach = target_mode_ && in_.report_attached;
+  if (attach) out.attached_to.assign(nv, kInvalidVertex);
   for (std::size_t t = 0; t < m_.tris.size(); t += 3) {
     if (m_.tris[t] == kDeadTriangle) continue;
+    if (attach)
+      for (std::uint32_t q = pt_head_[t / 3]; q != kNoPoint; q = pt_next_[q])
+        out.attached_to[q] = std::uint32_t(out.triangles.size() / 3);
     for (int k = 0; k < 3; ++k) out.triangles.push_back(out.vertex_map[m_.tris[t + std::size_t(k)]]);
   }
   return out;
@@ -925,7 +939,8 @@ Output Decimator::finish() {
   Output out = compact();
   stats_.seconds_compact = seconds_since(t0);
   stats_.peak_engine_bytes =
-      peak_bytes_ + out.positions.capacity() * 4 + out.triangles.capacity() * 4 + out.vertex_map.capacity() * 4;
+      peak_bytes_ + out.positions.capacity() * 4 + out.triangles.capacity() * 4 + out.vertex_map.capacity() * 4 +
+      out.attached_to.capacity() * 4;
   out.stats = stats_;
   return out;
 }

@@ -364,18 +364,6 @@ void add_stats(engine::Stats& into, const engine::Stats& s) {
   into.peak_engine_bytes = std::max(into.peak_engine_bytes, s.peak_engine_bytes);
 }
 
-Result<ChunkPassStats> decimate_chunks(Mesh& mesh, std::vector<float>& error, const ChunkPlan& plan,
-                                       const engine::Parameters& params, double diagonal, const ChunkPass& pass,
-                                       const ProgressFn& progress, const CancelToken* cancel,
-                                       std::vector<std::uint8_t>* locked_out) {
-  const std::vector<std::uint8_t> locked = shared_vertices(mesh, plan);
-  std::unique_ptr<TriangleStore> store = memory_store(plan.chunk_count);
-  for (std::size_t t = 0; t < mesh.triangle_count(); ++t)
-    (void)store->append(plan.triangle_chunk[t], std::span<const VertexIndex>(&mesh.triangles[3 * t], 3));
-  mesh.triangles = {};
-  return decimate_stored(mesh, error, *store, locked, params, diagonal, pass, progress, cancel, locked_out);
-}
-
 engine::Input ChunkInput::input() const {
   engine::Input in;
   in.positions = pos;
@@ -383,11 +371,14 @@ engine::Input ChunkInput::input() const {
   in.locked = lock;
   in.carried_error = carried;
   in.locks_are_seams = true;
+  in.attached_to = attached;
+  in.report_attached = report_attached;
   return in;
 }
 
 Status make_chunk_input(const TriangleStore& store, ChunkId c, const Mesh& vertices,
-                        const std::vector<std::uint8_t>& locked, const std::vector<float>& error, ChunkInput& ci) {
+                        const std::vector<std::uint8_t>& locked, const std::vector<float>& error, ChunkInput& ci,
+                        const Attachments* attached, std::span<const std::uint32_t> points) {
   std::vector<VertexIndex> tris;
   PARE_RETURN_IF_ERROR(store.load(c, tris));
   ci.global = tris;
@@ -405,6 +396,20 @@ Status make_chunk_input(const TriangleStore& store, ChunkId c, const Mesh& verti
   for (VertexIndex& g : tris)
     g = VertexIndex(std::lower_bound(ci.global.begin(), ci.global.end(), g) - ci.global.begin());
   ci.tris = std::move(tris);
+  if (attached && !points.empty()) {
+    // note: the points measure the error exactly; a carried bound on top
+    // would count the same removals twice.
+    std::fill(ci.carried.begin(), ci.carried.end(), 0.0f);
+    const std::size_t np = points.size() / 2;
+    ci.pos.resize(3 * (n + np));
+    ci.lock.resize(n + np, 0);
+    ci.attached.assign(n + np, kInvalidVertex);
+    for (std::size_t i = 0; i < np; ++i) {
+      const std::uint32_t p = points[2 * i + 1];
+      for (int k = 0; k < 3; ++k) ci.pos[3 * (n + i) + k] = attached->positions[3 * std::size_t(p) + k];
+      ci.attached[n + i] = points[2 * i];
+    }
+  }
   return Status::ok();
 }
 
@@ -464,6 +469,9 @@ std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wa
       if (out.vertex_map[l] != kInvalidVertex) {
         r.kept.push_back(ci.global[l]);
         r.error.push_back(out.error[l]);
+      } else if (!out.attached_to.empty() && out.attached_to[l] != kInvalidVertex) {
+        r.removed.push_back(ci.global[l]);
+        r.removed_triangle.push_back(out.attached_to[l]);
       }
     r.triangles.reserve(out.triangles.size());
     for (VertexIndex o : out.triangles) r.triangles.push_back(r.kept[o]);
@@ -592,7 +600,8 @@ void merge_sweeps(std::vector<engine::SweepStats>& into, const std::vector<Chunk
 }  // namespace
 
 void stitch(Mesh& mesh, std::vector<float>& error, std::vector<ChunkResult>& results,
-            const std::vector<std::uint8_t>& locked, ChunkPassStats& st, std::vector<std::uint8_t>* locked_out) {
+            const std::vector<std::uint8_t>& locked, ChunkPassStats& st, std::vector<std::uint8_t>* locked_out,
+            Attachments* attached_out) {
   // A vertex survives if the chunk(s) holding it kept it (a locked vertex is
   // kept by all of its chunks); new ids follow the old order.
   merge_sweeps(st.engine.sweeps, results);
@@ -619,7 +628,25 @@ void stitch(Mesh& mesh, std::vector<float>& error, std::vector<ChunkResult>& res
   std::size_t total = 0;
   for (const ChunkResult& r : results) total += r.triangles.size();
   tris.reserve(total);
+  if (attached_out) {
+    std::size_t points = 0;
+    for (const ChunkResult& r : results) points += r.removed.size();
+    attached_out->positions.clear();
+    attached_out->triangle.clear();
+    attached_out->positions.reserve(3 * points);
+    attached_out->triangle.reserve(points);
+  }
   for (ChunkResult& r : results) {
+    if (attached_out) {
+      const auto first = std::uint32_t(tris.size() / 3);
+      for (std::size_t i = 0; i < r.removed.size(); ++i) {
+        const float* q = &mesh.positions[3 * std::size_t(r.removed[i])];
+        attached_out->positions.insert(attached_out->positions.end(), q, q + 3);
+        attached_out->triangle.push_back(first + r.removed_triangle[i]);
+      }
+    }
+    r.removed = {};
+    r.removed_triangle = {};
     for (VertexIndex g : r.triangles) tris.push_back(map[g]);
     r.triangles = {};
   }
@@ -638,10 +665,14 @@ void stitch(Mesh& mesh, std::vector<float>& error, std::vector<ChunkResult>& res
   st.triangles_out = mesh.triangle_count();
 }
 
-Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, TriangleStore& store,
-                                       const std::vector<std::uint8_t>& locked, const engine::Parameters& params,
-                                       double diagonal, const ChunkPass& pass, const ProgressFn& progress,
-                                       const CancelToken* cancel, std::vector<std::uint8_t>* locked_out) {
+namespace {
+
+Result<ChunkPassStats> decimate_stored_with(Mesh& mesh, std::vector<float>& error, TriangleStore& store,
+                                            const std::vector<std::uint8_t>& locked,
+                                            const engine::Parameters& params, double diagonal,
+                                            const ChunkPass& pass, const ProgressFn& progress,
+                                            const CancelToken* cancel, std::vector<std::uint8_t>* locked_out,
+                                            const std::vector<std::vector<std::uint32_t>>* points) {
   ChunkPassStats st;
   const std::size_t nc = store.chunk_count();
   st.chunks = std::uint32_t(nc);
@@ -690,6 +721,11 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
     }
     emitting = false;
   };
+  auto load = [&](ChunkId c, ChunkInput& ci) {
+    ci.report_attached = pass.attached_out != nullptr && pass.target_triangles > 0;
+    return points ? make_chunk_input(store, c, mesh, locked, error, ci, pass.attached_in, (*points)[c])
+                  : make_chunk_input(store, c, mesh, locked, error, ci);
+  };
   const int threads = std::max(1, pass.threads);
   tbb::task_arena arena(threads);
   if (pass.target_triangles == 0 || nt <= pass.target_triangles) {
@@ -705,7 +741,7 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
         if (!emit_status.is_ok()) return;
       }
       std::vector<ChunkInput> in(1);
-      Status s = make_chunk_input(store, ChunkId(c), mesh, locked, error, in[0]);
+      Status s = load(ChunkId(c), in[0]);
       {
         std::lock_guard<std::mutex> lock(mutex);
         if (!s.is_ok() && load_status.is_ok()) load_status = s;
@@ -753,7 +789,7 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
       std::vector<Status> loaded(w.chunks.size());
       arena.execute([&] {
         tbb::parallel_for(std::size_t(0), w.chunks.size(), [&](std::size_t i) {
-          loaded[i] = make_chunk_input(store, w.chunks[i], mesh, locked, error, inputs[i]);
+          loaded[i] = load(w.chunks[i], inputs[i]);
         });
       });
       for (const Status& s : loaded)
@@ -787,8 +823,52 @@ Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, Tr
     }
   }
   if (cancel && cancel->cancelled()) return st;
-  stitch(mesh, error, results, locked, st, locked_out);
+  stitch(mesh, error, results, locked, st, locked_out, pass.attached_out);
   return st;
+}
+
+}  // namespace
+
+Result<ChunkPassStats> decimate_stored(Mesh& mesh, std::vector<float>& error, TriangleStore& store,
+                                       const std::vector<std::uint8_t>& locked, const engine::Parameters& params,
+                                       double diagonal, const ChunkPass& pass, const ProgressFn& progress,
+                                       const CancelToken* cancel, std::vector<std::uint8_t>* locked_out) {
+  return decimate_stored_with(mesh, error, store, locked, params, diagonal, pass, progress, cancel, locked_out,
+                              nullptr);
+}
+
+Result<ChunkPassStats> decimate_chunks(Mesh& mesh, std::vector<float>& error, const ChunkPlan& plan,
+                                       const engine::Parameters& params, double diagonal, const ChunkPass& pass,
+                                       const ProgressFn& progress, const CancelToken* cancel,
+                                       std::vector<std::uint8_t>* locked_out) {
+  const std::vector<std::uint8_t> locked = shared_vertices(mesh, plan);
+  std::unique_ptr<TriangleStore> store = memory_store(plan.chunk_count);
+  const std::size_t nt = mesh.triangle_count();
+  for (std::size_t t = 0; t < nt; ++t)
+    (void)store->append(plan.triangle_chunk[t], std::span<const VertexIndex>(&mesh.triangles[3 * t], 3));
+  mesh.triangles = {};
+  // An earlier pass's points, sorted out by chunk: (the triangle's index in
+  // its chunk, the point), points of one triangle in their given order.
+  std::vector<std::vector<std::uint32_t>> points;
+  const Attachments* a = pass.attached_in;
+  if (a && params.target_triangles > 0 && !a->triangle.empty()) {
+    std::vector<std::uint32_t> start(nt + 1, 0), order(a->triangle.size());
+    for (std::uint32_t t : a->triangle)
+      if (t < nt) ++start[t + 1];
+    for (std::size_t t = 0; t < nt; ++t) start[t + 1] += start[t];
+    std::vector<std::uint32_t> at(start.begin(), start.end() - 1);
+    for (std::size_t i = 0; i < a->triangle.size(); ++i)
+      if (a->triangle[i] < nt) order[at[a->triangle[i]]++] = std::uint32_t(i);
+    points.resize(plan.chunk_count);
+    std::vector<std::uint32_t> local(plan.chunk_count, 0);
+    for (std::size_t t = 0; t < nt; ++t) {
+      const ChunkId c = plan.triangle_chunk[t];
+      for (std::uint32_t k = start[t]; k < start[t + 1]; ++k) points[c].insert(points[c].end(), {local[c], order[k]});
+      ++local[c];
+    }
+  }
+  return decimate_stored_with(mesh, error, *store, locked, params, diagonal, pass, progress, cancel, locked_out,
+                              points.empty() ? nullptr : &points);
 }
 
 }  // namespace pare::partition

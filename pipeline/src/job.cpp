@@ -176,6 +176,7 @@ Result<FirstPass> first_pass(JobRun& run, Partitioned& p) {
   first.chunk_triangles = p.chunk_triangles;
   first.tree = std::move(p.tree);
   first.mesh = std::move(p.vertices);
+  if (first_pass_attaches(run.job, first.mesh.vertex_count(), chunks, r.parameters)) pass.attached_out = &first.attached;
   Result<ChunkPassStats> stats = partition::decimate_stored(first.mesh, first.error, *p.store, p.locked, r.parameters,
                                                             r.diagonal, pass, progress, run.cancel);
   r.temp_disk_bytes = p.store->disk_bytes();
@@ -231,6 +232,8 @@ Status seam_pass(JobRun& run, FirstPass& first, StreamOutput& stream) {
       };
     pass.threads = r.threads;
     pass.target_triangles = target;
+    if (!first.attached.triangle.empty()) pass.attached_in = &first.attached;
+    const std::uint64_t points_in = first.attached.triangle.size();
     pass.wave_triangles = job.wave_triangles >= 0 ? std::uint64_t(job.wave_triangles)
                                                   : wave_size(job, mesh, mesh.triangle_count(), first.chunk_triangles);
     if (run.counts)
@@ -242,6 +245,7 @@ Status seam_pass(JobRun& run, FirstPass& first, StreamOutput& stream) {
                      : ProgressFn{};
     Result<ChunkPassStats> result =
         partition::decimate_chunks(mesh, first.error, plan, r.parameters, r.diagonal, pass, progress, run.cancel);
+    first.attached = {};
     if (run.cancelled()) return cancelled_status();
     PARE_ASSIGN_OR_RETURN(const ChunkPassStats second, std::move(result));
     // Classes are counted before the first sweep, so only the first pass's
@@ -253,6 +257,7 @@ Status seam_pass(JobRun& run, FirstPass& first, StreamOutput& stream) {
     r.stats.kept = second.engine.kept;
     r.stats.target_met = target == 0 || mesh.triangle_count() <= target;
     r.passes.push_back(pass_report(second));
+    r.passes.back().points_in = points_in;
   }
   r.seconds_decimate = since(run.t_decimate);
   r.time_seam_pass = clock.stop();

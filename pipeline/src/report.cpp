@@ -66,7 +66,8 @@ std::string report_to_json(const JobReport& r) {
                       {"locked_vertices", p.locked_vertices},
                       {"triangles_in", p.triangles_in},
                       {"triangles_out", p.triangles_out},
-                      {"final_threshold_mm", p.final_threshold}});
+                      {"final_threshold_mm", p.final_threshold},
+                      {"points_in", p.points_in}});
   j["passes"] = passes;
   ordered_json sweeps = ordered_json::array();
   for (const auto& s : r.stats.sweeps)

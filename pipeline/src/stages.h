@@ -78,6 +78,11 @@ Result<Partitioned> read_and_partition(const DecimateJob& job, bool spill, const
 std::uint64_t first_pass_target(std::uint64_t target, std::uint64_t triangles, const Partitioned& p);
 // The first pass's wave size: --wave-triangles, else from --memory.
 std::uint64_t first_pass_waves(const DecimateJob& job, const Partitioned& p);
+// Whether the first pass hands its removed vertices to the seam pass (target
+// mode, several chunks, and under --memory only while they take at most an
+// eighth of it: 16 bytes per removed vertex).
+bool first_pass_attaches(const DecimateJob& job, std::uint64_t input_vertices, std::uint32_t chunks,
+                         const engine::Parameters& params);
 
 // The first pass's result, stitched: the seam pass's input.
 struct FirstPass {
@@ -87,6 +92,9 @@ struct FirstPass {
   std::uint32_t chunks = 1;           // of the first pass
   std::uint64_t chunk_triangles = 0;  // the chunk size used (0: one chunk)
   partition::ChunkTree tree;          // the first pass's plan, which the seam pass's cuts avoid
+  // The vertices the first pass removed, under its output's triangles (see
+  // first_pass_attaches), for the seam pass to measure against.
+  partition::Attachments attached;
 };
 
 // The first pass's plan over the input's vertices for a chunk size (as the

@@ -25,7 +25,7 @@ using partition::Wave;
 namespace fs = std::filesystem;
 
 constexpr char kChunkMagic[8] = {'P', 'A', 'R', 'E', 'C', 'H', 'K', '1'};
-constexpr char kResultMagic[8] = {'P', 'A', 'R', 'E', 'R', 'E', 'S', '1'};
+constexpr char kResultMagic[8] = {'P', 'A', 'R', 'E', 'R', 'E', 'S', '2'};
 
 // Little builders for our own binary files, little-endian like every format
 // pare writes (the manifest's version guards the layout).
@@ -206,10 +206,16 @@ Status read_results(const std::string& path, const Wave& w, std::uint64_t vertic
   for (std::uint32_t i = 0; i < n; ++i) {
     ChunkResult r;
     if (!in.get(r.chunk) || r.chunk != w.chunks[i] || !in.get_all(r.kept) || !in.get_all(r.error) ||
-        !in.get_all(r.triangles) || !get_stats(in, r.stats))
+        !in.get_all(r.triangles) || !in.get_all(r.removed) || !in.get_all(r.removed_triangle) ||
+        !get_stats(in, r.stats))
       return in.error();
-    if (r.error.size() != r.kept.size() || r.triangles.size() % 3 != 0)
+    if (r.error.size() != r.kept.size() || r.triangles.size() % 3 != 0 ||
+        r.removed.size() != r.removed_triangle.size())
       return Status(ErrorCode::InvalidInput, path + ": inconsistent sizes");
+    for (VertexIndex v : r.removed)
+      if (v >= vertices) return Status(ErrorCode::InvalidInput, path + ": vertex id out of range");
+    for (std::uint32_t t : r.removed_triangle)
+      if (t >= r.triangles.size() / 3) return Status(ErrorCode::InvalidInput, path + ": triangle id out of range");
     for (VertexIndex v : r.kept)
       if (v >= vertices) return Status(ErrorCode::InvalidInput, path + ": vertex id out of range");
     for (VertexIndex v : r.triangles)
@@ -272,7 +278,7 @@ Result<FirstPass> stitch_results(const Manifest& m, const std::string& dir, std:
   first.stats.locked_vertices = m.j.value("locked_vertices", std::uint64_t{0});
   // note: stitch only reads `locked` for locked_out, which is not asked for.
   const std::vector<std::uint8_t> no_locks;
-  partition::stitch(first.mesh, first.error, results, no_locks, first.stats, nullptr);
+  partition::stitch(first.mesh, first.error, results, no_locks, first.stats, nullptr, &first.attached);
   return first;
 }
 
@@ -364,8 +370,11 @@ Status decimate_task_step(const std::string& dir, std::uint32_t task, int thread
                                                   std::to_string(m.tasks.size()) + " tasks)");
   const Wave& w = m.tasks[task];
   std::vector<ChunkInput> inputs(w.chunks.size());
-  for (std::size_t i = 0; i < w.chunks.size(); ++i)
+  const bool attach = first_pass_attaches(m.job, m.input_vertices, m.chunks, m.params);
+  for (std::size_t i = 0; i < w.chunks.size(); ++i) {
     PARE_RETURN_IF_ERROR(read_chunk_input(dir + "/" + chunk_file(w.chunks[i]), inputs[i]));
+    inputs[i].report_attached = attach;
+  }
   std::vector<ChunkResult> results = partition::decimate_wave(inputs, w, m.params, m.diagonal, threads, {}, cancel);
   if (cancel && cancel->cancelled()) return Status(ErrorCode::Cancelled, "cancelled");
   Out o;
@@ -376,6 +385,8 @@ Status decimate_task_step(const std::string& dir, std::uint32_t task, int thread
     o.put_all(r.kept);
     o.put_all(r.error);
     o.put_all(r.triangles);
+    o.put_all(r.removed);
+    o.put_all(r.removed_triangle);
     put_stats(o, r.stats);
   }
   return io::write_file_atomically(dir + "/" + result_file(task), o.str());

@@ -154,6 +154,71 @@ TEST(TargetMode, TheReportedErrorBoundsEveryOriginalVertex) {
   EXPECT_GT(worst, 0.5 * bound);
 }
 
+namespace {
+
+// The largest distance of the given points to a mesh.
+double farthest(const float* pts, std::size_t n, const engine::Output& o) {
+  double worst = 0;
+  for (std::size_t v = 0; v < n; ++v) {
+    double best = std::numeric_limits<double>::infinity();
+    for (std::size_t t = 0; t < o.triangles.size(); t += 3)
+      best = std::min(best, distance2_to_triangle(&pts[3 * v], &o.positions[3 * o.triangles[t]],
+                                                  &o.positions[3 * o.triangles[t + 1]],
+                                                  &o.positions[3 * o.triangles[t + 2]]));
+    worst = std::max(worst, std::sqrt(best));
+  }
+  return worst;
+}
+
+}  // namespace
+
+// A second pass (a chunk seam pass) given the vertices the first removed,
+// each under the triangle it was attached to, bounds their distance too;
+// without them it measures against the first pass's output alone.
+TEST(TargetMode, AnEarlierPassesAttachedVerticesCountInTheError) {
+  Mesh in = test::icosphere(4);
+  test::jitter_radial(in, 0.02f, 9);
+  const std::size_t nv = in.vertex_count();
+  engine::Input first_in = test::input_of(in);
+  first_in.report_attached = true;
+  const engine::Output first = engine::decimate(first_in, at_ratio(in, 3.0));
+  ASSERT_EQ(first.attached_to.size(), nv);
+  std::vector<float> pos = first.positions;
+  std::vector<std::uint32_t> attached(first.positions.size() / 3, kInvalidVertex);
+  for (std::size_t v = 0; v < nv; ++v) {
+    if (first.vertex_map[v] != kInvalidVertex) {
+      EXPECT_EQ(first.attached_to[v], kInvalidVertex) << v;
+      continue;
+    }
+    ASSERT_LT(first.attached_to[v], first.triangles.size() / 3) << "removed vertex " << v << " is under no triangle";
+    pos.insert(pos.end(), &in.positions[3 * v], &in.positions[3 * v] + 3);
+    attached.push_back(first.attached_to[v]);
+  }
+  ASSERT_GT(attached.size(), first.positions.size() / 3);
+
+  engine::Parameters p = at_ratio(in, 10.0);
+  for (bool hand_on : {true, false}) {
+    engine::Input second_in;
+    second_in.positions = pos;
+    second_in.triangles = first.triangles;
+    if (hand_on) second_in.attached_to = attached;
+    second_in.report_attached = true;
+    second_in.reference_diagonal = compute_bounds(in.positions).diagonal();
+    const engine::Output second = engine::decimate(second_in, p);
+    ASSERT_TRUE(second.stats.target_met);
+    const double bound = std::max(first.stats.max_accumulated_error, second.stats.max_accumulated_error);
+    const double worst = farthest(in.positions.data(), nv, second);
+    if (hand_on) {
+      EXPECT_LE(worst, bound * (1 + 1e-6) + 1e-7);
+      // The points go on to the second pass's triangles.
+      for (std::size_t v = first.positions.size() / 3; v < pos.size() / 3; ++v)
+        ASSERT_LT(second.attached_to[v], second.triangles.size() / 3) << v;
+    } else {
+      EXPECT_GT(worst, bound * 1.05) << "the first pass's removed vertices went unmeasured, yet stayed in bounds";
+    }
+  }
+}
+
 TEST(TargetMode, TheCheapestVertexGoesFirst) {
   // A flat grid with one bump: at a mild ratio the bump keeps its vertices
   // and the flat part pays for the whole target.

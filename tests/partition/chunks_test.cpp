@@ -11,6 +11,7 @@
 #include <set>
 
 #include "common/shapes.h"
+#include "pare/metrics/error_map.h"
 #include "pare/metrics/topology.h"
 #include "pare/partition/chunks.h"
 
@@ -222,6 +223,82 @@ TEST(DecimateChunks, SecondShiftedPassTakesTheSeamsDown) {
   for (std::byte b : out.attributes[0].data) seam_after += b != std::byte(0);
   EXPECT_LT(seam_after, seam_before / 2) << "the old seams stayed dense";
   expect_same_topology(m, out);
+}
+
+namespace {
+
+// The pipeline's two passes (first_pass_target's surplus left for the seam
+// pass), with or without the first pass's removed vertices handed on.
+struct TwoPasses {
+  Mesh out;
+  Attachments points;  // the first pass's
+  std::size_t first_vertices = 0, first_triangles = 0;
+  double first_max = 0, second_max = 0;
+};
+TwoPasses two_passes(const Mesh& m, double ratio, bool hand_on) {
+  const double diag = compute_bounds(m.positions).diagonal();
+  const auto params = target_params(m, ratio);
+  TwoPasses r;
+  r.out = m;
+  std::vector<float> error;
+  ChunkPass first;
+  first.target_triangles = params.target_triangles + params.target_triangles / 2;
+  if (hand_on) first.attached_out = &r.points;
+  const ChunkPlan plan = plan_chunks(r.out, 2000, false);
+  const ChunkTree tree = plan_tree(m.positions, 1000, false);
+  r.first_max = decimate_chunks(r.out, error, plan, params, diag, first, {}, nullptr)->engine.max_accumulated_error;
+  r.first_vertices = r.out.vertex_count();
+  r.first_triangles = r.out.triangle_count();
+  ChunkPass second;
+  second.target_triangles = params.target_triangles;
+  if (hand_on) second.attached_in = &r.points;
+  r.second_max = decimate_chunks(r.out, error, plan_seam_chunks(r.out, 1500, tree), params, diag, second, {}, nullptr)
+                     ->engine.max_accumulated_error;
+  return r;
+}
+
+double mean_of(const std::vector<float>& d) {
+  double s = 0;
+  for (float x : d) s += x;
+  return s / double(std::max<std::size_t>(1, d.size()));
+}
+
+}  // namespace
+
+// Issue 15: the seam pass measured against the first pass's output alone,
+// with a carried bound per vertex for what the first pass removed; the bound
+// overstates the error along the seams, so a chunked run lost mean distance
+// to a one-chunk run. Handed the removed vertices, it measures them exactly.
+TEST(DecimateChunks, TheSeamPassMeasuresTheFirstPassesRemovedVertices) {
+  const Mesh m = bumpy_sphere();
+  const TwoPasses with = two_passes(m, 8, true);
+  // Every vertex the first pass removed lies under one of its triangles.
+  EXPECT_EQ(with.points.triangle.size(), m.vertex_count() - with.first_vertices);
+  EXPECT_EQ(with.points.positions.size(), 3 * with.points.triangle.size());
+  for (std::uint32_t t : with.points.triangle) ASSERT_LT(t, with.first_triangles);
+  expect_same_topology(m, with.out);
+  EXPECT_LE(with.out.triangle_count(), m.triangle_count() / 8);
+
+  // The seam pass's largest cost bounds every original vertex's distance,
+  // the first pass's removed ones too.
+  const std::vector<float> d = *metrics::vertex_distances(m, with.out);
+  EXPECT_LE(*std::max_element(d.begin(), d.end()), std::max(with.first_max, with.second_max) * (1 + 1e-5) + 1e-6);
+
+  // One chunk is the reference; the carried bound's loss shows against it.
+  Mesh one = m;
+  std::vector<float> error;
+  ChunkPass pass;
+  pass.target_triangles = target_params(m, 8).target_triangles;
+  decimate_chunks(one, error, ChunkPlan{std::vector<ChunkId>(m.triangle_count(), 0), 1}, target_params(m, 8),
+                  compute_bounds(m.positions).diagonal(), pass, {}, nullptr);
+  const TwoPasses without = two_passes(m, 8, false);
+  const double mean_one = mean_of(*metrics::vertex_distances(m, one));
+  const double mean_with = mean_of(d), mean_without = mean_of(*metrics::vertex_distances(m, without.out));
+  std::printf("mean distance: one chunk %.6f, handed on %.6f, carried bound %.6f\n", mean_one, mean_with,
+              mean_without);
+  // note: these chunks are tiny (a tenth of the sphere each), so the seams
+  // are a large share; measured 0.24 of the carried bound's gap remains.
+  EXPECT_LT(mean_with - mean_one, (mean_without - mean_one) / 3);
 }
 
 TEST(DecimateChunks, EmptyAndAllBoundaryChunks) {

@@ -209,6 +209,37 @@ TEST(Pipeline, AFullDiskDuringSpillFailsCleanly) {
   EXPECT_TRUE(empty_dir(spill)) << "spill files left behind";
 }
 
+// The first pass hands the seam pass the vertices it removed (docs/pipeline.md)
+// unless they would take more than an eighth of --memory; the report says how many.
+TEST(Pipeline, TheSeamPassGetsTheFirstPassesRemovedVerticesWhileTheyFitTheMemory) {
+  TempDir dir;
+  const std::string in = sphere_file(dir);
+  pipeline::DecimateJob job;
+  job.input = in;
+  job.output = (dir.path / "out.ply").string();
+  job.spec.ratio = 6;
+  job.chunk_triangles = 4000;
+  auto whole = pipeline::run_decimate(job);
+  ASSERT_TRUE(whole) << whole.status().message();
+  ASSERT_EQ(whole->passes.size(), 2u);
+  // Every vertex the first pass removed: its input less its output.
+  const std::uint64_t first_out_vertices = whole->input_vertices - whole->passes[1].points_in;
+  EXPECT_GT(whole->passes[1].points_in, whole->input_vertices / 2);
+  EXPECT_LT(first_out_vertices, whole->input_vertices / 2);
+  EXPECT_NE(pipeline::report_to_json(*whole).find("\"points_in\""), std::string::npos);
+
+  // 16 bytes a vertex over an eighth of the budget: the carried bound instead.
+  job.memory_bytes = 16 * whole->input_vertices * 8 - 1;
+  auto tight = pipeline::run_decimate(job);
+  ASSERT_TRUE(tight) << tight.status().message();
+  ASSERT_EQ(tight->passes.size(), 2u);
+  EXPECT_EQ(tight->passes[1].points_in, 0u);
+  job.memory_bytes = 16 * whole->input_vertices * 8;
+  auto enough = pipeline::run_decimate(job);
+  ASSERT_TRUE(enough) << enough.status().message();
+  EXPECT_GT(enough->passes[1].points_in, 0u);
+}
+
 // The seam pass runs as several chunks too (both cores busy), and the report
 // gives each stage's wall and CPU seconds.
 TEST(Pipeline, TheSeamPassIsChunkedAndTheReportTimesEachStage) {

@@ -126,6 +126,12 @@ struct Output {
   // Per input vertex: the error bound it carries at the end (mm), including
   // Input::carried_error. A later pass over the output passes it back in.
   std::vector<float> error;
+  // Target mode with Input::report_attached: per input vertex that is not in
+  // the output (removed here, or attached on input), the output triangle it
+  // lies nearest to; kInvalidVertex for the others. A later pass given these
+  // (Input::attached_to) measures its error against the original surface
+  // exactly, as one pass would.
+  std::vector<std::uint32_t> attached_to;
   Stats stats;
 };
 
@@ -146,6 +152,14 @@ struct Input {
   // (a chunk seam pass), so the thresholds keep bounding the distance to the
   // original surface.
   std::span<const float> carried_error;
+  // Optional, one per vertex, target mode: for a vertex no triangle uses, the
+  // input triangle it was attached to by an earlier pass (an original vertex
+  // that pass removed); kInvalidVertex or ignored otherwise. Each removal's
+  // error then counts these points too (Klein et al.), so no carried bound
+  // is needed for them.
+  std::span<const std::uint32_t> attached_to;
+  // Target mode: fill Output::attached_to.
+  bool report_attached = false;
 };
 
 // Decimates. Triangles are returned in a deterministic order: new triangles

@@ -119,6 +119,16 @@ struct ChunkPassStats {
 
 struct ChunkResult;
 
+// The original vertices a target-mode pass removed, each under the output
+// triangle nearest to it: what a later pass needs to measure its error
+// against the original surface rather than carry a bound (Klein et al.).
+// About 16 bytes per removed vertex.
+struct Attachments {
+  std::vector<float> positions;         // 3 per point
+  std::vector<std::uint32_t> triangle;  // per point: its triangle in the pass's output
+  std::size_t bytes() const { return positions.capacity() * 4 + triangle.capacity() * 4; }
+};
+
 struct ChunkPass {
   // Whole-mesh target; 0 = fixed-threshold mode, where each chunk runs the
   // paper's sweeps on its own. With a target, all chunks climb one threshold
@@ -139,6 +149,13 @@ struct ChunkPass {
   // the pass's input ids and stay valid until the pass returns. An error
   // stops the pass and is its result.
   std::function<Status(std::span<const ChunkResult>)> on_final;
+  // Target mode. attached_out (decimate_stored) receives the vertices this
+  // pass removed, under the stitched output's triangles. attached_in
+  // (decimate_chunks) gives the points an earlier pass attached to `mesh`'s
+  // triangles: each chunk measures its removals against them, and the
+  // carried errors are not used. Points given in are not passed out again.
+  Attachments* attached_out = nullptr;
+  const Attachments* attached_in = nullptr;
 };
 
 // Decimates every chunk of `plan` (in parallel, at most `threads` at once) and
@@ -159,7 +176,13 @@ struct ChunkInput {
   std::vector<float> pos, carried;
   std::vector<std::uint8_t> lock;
   std::vector<VertexIndex> tris;
-  engine::Input input() const;  // views into this
+  // With an earlier pass's points: they follow the global.size() vertices
+  // in pos and lock (no triangle uses them), and attached holds, per local
+  // vertex, the chunk triangle a point is attached to (kInvalidVertex for a
+  // vertex).
+  std::vector<std::uint32_t> attached;
+  bool report_attached = false;  // fill ChunkResult::removed
+  engine::Input input() const;   // views into this
 };
 
 // What a chunk kept, in global ids.
@@ -168,13 +191,21 @@ struct ChunkResult {
   std::vector<VertexIndex> kept;       // sorted global ids of the vertices kept
   std::vector<float> error;            // per kept vertex, its error bound (mm)
   std::vector<VertexIndex> triangles;  // 3 global ids each
+  // With ChunkInput::report_attached: the global ids of the vertices the
+  // chunk removed, and for each the index of its triangle in `triangles`.
+  std::vector<VertexIndex> removed;
+  std::vector<std::uint32_t> removed_triangle;
   engine::Stats stats;
 };
 
 // Chunk c's triangles from `store` with the positions, locks and carried
 // errors (`error` may be empty: none) of their vertices.
+// With `points`, also the points of `attached` that lie under the chunk's
+// triangles, as pairs (the triangle's index in the chunk, the point's index
+// in `attached`); the carried errors are then zero.
 Status make_chunk_input(const TriangleStore& store, ChunkId c, const Mesh& vertices,
-                        const std::vector<std::uint8_t>& locked, const std::vector<float>& error, ChunkInput& ci);
+                        const std::vector<std::uint8_t>& locked, const std::vector<float>& error, ChunkInput& ci,
+                        const Attachments* attached = nullptr, std::span<const std::uint32_t> points = {});
 
 // Chunks that climb the threshold schedule together, and the triangles they
 // must come down to (0: fixed-threshold mode, each chunk on its own).
@@ -205,8 +236,11 @@ std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wa
 // attributes are the pass's input vertices) and `error`, adding their
 // statistics to `st`. Results may come in any order of chunks but must be
 // given in chunk order for the same output bytes.
+// With `attached_out`, the results' removed vertices go there, under the
+// stitched triangles.
 void stitch(Mesh& mesh, std::vector<float>& error, std::vector<ChunkResult>& results,
-            const std::vector<std::uint8_t>& locked, ChunkPassStats& st, std::vector<std::uint8_t>* locked_out);
+            const std::vector<std::uint8_t>& locked, ChunkPassStats& st, std::vector<std::uint8_t>* locked_out,
+            Attachments* attached_out = nullptr);
 
 // The same over chunks held in `store`: `vertices` holds the positions and
 // attributes (its triangles are ignored) and becomes the stitched output;

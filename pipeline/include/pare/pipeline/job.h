@@ -70,6 +70,9 @@ struct PassReport {
   std::uint64_t locked_vertices = 0;
   std::uint64_t triangles_in = 0, triangles_out = 0;
   double final_threshold = 0;  // mm, the highest any chunk reached
+  // The seam pass: original vertices the first pass handed on, which its
+  // removals measure against (0: it carried error bounds instead).
+  std::uint64_t points_in = 0;
 };
 
 // One stage's wall seconds and the CPU seconds the process spent in it (all

@@ -21,7 +21,8 @@
 namespace pare::pipeline {
 
 // 2: the manifest's parameters are keyed as the report's (with their units).
-inline constexpr int kStepsFormatVersion = 2;
+// 3: a result lists the vertices its chunks removed (docs/steps.md).
+inline constexpr int kStepsFormatVersion = 3;
 
 struct StepsSummary {
   std::uint32_t chunks = 0, tasks = 0;

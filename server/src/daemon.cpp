@@ -183,6 +183,11 @@ Status serve(const ServeOptions& options) {
                               {"spool", spool},
                               {"version", "0.1.0"},
                               {"started", detail::iso_utc(detail::now_ms())}};
+  // note: logged before daemon.json appears, which tells clients (and the
+  // tests, which then read this log) that the daemon is up.
+  spdlog::info("pare serve: {} (pid {}), spool {}, {} job{} at once, queue {}, results kept {}", url, ::getpid(), spool,
+               options.jobs, options.jobs == 1 ? "" : "s", options.queue, keep_text(options.keep_results_seconds));
+  spdlog::info("pare serve: jobs may read inputs under {}", detail::describe_allowed_dirs(config.allowed_dirs));
   const std::string info_path = spool + "/daemon.json";
   PARE_RETURN_IF_ERROR(io::write_file_atomically(info_path, info.dump(2) + "\n"));
   ::chmod(info_path.c_str(), 0600);
@@ -197,9 +202,6 @@ Status serve(const ServeOptions& options) {
     http.stop();
   });
 
-  spdlog::info("pare serve: {} (pid {}), spool {}, {} job{} at once, queue {}, results kept {}", url, ::getpid(), spool,
-               options.jobs, options.jobs == 1 ? "" : "s", options.queue, keep_text(options.keep_results_seconds));
-  spdlog::info("pare serve: jobs may read inputs under {}", detail::describe_allowed_dirs(config.allowed_dirs));
   const bool listened = http.listen_after_bind();
   listening_done = true;
   // Wakes the signal thread if listening ended on its own; it sigwaits SIGTERM (blocked in

@@ -176,7 +176,8 @@ Result<FirstPass> first_pass(JobRun& run, Partitioned& p) {
   first.chunk_triangles = p.chunk_triangles;
   first.tree = std::move(p.tree);
   first.mesh = std::move(p.vertices);
-  if (first_pass_attaches(run.job, first.mesh.vertex_count(), chunks, r.parameters)) pass.attached_out = &first.attached;
+  if (first_pass_attaches(run.job, first.mesh.vertex_count(), chunks, r.parameters))
+    pass.attached_out = &first.attached;
   Result<ChunkPassStats> stats = partition::decimate_stored(first.mesh, first.error, *p.store, p.locked, r.parameters,
                                                             r.diagonal, pass, progress, run.cancel);
   r.temp_disk_bytes = p.store->disk_bytes();

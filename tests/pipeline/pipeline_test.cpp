@@ -209,26 +209,39 @@ TEST(Pipeline, AFullDiskDuringSpillFailsCleanly) {
   EXPECT_TRUE(empty_dir(spill)) << "spill files left behind";
 }
 
-// The first pass hands the seam pass the vertices it removed (docs/pipeline.md)
-// unless they would take more than an eighth of --memory; the report says how many.
-TEST(Pipeline, TheSeamPassGetsTheFirstPassesRemovedVerticesWhileTheyFitTheMemory) {
-  TempDir dir;
-  const std::string in = sphere_file(dir);
+// The first pass hands the seam pass the vertices it removed (docs/pipeline.md);
+// the report says how many.
+namespace {
+pipeline::DecimateJob points_job(const TempDir& dir) {
   pipeline::DecimateJob job;
-  job.input = in;
+  job.input = sphere_file(dir, 5);
   job.output = (dir.path / "out.ply").string();
   job.spec.ratio = 6;
-  job.chunk_triangles = 4000;
+  job.chunk_triangles = 2000;
+  job.wave_triangles = 0;  // one wave, as without --memory
+  return job;
+}
+}  // namespace
+
+TEST(Pipeline, TheSeamPassGetsTheFirstPassesRemovedVertices) {
+  TempDir dir;
+  auto r = pipeline::run_decimate(points_job(dir));
+  ASSERT_TRUE(r) << r.status().message();
+  ASSERT_EQ(r->passes.size(), 2u);
+  // Every vertex the first pass removed: most of the input's at 6:1.
+  EXPECT_GT(r->passes[1].points_in, r->input_vertices / 2);
+  EXPECT_LT(r->passes[1].points_in, r->input_vertices);
+  EXPECT_NE(pipeline::report_to_json(*r).find("\"points_in\""), std::string::npos);
+}
+
+// ... unless they would take more than an eighth of --memory (16 bytes a
+// vertex); the seam pass then carries error bounds. (Spills, so not run under
+// TSan: scripts/tsan.sh.)
+TEST(Pipeline, UnderMemoryTheSeamPassGetsThePointsOnlyWhileTheyFitAnEighth) {
+  TempDir dir;
+  pipeline::DecimateJob job = points_job(dir);
   auto whole = pipeline::run_decimate(job);
   ASSERT_TRUE(whole) << whole.status().message();
-  ASSERT_EQ(whole->passes.size(), 2u);
-  // Every vertex the first pass removed: its input less its output.
-  const std::uint64_t first_out_vertices = whole->input_vertices - whole->passes[1].points_in;
-  EXPECT_GT(whole->passes[1].points_in, whole->input_vertices / 2);
-  EXPECT_LT(first_out_vertices, whole->input_vertices / 2);
-  EXPECT_NE(pipeline::report_to_json(*whole).find("\"points_in\""), std::string::npos);
-
-  // 16 bytes a vertex over an eighth of the budget: the carried bound instead.
   job.memory_bytes = 16 * whole->input_vertices * 8 - 1;
   auto tight = pipeline::run_decimate(job);
   ASSERT_TRUE(tight) << tight.status().message();
@@ -237,7 +250,8 @@ TEST(Pipeline, TheSeamPassGetsTheFirstPassesRemovedVerticesWhileTheyFitTheMemory
   job.memory_bytes = 16 * whole->input_vertices * 8;
   auto enough = pipeline::run_decimate(job);
   ASSERT_TRUE(enough) << enough.status().message();
-  EXPECT_GT(enough->passes[1].points_in, 0u);
+  ASSERT_EQ(enough->passes.size(), 2u);
+  EXPECT_EQ(enough->passes[1].points_in, whole->passes[1].points_in);
 }
 
 // The seam pass runs as several chunks too (both cores busy), and the report

@@ -24,12 +24,15 @@ cmake --build "$PARE_BUILD-tsan" --parallel "$(nproc)" --target test_partition t
 # for the same reason, are the two .pdrc streaming tests since the seam pass
 # runs as parallel chunks (over 8 minutes each, 82% in FindRacyAddress, every
 # report so far inside oneTBB). The --memory test of the seam pass's points
-# spills too (over 10 minutes under TSan); its in-memory twin runs here.
+# spills too (over 10 minutes under TSan); its in-memory twin runs here. So
+# does the streamed OBJ/STL test (--memory 1G): 92 s under TSan before the
+# seam pass took the first pass's points, over 600 s since, as more memory
+# crosses the oneTBB hand-overs TSan cannot see; Release and ASan run it.
 tsan_logs="$PARE_BUILD-tsan/tsan-logs"
 rm -rf "$tsan_logs" && mkdir -p "$tsan_logs"
 TSAN_OPTIONS="halt_on_error=0:exitcode=0:suppressions=$PARE_ROOT/scripts/tsan.supp:log_path=$tsan_logs/tsan" \
   ctest --test-dir "$PARE_BUILD-tsan" --output-on-failure --parallel "$(nproc)" --timeout 1800 \
-  -R '^(Pipeline|DecimateChunks|PlanChunks|TriangleStore|Modes/StreamOutput)\.' -E 'DefaultChunkSizeDoesNotDependOnThreads|SpilledChunksGiveTheSameBytesAsChunksInMemory|StreamOutput.ChunksAreWrittenAsTheSeamPassFinishesThem|UnderMemoryTheSeamPassGetsThePointsOnlyWhileTheyFitAnEighth'
+  -R '^(Pipeline|DecimateChunks|PlanChunks|TriangleStore|Modes/StreamOutput)\.' -E 'DefaultChunkSizeDoesNotDependOnThreads|SpilledChunksGiveTheSameBytesAsChunksInMemory|StreamOutput.ChunksAreWrittenAsTheSeamPassFinishesThem|UnderMemoryTheSeamPassGetsThePointsOnlyWhileTheyFitAnEighth|StreamedObjAndAsciiStlDecimateAsTheirInCoreMeshes'
 { cat "$tsan_logs"/tsan.* 2>/dev/null || true; } | awk 'BEGIN { RS = "==================" }
   /WARNING: ThreadSanitizer/ { n++; if ($0 !~ /tbb/) { bad++; print } }
   END { printf "TSan: %d report(s) inside oneTBB task hand-overs, %d elsewhere\n", n - bad, bad; exit bad > 0 }'

@@ -396,10 +396,13 @@ Status make_chunk_input(const TriangleStore& store, ChunkId c, const Mesh& verti
   for (VertexIndex& g : tris)
     g = VertexIndex(std::lower_bound(ci.global.begin(), ci.global.end(), g) - ci.global.begin());
   ci.tris = std::move(tris);
-  if (attached && !points.empty()) {
+  if (attached) {
     // note: the points measure the error exactly; a carried bound on top
-    // would count the same removals twice.
+    // would count the same removals twice. It goes for every chunk of the
+    // pass, points under its triangles or not, so one rule holds across seams.
     std::fill(ci.carried.begin(), ci.carried.end(), 0.0f);
+  }
+  if (attached && !points.empty()) {
     const std::size_t np = points.size() / 2;
     ci.pos.resize(3 * (n + np));
     ci.lock.resize(n + np, 0);

@@ -11,6 +11,7 @@
 
 #include "io_common.h"
 #include "pare/core/errno_text.h"
+#include "pare/core/release.h"
 
 namespace pare::io {
 namespace {
@@ -66,7 +67,7 @@ class MappedFile {
 
 Status hand_over(Mesh& mesh, const MeshStreamSink& sink) {
   std::vector<VertexIndex> tris = std::move(mesh.triangles);
-  mesh.triangles = {};
+  release(mesh.triangles);
   PARE_RETURN_IF_ERROR(sink.vertices(mesh));
   const std::size_t block = 3 * std::max<std::size_t>(1, sink.block_triangles);
   for (std::size_t i = 0; i < tris.size(); i += block) {

@@ -29,6 +29,7 @@
 #endif
 
 #include "large_vector.h"
+#include "pare/core/release.h"
 #include "pare/core/triangle_distance.h"
 
 namespace pare::metrics {
@@ -287,7 +288,7 @@ TriangleBvh::TriangleBvh(const Mesh& mesh) : d_(std::make_unique<Data>()) {
     return;
   }
   build(build, 0, 0, nf, root);
-  items = {};
+  release(items);
 
   // Collapse to four children a node: a Node2 takes its children, and an inner
   // child is replaced by its own two children while there is room (the one

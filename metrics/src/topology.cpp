@@ -37,6 +37,7 @@
 #include <vector>
 
 #include "large_vector.h"
+#include "pare/core/release.h"
 
 namespace pare::metrics {
 namespace {
@@ -212,7 +213,7 @@ TopologyStats analyze_topology(const Mesh& mesh) {
       run = end;
     }
   }
-  half = {};
+  release(half);
   s.euler = static_cast<std::int64_t>(s.vertices) - static_cast<std::int64_t>(s.edges) +
             static_cast<std::int64_t>(proper_count);
 

@@ -11,6 +11,7 @@
 #include "parameters.h"
 #include "pare/core/bytes.h"
 #include "pare/core/errno_text.h"
+#include "pare/core/release.h"
 #include "pare/io/mesh_io.h"
 #include "stages.h"
 
@@ -269,7 +270,7 @@ Result<FirstPass> stitch_results(const Manifest& m, const std::string& dir, std:
   if (first.mesh.vertex_count() != m.input_vertices)
     return Status(ErrorCode::InvalidInput, dir + "/vertices.ply: " + std::to_string(first.mesh.vertex_count()) +
                                                " vertices, the manifest says " + std::to_string(m.input_vertices));
-  first.mesh.triangles = {};
+  release(first.mesh.triangles);
   first.chunks = m.chunks;
   first.chunk_triangles = std::uint64_t(std::max<std::int64_t>(0, m.job.chunk_triangles));
   if (first.chunks > 1) first.tree = first_pass_tree(first.mesh, first.chunk_triangles);

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "pare/core/errno_text.h"
+#include "pare/core/release.h"
 #include "stages.h"
 
 namespace pare::pipeline {
@@ -104,7 +105,7 @@ Status stream_volume(const DecimateJob& job, const io::MeshStreamSink& sink, con
     // Components are a property of the whole surface: in memory.
     PARE_ASSIGN_OR_RETURN(Mesh m, extract_volume_mesh(job, progress, cancel));
     std::vector<VertexIndex> tris = std::move(m.triangles);
-    m.triangles = {};
+    release(m.triangles);
     PARE_RETURN_IF_ERROR(sink.vertices(m));
     return sink.triangles(tris);
   }

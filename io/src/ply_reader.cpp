@@ -7,6 +7,7 @@
 #include <optional>
 
 #include "ply_format.h"
+#include "pare/core/release.h"
 
 namespace pare::io::detail {
 namespace {
@@ -331,19 +332,30 @@ class BinaryBody {
     return Status::ok();
   }
 
-  Status vertices(const Element& e, const VertexPlan& plan, Mesh& mesh) {
+  // `release` (streaming) hears every million vertices that the bytes
+  // before the cursor are done with.
+  Status vertices(const Element& e, const VertexPlan& plan, Mesh& mesh,
+                  const std::function<void(std::size_t)>* release = nullptr) {
     VertexStore store(plan, mesh);
     std::vector<std::byte> packed(plan.packed + 8);
     auto bad_coord = [&](std::uint64_t v, std::size_t at) {
       return error_at_byte(name_, at, "vertex " + std::to_string(v) + kBadCoordinate);
+    };
+    // note: at 136M triangles the vertex records are 800 MB of mapped pages,
+    // resident until dropped, beside the 800 MB of positions made from them.
+    constexpr std::uint64_t kReleaseEvery = std::uint64_t{1} << 20;
+    auto done_with = [&](std::uint64_t v, std::size_t at) {
+      if (release && *release && (v + 1) % kReleaseEvery == 0) (*release)(at);
     };
     if (!e.has_list) {
       const std::size_t rs = e.scalar_bytes;
       if (e.count > left() / rs) return truncated(e, left() / rs);
       const std::byte* p = here();
       if (!swap_) {
-        for (std::uint64_t v = 0; v < e.count; ++v)
+        for (std::uint64_t v = 0; v < e.count; ++v) {
           if (!store.store(p + v * rs, v)) return bad_coord(v, pos_ + v * rs);
+          done_with(v, pos_ + (v + 1) * rs);
+        }
       } else {
         std::vector<std::pair<std::size_t, std::size_t>> scalars;  // offset, size
         for (std::size_t i = 0; i < e.props.size(); ++i)
@@ -352,6 +364,7 @@ class BinaryBody {
           std::memcpy(packed.data(), p + v * rs, rs);
           for (const auto& [o, s] : scalars) swap_bytes_inplace(packed.data() + o, s);
           if (!store.store(packed.data(), v)) return bad_coord(v, pos_ + v * rs);
+          done_with(v, pos_ + (v + 1) * rs);
         }
       }
       pos_ += e.count * rs;
@@ -361,6 +374,7 @@ class BinaryBody {
       const std::size_t at = pos_;
       PARE_RETURN_IF_ERROR(record(e, v, &plan, packed.data()));
       if (!store.store(packed.data(), v)) return bad_coord(v, at);
+      done_with(v, pos_);
     }
     return Status::ok();
   }
@@ -699,7 +713,7 @@ Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info, PlyStr
     // Faces read before the vertices wait in the builder's buffer, which is
     // mesh.triangles: keep them out of the hand-over and stream them after.
     std::vector<VertexIndex> held = std::move(mesh.triangles);
-    mesh.triangles = {};
+    release(mesh.triangles);
     PARE_RETURN_IF_ERROR(stream->vertices(mesh));
     mesh.triangles = std::move(held);
     faces.vertices_ready();
@@ -713,7 +727,7 @@ Result<Mesh> read_ply(Bytes bytes, std::string_view name, ReadInfo& info, PlyStr
   if (binary) {
     BinaryBody b(bytes, h.body_offset, swap, name);
     for (const Element& e : h.elements) {
-      Status s = &e == vertex_el ? b.vertices(e, plan, mesh)
+      Status s = &e == vertex_el ? b.vertices(e, plan, mesh, stream ? &stream->release : nullptr)
                  : &e == face_el ? b.faces(e, list_prop, vertex_count, faces)
                                  : b.skip_element(e);
       if (!s) return s;

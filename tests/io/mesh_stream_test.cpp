@@ -2,6 +2,11 @@
 // the same way on bad files.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+#include <fstream>
+#include <string>
+#include <vector>
+
 #include "common/shapes.h"
 #include "io/io_test_util.h"
 #include "pare/io/mesh_stream.h"
@@ -377,4 +382,54 @@ TEST(MeshStream, ErrorsNameTheLineReadMeshNames) {
   ASSERT_FALSE(whole);
   EXPECT_TRUE(is_located_error(whole.status(), dir.file("bad.stl")));
   expect_streams_as_read(dir.file("bad.stl"), 50);
+}
+
+namespace {
+
+// The resident pages of file mappings (/proc/self/status RssFile), in bytes.
+std::uint64_t resident_file_bytes() {
+  std::ifstream f("/proc/self/status");
+  std::string line;
+  while (std::getline(f, line))
+    if (line.rfind("RssFile:", 0) == 0) return std::strtoull(line.c_str() + 8, nullptr, 10) * 1024;
+  return 0;
+}
+
+}  // namespace
+
+// A binary PLY's vertex records are dropped from the mapping as they are
+// parsed: when the vertices are handed over, the 48 MB of records are not
+// resident beside the positions made from them (at 136M triangles they were
+// 800 MB).
+TEST(MeshStream, ABinaryPlysVertexPagesAreDroppedAsTheyAreParsed) {
+  ScratchDir dir;
+  const std::string path = dir.file("many_vertices.ply");
+  constexpr std::uint32_t kVertices = 4'000'000;
+  {
+    std::ofstream f(path, std::ios::binary);
+    f << "ply\nformat binary_little_endian 1.0\nelement vertex " << kVertices
+      << "\nproperty float x\nproperty float y\nproperty float z\nelement face 1\n"
+         "property list uchar int vertex_indices\nend_header\n";
+    std::vector<float> xyz(3 * std::size_t{kVertices});
+    for (std::size_t i = 0; i < xyz.size(); ++i) xyz[i] = float(i % 1000) * 0.5f;
+    f.write(reinterpret_cast<const char*>(xyz.data()), std::streamsize(xyz.size() * 4));
+    const unsigned char n = 3;
+    const std::int32_t tri[3] = {0, 1, 2};
+    f.write(reinterpret_cast<const char*>(&n), 1);
+    f.write(reinterpret_cast<const char*>(tri), 12);
+  }
+  const std::uint64_t before = resident_file_bytes();
+  std::uint64_t at_hand_over = 0;
+  std::size_t vertices = 0;
+  io::MeshStreamSink sink;
+  sink.vertices = [&](Mesh& v) {
+    at_hand_over = resident_file_bytes();
+    vertices = v.vertex_count();
+    return Status::ok();
+  };
+  sink.triangles = [](std::span<const VertexIndex>) { return Status::ok(); };
+  ASSERT_TRUE(io::stream_mesh(path, sink));
+  EXPECT_EQ(vertices, kVertices);
+  // At most a million records (12 MB) and the window around them stay.
+  EXPECT_LT(at_hand_over, before + (24u << 20)) << "vertex pages held: " << (at_hand_over - before) / 1024 << " KiB";
 }

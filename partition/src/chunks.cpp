@@ -7,13 +7,16 @@
 
 #include <algorithm>
 #include <array>
-#include <cmath>
 #include <atomic>
+#include <bit>
+#include <cmath>
+#include <cstring>
 #include <limits>
 #include <memory>
 #include <mutex>
 
 #include "pare/core/kd_split.h"
+#include "pare/core/release.h"
 
 namespace pare::partition {
 namespace {
@@ -188,7 +191,7 @@ std::uint32_t build_seam_tree(ChunkTree& tree, std::span<const float> pos, std::
     }
   }
   if (best_dist < 0) return leaf();  // all on one coordinate: no cut splits them
-  xs = {};
+  release(xs);
   std::partition(order.begin() + std::ptrdiff_t(begin), order.begin() + std::ptrdiff_t(end),
                  [&](VertexIndex v) { return pos[3 * std::size_t(v) + a] < best; });
   const std::size_t at = begin + best_rank;
@@ -259,7 +262,6 @@ Partitioner::Partitioner(const ChunkTree& tree, std::span<const float> positions
   constexpr ChunkId kNone = 0xFFFFFFFFu;
   owner_.assign(positions.size() / 3, kNone);
   shared_.assign(positions.size() / 3, 0);
-  batch_.resize(tree.chunk_count);
   if (threads_ > 1) async_ = std::make_unique<Async>(threads_);
 }
 
@@ -297,6 +299,14 @@ Status Partitioner::sort_block(std::span<const VertexIndex> tris) {
                       [&](const tbb::blocked_range<std::size_t>& r) { locate(r.begin(), r.end()); });
   else
     locate(0, nt);
+  // note: one block-sized buffer, the block counting-sorted by chunk, not a
+  // vector per chunk: those kept the capacity of the largest share a block
+  // ever gave them, some 500 MB over 256 chunks of a 33M-triangle input.
+  const std::size_t nc = tree_.chunk_count;
+  start_.assign(nc + 1, 0);
+  for (std::size_t t = 0; t < nt; ++t) ++start_[block_chunk_[t] + 1];
+  for (std::size_t c = 0; c < nc; ++c) start_[c + 1] += start_[c];
+  sorted_.resize(3 * nt);
   for (std::size_t i = 0; i + 2 < tris.size(); i += 3) {
     const ChunkId c = block_chunk_[i / 3];
     for (int j = 0; j < 3; ++j) {
@@ -306,21 +316,23 @@ Status Partitioner::sort_block(std::span<const VertexIndex> tris) {
       else if (owner_[v] != c)
         shared_[v] = 1;
     }
-    batch_[c].insert(batch_[c].end(), &tris[i], &tris[i] + 3);
+    std::copy_n(&tris[i], 3, &sorted_[3 * std::size_t(start_[c]++)]);
   }
   triangles_ += tris.size() / 3;
-  for (ChunkId c = 0; c < batch_.size(); ++c) {
-    if (batch_[c].empty()) continue;
-    PARE_RETURN_IF_ERROR(store_.append(c, batch_[c]));
-    batch_[c].clear();
+  std::size_t from = 0;
+  for (std::size_t c = 0; c < nc; ++c) {
+    const std::size_t to = 3 * std::size_t(start_[c]);  // start_[c] is now chunk c's end
+    if (to > from) PARE_RETURN_IF_ERROR(store_.append(ChunkId(c), std::span<const VertexIndex>(&sorted_[from], to - from)));
+    from = to;
   }
   return Status::ok();
 }
 
 std::vector<std::uint8_t> Partitioner::take_shared() {
-  owner_ = {};
-  batch_ = {};
-  block_chunk_ = {};
+  release(owner_);
+  release(sorted_);
+  release(start_);
+  release(block_chunk_);
   return std::move(shared_);
 }
 
@@ -381,15 +393,25 @@ Status make_chunk_input(const TriangleStore& store, ChunkId c, const Mesh& verti
                         const Attachments* attached, std::span<const std::uint32_t> points) {
   std::vector<VertexIndex> tris;
   PARE_RETURN_IF_ERROR(store.load(c, tris));
-  ci.global = tris;
-  std::sort(ci.global.begin(), ci.global.end());
-  ci.global.erase(std::unique(ci.global.begin(), ci.global.end()), ci.global.end());
+  ci.carries_vertices = store.spilled_vertices() > 0;
+  if (ci.carries_vertices) {
+    ChunkVertices v;
+    PARE_RETURN_IF_ERROR(store.load_vertices(c, v));
+    ci.global = std::move(v.ids);
+    ci.pos = std::move(v.positions);
+    ci.attributes = std::move(v.attributes);
+  } else {
+    ci.global = tris;
+    std::sort(ci.global.begin(), ci.global.end());
+    ci.global.erase(std::unique(ci.global.begin(), ci.global.end()), ci.global.end());
+    ci.pos.resize(3 * ci.global.size());
+    for (std::size_t l = 0; l < ci.global.size(); ++l)
+      for (int k = 0; k < 3; ++k) ci.pos[3 * l + k] = vertices.positions[3 * std::size_t(ci.global[l]) + k];
+  }
   const std::size_t n = ci.global.size();
-  ci.pos.resize(3 * n);
   ci.lock.resize(n);
   ci.carried.resize(n);
   for (std::size_t l = 0; l < n; ++l) {
-    for (int k = 0; k < 3; ++k) ci.pos[3 * l + k] = vertices.positions[3 * std::size_t(ci.global[l]) + k];
     ci.lock[l] = locked[ci.global[l]];
     ci.carried[l] = error.empty() ? 0.0f : error[ci.global[l]];
   }
@@ -468,13 +490,20 @@ std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wa
       n -= take;
       cut -= take;
     }
+    const std::size_t stride = ci.global.empty() ? 0 : ci.attributes.size() / ci.global.size();
     for (std::size_t l = 0; l < ci.global.size(); ++l)
       if (out.vertex_map[l] != kInvalidVertex) {
         r.kept.push_back(ci.global[l]);
         r.error.push_back(out.error[l]);
+        if (ci.carries_vertices) {
+          r.positions.insert(r.positions.end(), &ci.pos[3 * l], &ci.pos[3 * l] + 3);
+          r.attributes.insert(r.attributes.end(), ci.attributes.begin() + std::ptrdiff_t(l * stride),
+                              ci.attributes.begin() + std::ptrdiff_t((l + 1) * stride));
+        }
       } else if (!out.attached_to.empty() && out.attached_to[l] != kInvalidVertex) {
         r.removed.push_back(ci.global[l]);
         r.removed_triangle.push_back(out.attached_to[l]);
+        if (ci.carries_vertices) r.removed_positions.insert(r.removed_positions.end(), &ci.pos[3 * l], &ci.pos[3 * l] + 3);
       }
     r.triangles.reserve(out.triangles.size());
     for (VertexIndex o : out.triangles) r.triangles.push_back(r.kept[o]);
@@ -604,29 +633,54 @@ void merge_sweeps(std::vector<engine::SweepStats>& into, const std::vector<Chunk
 
 void stitch(Mesh& mesh, std::vector<float>& error, std::vector<ChunkResult>& results,
             const std::vector<std::uint8_t>& locked, ChunkPassStats& st, std::vector<std::uint8_t>* locked_out,
-            Attachments* attached_out) {
+            Attachments* attached_out, std::uint64_t spilled_vertices) {
   // A vertex survives if the chunk(s) holding it kept it (a locked vertex is
   // kept by all of its chunks); new ids follow the old order.
   merge_sweeps(st.engine.sweeps, results);
-  const std::size_t nv = mesh.vertex_count();
-  std::vector<std::uint8_t> keep(nv, 0);
-  std::vector<float> new_error(nv, 0.0f);
+  const bool spilled = spilled_vertices > 0;
+  const std::size_t nv = spilled ? spilled_vertices : mesh.vertex_count();
+  // note: the survivors as bits with a count per 64 (rank), not an id per
+  // input vertex: at 136M triangles a per-vertex map alone is 270 MB.
+  std::vector<std::uint64_t> bits((nv + 63) / 64, 0);
+  for (const ChunkResult& r : results)
+    for (VertexIndex g : r.kept) bits[g >> 6] |= std::uint64_t{1} << (g & 63);
+  std::vector<VertexIndex> before(bits.size() + 1, 0);
+  for (std::size_t w = 0; w < bits.size(); ++w) before[w + 1] = before[w] + VertexIndex(std::popcount(bits[w]));
+  const std::size_t next = before.back();
+  auto rank = [&](VertexIndex g) {
+    return before[g >> 6] + VertexIndex(std::popcount(bits[g >> 6] & ((std::uint64_t{1} << (g & 63)) - 1)));
+  };
+  std::vector<std::size_t> attribute_offset;
+  std::size_t stride = 0;
+  for (const VertexAttribute& a : mesh.attributes) {
+    attribute_offset.push_back(stride);
+    stride += a.stride();
+  }
+  std::vector<float> err(next, 0.0f);
+  std::vector<float> positions;
+  if (spilled) {
+    positions.resize(3 * next);
+    for (VertexAttribute& a : mesh.attributes) a.data.assign(next * a.stride(), std::byte{0});
+  }
   for (ChunkResult& r : results) {
     for (std::size_t i = 0; i < r.kept.size(); ++i) {
-      keep[r.kept[i]] = 1;
-      new_error[r.kept[i]] = std::max(new_error[r.kept[i]], r.error[i]);
+      const VertexIndex to = rank(r.kept[i]);
+      err[to] = std::max(err[to], r.error[i]);
+      if (!spilled) continue;
+      std::copy_n(&r.positions[3 * i], 3, &positions[3 * std::size_t(to)]);
+      for (std::size_t k = 0; k < mesh.attributes.size(); ++k) {
+        VertexAttribute& a = mesh.attributes[k];
+        std::copy_n(&r.attributes[i * stride + attribute_offset[k]], a.stride(), &a.data[to * a.stride()]);
+      }
     }
     add_stats(st.engine, r.stats);
     st.target_met = st.target_met && r.stats.target_met;
     st.max_final_threshold = std::max(st.max_final_threshold, r.stats.final_threshold);
-    r.kept = {};
-    r.error = {};
+    release(r.kept);
+    release(r.error);
+    release(r.positions);
+    release(r.attributes);
   }
-  std::vector<VertexIndex> map(nv, kInvalidVertex);
-  VertexIndex next = 0;
-  for (std::size_t v = 0; v < nv; ++v)
-    if (keep[v]) map[v] = next++;
-  keep = {};
   std::vector<VertexIndex> tris;
   std::size_t total = 0;
   for (const ChunkResult& r : results) total += r.triangles.size();
@@ -643,29 +697,81 @@ void stitch(Mesh& mesh, std::vector<float>& error, std::vector<ChunkResult>& res
     if (attached_out) {
       const auto first = std::uint32_t(tris.size() / 3);
       for (std::size_t i = 0; i < r.removed.size(); ++i) {
-        const float* q = &mesh.positions[3 * std::size_t(r.removed[i])];
+        const float* q = spilled ? &r.removed_positions[3 * i] : &mesh.positions[3 * std::size_t(r.removed[i])];
         attached_out->positions.insert(attached_out->positions.end(), q, q + 3);
         attached_out->triangle.push_back(first + r.removed_triangle[i]);
       }
     }
-    r.removed = {};
-    r.removed_triangle = {};
-    for (VertexIndex g : r.triangles) tris.push_back(map[g]);
-    r.triangles = {};
+    release(r.removed);
+    release(r.removed_triangle);
+    release(r.removed_positions);
+    for (VertexIndex g : r.triangles) tris.push_back(rank(g));
+    release(r.triangles);
   }
-  std::vector<float> err(next);
-  for (std::size_t v = 0; v < nv; ++v)
-    if (map[v] != kInvalidVertex) err[map[v]] = new_error[v];
-  new_error = {};
+  auto is_kept = [&](std::size_t v) { return (bits[v >> 6] >> (v & 63)) & 1; };
   if (locked_out) {
     locked_out->assign(next, 0);
     for (std::size_t v = 0; v < nv; ++v)
-      if (map[v] != kInvalidVertex) (*locked_out)[map[v]] = locked[v];
+      if (is_kept(v)) (*locked_out)[rank(VertexIndex(v))] = locked[v];
   }
-  compact_vertices(mesh, map, next);
+  if (!spilled) {
+    // In place: a survivor's new id is never above its old one.
+    for (std::size_t v = 0; v < nv; ++v) {
+      if (!is_kept(v)) continue;
+      const std::size_t to = rank(VertexIndex(v));
+      for (int k = 0; k < 3; ++k) mesh.positions[3 * to + k] = mesh.positions[3 * v + k];
+      for (VertexAttribute& a : mesh.attributes)
+        std::memmove(a.data.data() + to * a.stride(), a.data.data() + v * a.stride(), a.stride());
+    }
+    // note: shrink, not just resize: a first pass keeps a sixth of the
+    // input's vertices, and the rest would stay allocated through the seam pass.
+    mesh.positions.resize(3 * next);
+    mesh.positions.shrink_to_fit();
+    for (VertexAttribute& a : mesh.attributes) {
+      a.data.resize(next * a.stride());
+      a.data.shrink_to_fit();
+    }
+  } else {
+    mesh.positions = std::move(positions);
+  }
   mesh.triangles = std::move(tris);
   error = std::move(err);
   st.triangles_out = mesh.triangle_count();
+}
+
+Status spill_vertices(TriangleStore& store, Mesh& vertices, int threads) {
+  const std::uint32_t nc = store.chunk_count();
+  std::size_t stride = 0;
+  for (const VertexAttribute& a : vertices.attributes) stride += a.stride();
+  std::vector<Status> status(nc, Status::ok());
+  tbb::task_arena arena(std::max(1, threads));
+  for_each_index(arena, std::max(1, threads), nc, [&](std::size_t c) {
+    std::vector<VertexIndex> tris;
+    status[c] = store.load(ChunkId(c), tris);
+    if (!status[c]) return;
+    ChunkVertices v;
+    v.ids = std::move(tris);
+    std::sort(v.ids.begin(), v.ids.end());
+    v.ids.erase(std::unique(v.ids.begin(), v.ids.end()), v.ids.end());
+    v.ids.shrink_to_fit();
+    v.positions.resize(3 * v.ids.size());
+    v.attributes.resize(stride * v.ids.size());
+    std::byte* to = v.attributes.data();
+    for (std::size_t l = 0; l < v.ids.size(); ++l) {
+      const std::size_t g = v.ids[l];
+      std::copy_n(&vertices.positions[3 * g], 3, &v.positions[3 * l]);
+      for (const VertexAttribute& a : vertices.attributes) {
+        std::copy_n(a.data.data() + g * a.stride(), a.stride(), to);
+        to += a.stride();
+      }
+    }
+    status[c] = store.put_vertices(ChunkId(c), v);
+  });
+  for (const Status& s : status) PARE_RETURN_IF_ERROR(s);
+  store.set_spilled_vertices(vertices.vertex_count());
+  release(vertices.positions);
+  for (VertexAttribute& a : vertices.attributes) release(a.data);
+  return Status::ok();
 }
 
 namespace {
@@ -682,7 +788,10 @@ Result<ChunkPassStats> decimate_stored_with(Mesh& mesh, std::vector<float>& erro
   std::uint64_t nt = 0;
   for (std::size_t c = 0; c < nc; ++c) nt += store.triangles(ChunkId(c));
   st.triangles_in = nt;
-  if (error.size() != mesh.vertex_count()) error.assign(mesh.vertex_count(), 0.0f);
+  const std::uint64_t spilled = store.spilled_vertices();
+  // note: no error yet (the first pass) stays empty, which make_chunk_input
+  // reads as zero: 4 bytes per input vertex not held.
+  if (error.size() != (spilled > 0 ? spilled : mesh.vertex_count())) error.clear();
   for (std::uint8_t l : locked) st.locked_vertices += l;
 
   std::mutex mutex;  // guards the callbacks
@@ -758,6 +867,10 @@ Result<ChunkPassStats> decimate_stored_with(Mesh& mesh, std::vector<float>& erro
         r.chunk = ChunkId(c);
         r.kept = in[0].global;
         r.error = in[0].carried;
+        if (in[0].carries_vertices) {
+          r.positions.assign(in[0].pos.begin(), in[0].pos.begin() + std::ptrdiff_t(3 * r.kept.size()));
+          r.attributes = in[0].attributes;
+        }
         for (VertexIndex t : in[0].tris) r.triangles.push_back(r.kept[t]);
       } else {
         results[c] = std::move(decimate_wave(in, w, params, diagonal, 1, {}, cancel)[0]);
@@ -811,7 +924,7 @@ Result<ChunkPassStats> decimate_stored_with(Mesh& mesh, std::vector<float>& erro
         report(now);
       };
       std::vector<ChunkResult> r = decimate_wave(inputs, w, params, diagonal, threads, on_level, cancel);
-      inputs = {};
+      release(inputs);
       std::uint64_t out = 0;
       for (const ChunkResult& x : r) out += x.triangles.size() / 3;
       removed += w.triangles - out;
@@ -826,7 +939,7 @@ Result<ChunkPassStats> decimate_stored_with(Mesh& mesh, std::vector<float>& erro
     }
   }
   if (cancel && cancel->cancelled()) return st;
-  stitch(mesh, error, results, locked, st, locked_out, pass.attached_out);
+  stitch(mesh, error, results, locked, st, locked_out, pass.attached_out, spilled);
   return st;
 }
 
@@ -849,7 +962,7 @@ Result<ChunkPassStats> decimate_chunks(Mesh& mesh, std::vector<float>& error, co
   const std::size_t nt = mesh.triangle_count();
   for (std::size_t t = 0; t < nt; ++t)
     (void)store->append(plan.triangle_chunk[t], std::span<const VertexIndex>(&mesh.triangles[3 * t], 3));
-  mesh.triangles = {};
+  release(mesh.triangles);
   // An earlier pass's points, sorted out by chunk: (the triangle's index in
   // its chunk, the point), points of one triangle in their given order.
   std::vector<std::vector<std::uint32_t>> points;

@@ -6,16 +6,18 @@
 
 #include <cerrno>
 #include <cstring>
+#include <mutex>
 
 #include "pare/core/errno_text.h"
 #include "pare/core/temp_files.h"
+#include "pare/core/release.h"
 
 namespace pare::partition {
 namespace {
 
 class MemoryStore final : public TriangleStore {
  public:
-  explicit MemoryStore(std::uint32_t chunks) : tris_(chunks) {}
+  explicit MemoryStore(std::uint32_t chunks) : tris_(chunks), verts_(chunks) {}
   Status append(ChunkId c, std::span<const VertexIndex> t) override {
     tris_[c].insert(tris_[c].end(), t.begin(), t.end());
     return Status::ok();
@@ -27,10 +29,22 @@ class MemoryStore final : public TriangleStore {
   }
   std::uint64_t triangles(ChunkId c) const override { return tris_[c].size() / 3; }
   std::uint32_t chunk_count() const override { return std::uint32_t(tris_.size()); }
-  void drop(ChunkId c) override { tris_[c] = {}; }
+  void drop(ChunkId c) override {
+    release(tris_[c]);
+    verts_[c] = {};
+  }
+  Status put_vertices(ChunkId c, const ChunkVertices& v) override {
+    verts_[c] = v;
+    return Status::ok();
+  }
+  Status load_vertices(ChunkId c, ChunkVertices& out) const override {
+    out = verts_[c];
+    return Status::ok();
+  }
 
  private:
   std::vector<std::vector<VertexIndex>> tris_;
+  std::vector<ChunkVertices> verts_;
 };
 
 // One spill file; each chunk's triangles are a list of extents in it, written
@@ -68,66 +82,124 @@ class DiskStore final : public TriangleStore {
     if (fd_ < 0) return io_error("cannot create", errno);
     buffers_.resize(chunks);
     extents_.resize(chunks);
+    vertices_.resize(chunks);
     counts_.assign(chunks, 0);
     return Status::ok();
   }
 
+  // note: an append larger than the buffer is written as it comes (after
+  // what is buffered), so no buffer grows past kBufferIds: a buffer that
+  // took one big append would keep its capacity for the rest of the job.
   Status append(ChunkId c, std::span<const VertexIndex> t) override {
     std::vector<VertexIndex>& b = buffers_[c];
-    b.insert(b.end(), t.begin(), t.end());
     counts_[c] += t.size() / 3;
+    if (b.size() + t.size() > kBufferIds) {
+      PARE_RETURN_IF_ERROR(flush(c));
+      if (t.size() >= kBufferIds) return write_extent(c, t);
+    }
+    if (b.capacity() < kBufferIds) b.reserve(kBufferIds);
+    b.insert(b.end(), t.begin(), t.end());
     if (b.size() >= kBufferIds) return flush(c);
     return Status::ok();
   }
   Status seal() override {
     for (std::uint32_t c = 0; c < buffers_.size(); ++c) PARE_RETURN_IF_ERROR(flush(c));
-    buffers_ = {};
+    release(buffers_);
     return Status::ok();
   }
   Status load(ChunkId c, std::vector<VertexIndex>& out) const override {
     out.resize(3 * counts_[c]);
     auto* dst = reinterpret_cast<char*>(out.data());
     for (const Extent& e : extents_[c]) {
-      std::size_t done = 0;
-      while (done < e.bytes) {
-        const ssize_t n = ::pread(fd_, dst + done, e.bytes - done, off_t(e.offset + done));
-        if (n < 0 && errno == EINTR) continue;
-        if (n <= 0) return io_error("cannot read back", n < 0 ? errno : EIO);
-        done += std::size_t(n);
-      }
+      PARE_RETURN_IF_ERROR(read_at(e.offset, dst, e.bytes));
       dst += e.bytes;
     }
     return Status::ok();
   }
   std::uint64_t triangles(ChunkId c) const override { return counts_[c]; }
   std::uint32_t chunk_count() const override { return std::uint32_t(counts_.size()); }
-  void drop(ChunkId c) override { extents_[c] = {}; }
+  void drop(ChunkId c) override {
+    release(extents_[c]);
+    vertices_[c] = {};
+  }
   std::uint64_t disk_bytes() const override { return end_; }
+
+  // One record per chunk: the ids, then the positions, then the attributes.
+  Status put_vertices(ChunkId c, const ChunkVertices& v) override {
+    const std::size_t n = v.ids.size();
+    if (n == 0) return Status::ok();  // an empty chunk: nothing to load back
+    std::vector<char> record(4 * n + 12 * n + v.attributes.size());
+    std::memcpy(record.data(), v.ids.data(), 4 * n);
+    std::memcpy(record.data() + 4 * n, v.positions.data(), 12 * n);
+    if (!v.attributes.empty()) std::memcpy(record.data() + 16 * n, v.attributes.data(), v.attributes.size());
+    std::uint64_t at;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      at = end_;
+      end_ += record.size();
+    }
+    PARE_RETURN_IF_ERROR(write_at(at, record.data(), record.size()));
+    vertices_[c] = {at, record.size(), n};
+    return Status::ok();
+  }
+  Status load_vertices(ChunkId c, ChunkVertices& out) const override {
+    const VertexRecord& r = vertices_[c];
+    out = {};
+    if (r.count == 0) return Status::ok();
+    std::vector<char> record(r.bytes);
+    PARE_RETURN_IF_ERROR(read_at(r.offset, record.data(), r.bytes));
+    out.ids.resize(r.count);
+    out.positions.resize(3 * r.count);
+    out.attributes.resize(r.bytes - 16 * r.count);
+    std::memcpy(out.ids.data(), record.data(), 4 * r.count);
+    std::memcpy(out.positions.data(), record.data() + 4 * r.count, 12 * r.count);
+    if (!out.attributes.empty()) std::memcpy(out.attributes.data(), record.data() + 16 * r.count, out.attributes.size());
+    return Status::ok();
+  }
 
  private:
   static constexpr std::size_t kBufferIds = 3 * 4096;  // 48 KiB per chunk
   struct Extent {
     std::uint64_t offset, bytes;
   };
+  struct VertexRecord {
+    std::uint64_t offset = 0, bytes = 0, count = 0;
+  };
 
   Status io_error(const char* what, int err) const {
     return Status(ErrorCode::IoError, "spill file " + file_ + ": " + what + ": " + errno_text(err));
   }
+  Status write_at(std::uint64_t offset, const char* src, std::size_t bytes) const {
+    std::size_t done = 0;
+    while (done < bytes) {
+      const ssize_t n = ::pwrite(fd_, src + done, bytes - done, off_t(offset + done));
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) return io_error("cannot write", n < 0 ? errno : ENOSPC);
+      done += std::size_t(n);
+    }
+    return Status::ok();
+  }
+  Status read_at(std::uint64_t offset, char* dst, std::size_t bytes) const {
+    std::size_t done = 0;
+    while (done < bytes) {
+      const ssize_t n = ::pread(fd_, dst + done, bytes - done, off_t(offset + done));
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) return io_error("cannot read back", n < 0 ? errno : EIO);
+      done += std::size_t(n);
+    }
+    return Status::ok();
+  }
+  Status write_extent(std::uint32_t c, std::span<const VertexIndex> ids) {
+    const std::size_t bytes = ids.size() * sizeof(VertexIndex);
+    PARE_RETURN_IF_ERROR(write_at(end_, reinterpret_cast<const char*>(ids.data()), bytes));
+    extents_[c].push_back({end_, bytes});
+    end_ += bytes;
+    return Status::ok();
+  }
   Status flush(std::uint32_t c) {
     std::vector<VertexIndex>& b = buffers_[c];
     if (b.empty()) return Status::ok();
-    const auto* src = reinterpret_cast<const char*>(b.data());
-    const std::size_t bytes = b.size() * sizeof(VertexIndex);
-    std::size_t left = bytes;
-    while (left > 0) {
-      const ssize_t n = ::write(fd_, src, left);
-      if (n < 0 && errno == EINTR) continue;
-      if (n <= 0) return io_error("cannot write", n < 0 ? errno : ENOSPC);
-      src += n;
-      left -= std::size_t(n);
-    }
-    extents_[c].push_back({end_, bytes});
-    end_ += bytes;
+    PARE_RETURN_IF_ERROR(write_extent(c, b));
     b.clear();
     return Status::ok();
   }
@@ -139,6 +211,8 @@ class DiskStore final : public TriangleStore {
   std::vector<std::vector<VertexIndex>> buffers_;
   std::vector<std::vector<Extent>> extents_;
   std::vector<std::uint64_t> counts_;
+  std::vector<VertexRecord> vertices_;
+  std::mutex mutex_;  // guards end_ while chunks put their vertices at once
 };
 
 }  // namespace

@@ -4,6 +4,10 @@
 #include <sys/resource.h>
 #include <tbb/task_arena.h>
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -14,6 +18,7 @@
 
 #include "pare/metrics/compare.h"
 #include "stages.h"
+#include "pare/core/release.h"
 
 namespace pare::pipeline {
 
@@ -67,13 +72,20 @@ std::string temp_dir(const DecimateJob& job) {
 // climb the schedule together. What stays in memory throughout (positions,
 // attributes, per-vertex error and locks, and the chunks' results, ~4 bytes
 // per input triangle) comes off the budget first; the engine takes about
-// 100 bytes per triangle. No budget: all chunks in one wave.
+// 100 bytes per triangle. With the vertices spilled only the locks stay.
+// No budget: all chunks in one wave.
 std::uint64_t wave_size(const DecimateJob& job, const Mesh& vertices, std::uint64_t triangles,
-                        std::uint64_t chunk_tris) {
+                        std::uint64_t chunk_tris, bool vertices_spilled) {
   if (job.memory_bytes == 0 || chunk_tris == 0) return 0;
-  std::uint64_t per_vertex = 12 + 4 + 1;
-  for (const VertexAttribute& a : vertices.attributes) per_vertex += a.stride();
-  const std::uint64_t fixed = per_vertex * vertices.vertex_count() + 4 * triangles;
+  std::uint64_t per_vertex = 1, per_triangle = 4;
+  if (!vertices_spilled) {
+    // The seam pass: its vertices in memory, and its chunks' triangles in an
+    // in-memory store (12 bytes) beside the plan's chunk of each (4 bytes).
+    per_vertex += 12 + 4;
+    for (const VertexAttribute& a : vertices.attributes) per_vertex += a.stride();
+    per_triangle += 16;
+  }
+  const std::uint64_t fixed = per_vertex * vertices.vertex_count() + per_triangle * triangles;
   constexpr std::uint64_t kEngineBytesPerTriangle = 100;
   const std::uint64_t room = job.memory_bytes > fixed ? (job.memory_bytes - fixed) / kEngineBytesPerTriangle : 0;
   return std::max(room, chunk_tris);
@@ -102,6 +114,16 @@ std::uint64_t seam_chunk_size(const FirstPass& first) {
 }
 
 namespace {
+
+// note: the first pass's waves free their engines and results in the
+// threads' malloc arenas, in pieces that the allocator keeps (650 MB at
+// 136M triangles); the seam pass allocates differently and would not reuse
+// them, so the resident set would carry them to the end.
+void return_free_memory() {
+#if defined(__GLIBC__)
+  (void)malloc_trim(0);
+#endif
+}
 
 PassReport pass_report(const ChunkPassStats& s) {
   PassReport p;
@@ -178,11 +200,17 @@ Result<FirstPass> first_pass(JobRun& run, Partitioned& p) {
   first.mesh = std::move(p.vertices);
   if (first_pass_attaches(run.job, first.mesh.vertex_count(), chunks, r.parameters))
     pass.attached_out = &first.attached;
+  if (spills_vertices(run.job, p)) {
+    // note: the positions are the largest thing left in memory once the
+    // triangles are on disk (12 bytes a vertex, 800 MB at 136M triangles).
+    PARE_RETURN_IF_ERROR(partition::spill_vertices(*p.store, first.mesh, r.threads));
+  }
   Result<ChunkPassStats> stats = partition::decimate_stored(first.mesh, first.error, *p.store, p.locked, r.parameters,
                                                             r.diagonal, pass, progress, run.cancel);
   r.temp_disk_bytes = p.store->disk_bytes();
   p.store.reset();  // removes the spill files
-  p.locked = {};
+  release(p.locked);
+  return_free_memory();
   if (!stats) return stats.status();
   if (run.cancelled()) return cancelled_status();
   first.stats = std::move(stats).value();
@@ -236,7 +264,7 @@ Status seam_pass(JobRun& run, FirstPass& first, StreamOutput& stream) {
     if (!first.attached.triangle.empty()) pass.attached_in = &first.attached;
     const std::uint64_t points_in = first.attached.triangle.size();
     pass.wave_triangles = job.wave_triangles >= 0 ? std::uint64_t(job.wave_triangles)
-                                                  : wave_size(job, mesh, mesh.triangle_count(), first.chunk_triangles);
+                                                  : wave_size(job, mesh, mesh.triangle_count(), first.chunk_triangles, false);
     if (run.counts)
       pass.on_counts = [&](std::uint64_t done, std::uint64_t now) {
         run.counts({2, done, plan.chunk_count, r.input_triangles, now});

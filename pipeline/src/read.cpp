@@ -80,9 +80,15 @@ bool first_pass_attaches(const DecimateJob& job, std::uint64_t input_vertices, s
   return job.memory_bytes == 0 || kBytesPerPoint * input_vertices <= job.memory_bytes / 8;
 }
 
+bool spills_vertices(const DecimateJob& job, const Partitioned& p) {
+  return job.memory_bytes > 0 && p.tree.chunk_count > 1;
+}
+
+// note: the cluster steps keep their vertices in memory but plan their waves
+// as the spilling pipeline does, so both give the same bytes.
 std::uint64_t first_pass_waves(const DecimateJob& job, const Partitioned& p) {
   if (job.wave_triangles >= 0) return std::uint64_t(job.wave_triangles);
-  return wave_size(job, p.vertices, p.triangles, p.chunk_triangles);
+  return wave_size(job, p.vertices, p.triangles, p.chunk_triangles, spills_vertices(job, p));
 }
 
 }  // namespace pare::pipeline

@@ -35,7 +35,7 @@ std::uint64_t chunk_size(const DecimateJob& job, std::uint64_t triangles);
 std::string temp_dir(const DecimateJob& job);
 // Triangles per wave under --memory (0: no budget, all chunks in one wave).
 std::uint64_t wave_size(const DecimateJob& job, const Mesh& vertices, std::uint64_t triangles,
-                        std::uint64_t chunk_tris);
+                        std::uint64_t chunk_tris, bool vertices_spilled);
 
 // A volume input's isosurface, whole (for --measure and --largest).
 Result<Mesh> extract_volume_mesh(const DecimateJob& job, const ProgressFn& progress, const CancelToken* cancel);
@@ -78,6 +78,9 @@ Result<Partitioned> read_and_partition(const DecimateJob& job, bool spill, const
 std::uint64_t first_pass_target(std::uint64_t target, std::uint64_t triangles, const Partitioned& p);
 // The first pass's wave size: --wave-triangles, else from --memory.
 std::uint64_t first_pass_waves(const DecimateJob& job, const Partitioned& p);
+// Whether the first pass spills the input's vertices with its triangles
+// (partition::spill_vertices): under --memory, when there are chunks.
+bool spills_vertices(const DecimateJob& job, const Partitioned& p);
 // Whether the first pass hands its removed vertices to the seam pass (target
 // mode, several chunks, and under --memory only while they take at most an
 // eighth of it: 16 bytes per removed vertex).

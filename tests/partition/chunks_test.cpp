@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <functional>
 #include <limits>
 #include <set>
@@ -375,4 +376,104 @@ TEST(Partitioner, ThreadsDoNotChangeWhatTheStoreGets) {
   }
   EXPECT_EQ(loaded[0], loaded[1]);
   EXPECT_EQ(shared[0], shared[1]);
+}
+
+namespace {
+
+struct StoredRun {
+  Mesh mesh;
+  std::vector<float> error;
+  std::vector<std::uint8_t> locked_out;
+  Attachments attached;
+  ChunkPassStats stats;
+};
+
+StoredRun run_stored(const Mesh& m, bool target, bool spill, int threads) {
+  const ChunkTree tree = plan_tree(m.positions, 1500, false);
+  auto store = memory_store(tree.chunk_count);
+  Partitioner p(tree, m.positions, *store, 1);
+  EXPECT_TRUE(p.add(m.triangles));
+  EXPECT_TRUE(p.finish());
+  EXPECT_TRUE(store->seal());
+  const std::vector<std::uint8_t> locked = p.take_shared();
+  StoredRun r;
+  r.mesh = m;
+  r.mesh.triangles = {};
+  if (spill) {
+    EXPECT_TRUE(spill_vertices(*store, r.mesh, threads));
+    EXPECT_EQ(r.mesh.vertex_count(), 0u) << "the positions stayed in memory";
+    EXPECT_EQ(store->spilled_vertices(), m.vertex_count());
+  }
+  ChunkPass pass;
+  pass.threads = threads;
+  engine::Parameters params = target_params(m, 6);
+  if (target) {
+    pass.target_triangles = m.triangle_count() / 6;
+    pass.attached_out = &r.attached;
+  } else {
+    params.target_triangles = 0;
+  }
+  auto st = decimate_stored(r.mesh, r.error, *store, locked, params, compute_bounds(m.positions).diagonal(), pass, {},
+                            nullptr, &r.locked_out);
+  EXPECT_TRUE(st);
+  if (st) r.stats = *st;
+  return r;
+}
+
+}  // namespace
+
+// Under --memory the first pass spills the input's vertices with its chunks;
+// what it makes from them is what it makes from vertices in memory: the
+// same positions, attributes, triangles, errors, locks and removed points.
+TEST(DecimateStored, SpilledVerticesGiveTheSameResultAsVerticesInMemory) {
+  Mesh m = bumpy_sphere();
+  VertexAttribute tag;  // two attributes of different strides, each vertex's own
+  tag.name = "tag";
+  tag.type = ScalarType::UInt16;
+  tag.components = 1;
+  VertexAttribute normal;
+  normal.name = "n";
+  normal.semantic = AttributeSemantic::Normal;
+  normal.components = 3;
+  for (std::size_t v = 0; v < m.vertex_count(); ++v) {
+    const auto t = std::uint16_t(v * 40503u);
+    tag.data.push_back(std::byte(t & 0xFF));
+    tag.data.push_back(std::byte(t >> 8));
+    const float n[3] = {m.positions[3 * v], -float(v), 0.5f};
+    const auto* b = reinterpret_cast<const std::byte*>(n);
+    normal.data.insert(normal.data.end(), b, b + 12);
+  }
+  m.attributes = {tag, normal};
+  for (bool target : {true, false}) {
+    const StoredRun base = run_stored(m, target, false, 1);
+    ASSERT_GT(base.stats.chunks, 4u);
+    // The paper's fixed thresholds (resolved for 6:1) remove less than a target does.
+    ASSERT_LT(base.mesh.triangle_count(), target ? m.triangle_count() / 3 : m.triangle_count() - 1000);
+    if (target) {
+      ASSERT_GT(base.attached.triangle.size(), m.vertex_count() / 2);
+    }
+    for (int threads : {1, 2}) {
+      SCOPED_TRACE(std::string(target ? "target" : "fixed") + ", threads " + std::to_string(threads));
+      const StoredRun s = run_stored(m, target, true, threads);
+      EXPECT_EQ(s.mesh.positions, base.mesh.positions);
+      EXPECT_EQ(s.mesh.triangles, base.mesh.triangles);
+      ASSERT_EQ(s.mesh.attributes.size(), 2u);
+      EXPECT_EQ(s.mesh.attributes[0].data, base.mesh.attributes[0].data);
+      EXPECT_EQ(s.mesh.attributes[1].data, base.mesh.attributes[1].data);
+      EXPECT_EQ(s.error, base.error);
+      EXPECT_EQ(s.locked_out, base.locked_out);
+      EXPECT_EQ(s.attached.positions, base.attached.positions);
+      EXPECT_EQ(s.attached.triangle, base.attached.triangle);
+    }
+    // Each survivor keeps its own attributes: the tag still matches the
+    // position it was made from.
+    const Mesh& out = base.mesh;
+    std::size_t matched = 0;
+    for (std::size_t v = 0; v < out.vertex_count(); ++v) {
+      float n0;
+      std::memcpy(&n0, &out.attributes[1].data[12 * v], 4);
+      matched += n0 == out.positions[3 * v];
+    }
+    EXPECT_EQ(matched, out.vertex_count());
+  }
 }

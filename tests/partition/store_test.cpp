@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <thread>
 
 #include "pare/partition/store.h"
 
@@ -97,4 +98,48 @@ TEST(TriangleStore, AFullDiskFailsTheAppendAndLeavesNothingBehind) {
   EXPECT_EQ(WEXITSTATUS(status), 0) << "10: setrlimit, 11: open, 12: no error, 13: error not named";
   EXPECT_TRUE(std::filesystem::is_empty(dir)) << "spill files left behind after the failure";
   std::filesystem::remove_all(dir);
+}
+
+// A chunk's vertices come back as they were put, from several threads at
+// once, beside its triangles, and count in the disk use.
+TEST(TriangleStore, VerticesPutFromManyThreadsComeBackAsTheyWerePut) {
+  const auto dir = scratch("vertices");
+  auto disk = disk_store(6, dir.string());
+  ASSERT_TRUE(disk) << disk.status().message();
+  auto mem = memory_store(6);
+  auto vertices_for = [](ChunkId c) {
+    ChunkVertices v;
+    for (std::size_t i = 0; i < 1000 + 300 * c; ++i) {
+      v.ids.push_back(VertexIndex(c * 5000 + 3 * i));
+      for (int k = 0; k < 3; ++k) v.positions.push_back(float(c) + 0.25f * float(i + k));
+      v.attributes.push_back(std::byte(i * 7 + c));
+    }
+    return v;
+  };
+  for (TriangleStore* s : {disk.value().get(), mem.get()}) {
+    for (ChunkId c = 0; c < 6; ++c) ASSERT_TRUE(s->append(c, triangles_for(c, 100)));
+    ASSERT_TRUE(s->seal());
+    const std::uint64_t triangle_bytes = s->disk_bytes();
+    std::vector<std::thread> put;
+    std::vector<Status> status(6, Status::ok());
+    for (ChunkId c = 0; c < 6; ++c) put.emplace_back([&, c] { status[c] = s->put_vertices(c, vertices_for(c)); });
+    for (std::thread& t : put) t.join();
+    for (const Status& st : status) ASSERT_TRUE(st) << st.message();
+    std::uint64_t vertex_bytes = 0;
+    for (ChunkId c = 0; c < 6; ++c) {
+      const ChunkVertices want = vertices_for(c);
+      ChunkVertices back;
+      ASSERT_TRUE(s->load_vertices(c, back));
+      EXPECT_EQ(back.ids, want.ids) << "chunk " << c;
+      EXPECT_EQ(back.positions, want.positions) << "chunk " << c;
+      EXPECT_EQ(back.attributes, want.attributes) << "chunk " << c;
+      std::vector<VertexIndex> tris;
+      ASSERT_TRUE(s->load(c, tris));
+      EXPECT_EQ(tris, triangles_for(c, 100)) << "chunk " << c;
+      vertex_bytes += 17 * want.ids.size();
+    }
+    if (s == disk.value().get()) {
+      EXPECT_EQ(s->disk_bytes(), triangle_bytes + vertex_bytes);
+    }
+  }
 }

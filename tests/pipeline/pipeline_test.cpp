@@ -117,8 +117,18 @@ TEST(Pipeline, SpilledChunksGiveTheSameBytesAsChunksInMemory) {
     auto r = pipeline::run_decimate(job);
     ASSERT_TRUE(r) << r.status().message();
     EXPECT_GT(r.value().chunks, 4u);
-    // Every input triangle goes to the spill file once, as three 32-bit ids.
-    EXPECT_EQ(r.value().temp_disk_bytes, spilled ? 12 * r.value().input_triangles : 0u);
+    // Every input triangle goes to the spill file once, as three 32-bit ids,
+    // and every chunk's vertices, as an id and a position (16 bytes): each
+    // input vertex once, and a seam vertex once more for each other chunk.
+    if (spilled) {
+      const std::uint64_t t = 12 * r.value().input_triangles, v = r.value().input_vertices;
+      const std::uint64_t vertex_bytes = r.value().temp_disk_bytes - t;
+      EXPECT_EQ(vertex_bytes % 16, 0u);
+      EXPECT_GE(vertex_bytes, 16 * v);
+      EXPECT_LT(vertex_bytes, 16 * (v + 4 * r.value().passes[0].locked_vertices));
+    } else {
+      EXPECT_EQ(r.value().temp_disk_bytes, 0u);
+    }
     EXPECT_NE(pipeline::report_to_json(r.value()).find("\"temp_disk_bytes\""), std::string::npos);
     bytes[spilled] = slurp(job.output);
   }
@@ -242,6 +252,7 @@ TEST(Pipeline, UnderMemoryTheSeamPassGetsThePointsOnlyWhileTheyFitAnEighth) {
   pipeline::DecimateJob job = points_job(dir);
   auto whole = pipeline::run_decimate(job);
   ASSERT_TRUE(whole) << whole.status().message();
+  const std::string whole_bytes = slurp(job.output);
   job.memory_bytes = 16 * whole->input_vertices * 8 - 1;
   auto tight = pipeline::run_decimate(job);
   ASSERT_TRUE(tight) << tight.status().message();
@@ -252,6 +263,10 @@ TEST(Pipeline, UnderMemoryTheSeamPassGetsThePointsOnlyWhileTheyFitAnEighth) {
   ASSERT_TRUE(enough) << enough.status().message();
   ASSERT_EQ(enough->passes.size(), 2u);
   EXPECT_EQ(enough->passes[1].points_in, whole->passes[1].points_in);
+  // In one wave, its vertices spilled with the chunks, the run is the
+  // in-memory one byte for byte.
+  EXPECT_GT(enough->temp_disk_bytes, 12 * enough->input_triangles);
+  EXPECT_TRUE(slurp(job.output) == whole_bytes) << "spilling the vertices changed the output";
 }
 
 // The seam pass runs as several chunks too (both cores busy), and the report

@@ -97,7 +97,8 @@ class Partitioner {
   int threads_;
   std::vector<ChunkId> owner_;
   std::vector<std::uint8_t> shared_;
-  std::vector<std::vector<VertexIndex>> batch_;
+  std::vector<VertexIndex> sorted_;  // the block by chunk
+  std::vector<std::uint64_t> start_;
   std::vector<ChunkId> block_chunk_;
   std::uint64_t triangles_ = 0;
   struct Async;
@@ -182,6 +183,11 @@ struct ChunkInput {
   // vertex).
   std::vector<std::uint32_t> attached;
   bool report_attached = false;  // fill ChunkResult::removed
+  // Loaded from a store that holds the pass's vertices (spill_vertices): the
+  // global.size() vertices' attribute bytes, and the results then carry
+  // their vertices' positions and attributes for the stitch.
+  bool carries_vertices = false;
+  std::vector<std::byte> attributes;
   engine::Input input() const;   // views into this
 };
 
@@ -195,11 +201,24 @@ struct ChunkResult {
   // chunk removed, and for each the index of its triangle in `triangles`.
   std::vector<VertexIndex> removed;
   std::vector<std::uint32_t> removed_triangle;
+  // With ChunkInput::carries_vertices: per kept vertex its position (3) and
+  // attribute bytes, and per removed vertex its position.
+  std::vector<float> positions;
+  std::vector<std::byte> attributes;
+  std::vector<float> removed_positions;
   engine::Stats stats;
 };
 
+// Puts every chunk's vertices into `store` (put_vertices), a few chunks at
+// once, then frees `vertices`' positions and attribute data (the attributes'
+// descriptions stay): a pass over the store holds no per-vertex positions
+// in memory, only the locks. Afterwards vertices.vertex_count() is 0 and
+// store.spilled_vertices() the count it had. Call after store.seal().
+Status spill_vertices(TriangleStore& store, Mesh& vertices, int threads);
+
 // Chunk c's triangles from `store` with the positions, locks and carried
-// errors (`error` may be empty: none) of their vertices.
+// errors (`error` may be empty: none) of their vertices; the positions come
+// from the store when it holds them (spill_vertices), else from `vertices`.
 // With `points`, also the points of `attached` that lie under the chunk's
 // triangles, as pairs (the triangle's index in the chunk, the point's index
 // in `attached`); the carried errors are then zero.
@@ -237,13 +256,16 @@ std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wa
 // statistics to `st`. Results may come in any order of chunks but must be
 // given in chunk order for the same output bytes.
 // With `attached_out`, the results' removed vertices go there, under the
-// stitched triangles.
+// stitched triangles. With `spilled_vertices` (the pass's input vertex
+// count, its vertices spilled: spill_vertices), `mesh` holds no positions and
+// is built from the results' own.
 void stitch(Mesh& mesh, std::vector<float>& error, std::vector<ChunkResult>& results,
             const std::vector<std::uint8_t>& locked, ChunkPassStats& st, std::vector<std::uint8_t>* locked_out,
-            Attachments* attached_out = nullptr);
+            Attachments* attached_out = nullptr, std::uint64_t spilled_vertices = 0);
 
 // The same over chunks held in `store`: `vertices` holds the positions and
-// attributes (its triangles are ignored) and becomes the stitched output;
+// attributes (its triangles are ignored; with the vertices in the store, only
+// the attributes' descriptions) and becomes the stitched output;
 // `locked` marks the vertices two or more chunks share. A chunk's triangles
 // are loaded when its turn comes and dropped from the store after.
 Result<ChunkPassStats> decimate_stored(Mesh& vertices, std::vector<float>& error, TriangleStore& store,

@@ -3,6 +3,7 @@
 // in memory one wave of chunks at a time (docs/pipeline.md).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -15,6 +16,12 @@
 namespace pare::partition {
 
 using ChunkId = std::uint32_t;
+
+struct ChunkVertices {
+  std::vector<VertexIndex> ids;
+  std::vector<float> positions;
+  std::vector<std::byte> attributes;
+};
 
 class TriangleStore {
  public:
@@ -29,10 +36,24 @@ class TriangleStore {
   virtual std::uint32_t chunk_count() const = 0;
   // Drops chunk c's triangles once they are no longer needed.
   virtual void drop(ChunkId c) = 0;
+  // A chunk's vertices, for a pass whose input positions and attributes are
+  // spilled with its triangles (spill_vertices in chunks.h): the sorted
+  // global ids its triangles use, their positions (3 each) and their
+  // attributes' bytes (vertex by vertex, the attributes in mesh order).
+  // Thread-safe; put once per chunk.
+  virtual Status put_vertices(ChunkId c, const ChunkVertices& v) = 0;
+  virtual Status load_vertices(ChunkId c, ChunkVertices& out) const = 0;
+  // The input's vertex count once put_vertices has been called for every
+  // chunk (set_spilled_vertices); 0 while the vertices are in memory.
+  std::uint64_t spilled_vertices() const { return spilled_vertices_; }
+  void set_spilled_vertices(std::uint64_t n) { spilled_vertices_ = n; }
   // Bytes written to disk so far. The spill file only grows (a dropped
   // chunk's extents are not reused), so after seal() this is the store's
   // peak disk use; an in-memory store uses none.
   virtual std::uint64_t disk_bytes() const { return 0; }
+
+ private:
+  std::uint64_t spilled_vertices_ = 0;
 };
 
 std::unique_ptr<TriangleStore> memory_store(std::uint32_t chunks);

@@ -376,6 +376,18 @@ void add_stats(engine::Stats& into, const engine::Stats& s) {
   into.peak_engine_bytes = std::max(into.peak_engine_bytes, s.peak_engine_bytes);
 }
 
+namespace {
+
+// The sorted, distinct vertex ids of a chunk's triangles.
+std::vector<VertexIndex> used_vertices(std::vector<VertexIndex> tris) {
+  std::sort(tris.begin(), tris.end());
+  tris.erase(std::unique(tris.begin(), tris.end()), tris.end());
+  tris.shrink_to_fit();
+  return tris;
+}
+
+}  // namespace
+
 engine::Input ChunkInput::input() const {
   engine::Input in;
   in.positions = pos;
@@ -401,9 +413,7 @@ Status make_chunk_input(const TriangleStore& store, ChunkId c, const Mesh& verti
     ci.pos = std::move(v.positions);
     ci.attributes = std::move(v.attributes);
   } else {
-    ci.global = tris;
-    std::sort(ci.global.begin(), ci.global.end());
-    ci.global.erase(std::unique(ci.global.begin(), ci.global.end()), ci.global.end());
+    ci.global = used_vertices(tris);
     ci.pos.resize(3 * ci.global.size());
     for (std::size_t l = 0; l < ci.global.size(); ++l)
       for (int k = 0; k < 3; ++k) ci.pos[3 * l + k] = vertices.positions[3 * std::size_t(ci.global[l]) + k];
@@ -750,10 +760,7 @@ Status spill_vertices(TriangleStore& store, Mesh& vertices, int threads) {
     status[c] = store.load(ChunkId(c), tris);
     if (!status[c]) return;
     ChunkVertices v;
-    v.ids = std::move(tris);
-    std::sort(v.ids.begin(), v.ids.end());
-    v.ids.erase(std::unique(v.ids.begin(), v.ids.end()), v.ids.end());
-    v.ids.shrink_to_fit();
+    v.ids = used_vertices(std::move(tris));
     v.positions.resize(3 * v.ids.size());
     v.attributes.resize(stride * v.ids.size());
     std::byte* to = v.attributes.data();

@@ -124,36 +124,33 @@ class DiskStore final : public TriangleStore {
   }
   std::uint64_t disk_bytes() const override { return end_; }
 
-  // One record per chunk: the ids, then the positions, then the attributes.
+  // One record per chunk: the ids, then the positions, then the attributes,
+  // each written from and read into its own array.
   Status put_vertices(ChunkId c, const ChunkVertices& v) override {
     const std::size_t n = v.ids.size();
     if (n == 0) return Status::ok();  // an empty chunk: nothing to load back
-    std::vector<char> record(4 * n + 12 * n + v.attributes.size());
-    std::memcpy(record.data(), v.ids.data(), 4 * n);
-    std::memcpy(record.data() + 4 * n, v.positions.data(), 12 * n);
-    if (!v.attributes.empty()) std::memcpy(record.data() + 16 * n, v.attributes.data(), v.attributes.size());
+    const std::size_t bytes = 16 * n + v.attributes.size();
     std::uint64_t at;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       at = end_;
-      end_ += record.size();
+      end_ += bytes;
     }
-    PARE_RETURN_IF_ERROR(write_at(at, record.data(), record.size()));
-    vertices_[c] = {at, record.size(), n};
+    PARE_RETURN_IF_ERROR(write_at(at, reinterpret_cast<const char*>(v.ids.data()), 4 * n));
+    PARE_RETURN_IF_ERROR(write_at(at + 4 * n, reinterpret_cast<const char*>(v.positions.data()), 12 * n));
+    PARE_RETURN_IF_ERROR(write_at(at + 16 * n, reinterpret_cast<const char*>(v.attributes.data()), v.attributes.size()));
+    vertices_[c] = {at, bytes, n};
     return Status::ok();
   }
   Status load_vertices(ChunkId c, ChunkVertices& out) const override {
     const VertexRecord& r = vertices_[c];
-    out = {};
-    if (r.count == 0) return Status::ok();
-    std::vector<char> record(r.bytes);
-    PARE_RETURN_IF_ERROR(read_at(r.offset, record.data(), r.bytes));
     out.ids.resize(r.count);
     out.positions.resize(3 * r.count);
     out.attributes.resize(r.bytes - 16 * r.count);
-    std::memcpy(out.ids.data(), record.data(), 4 * r.count);
-    std::memcpy(out.positions.data(), record.data() + 4 * r.count, 12 * r.count);
-    if (!out.attributes.empty()) std::memcpy(out.attributes.data(), record.data() + 16 * r.count, out.attributes.size());
+    PARE_RETURN_IF_ERROR(read_at(r.offset, reinterpret_cast<char*>(out.ids.data()), 4 * r.count));
+    PARE_RETURN_IF_ERROR(read_at(r.offset + 4 * r.count, reinterpret_cast<char*>(out.positions.data()), 12 * r.count));
+    PARE_RETURN_IF_ERROR(
+        read_at(r.offset + 16 * r.count, reinterpret_cast<char*>(out.attributes.data()), out.attributes.size()));
     return Status::ok();
   }
 

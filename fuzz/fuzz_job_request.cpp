@@ -55,6 +55,10 @@ struct Daemon {
   }
 };
 
+bool is_head(std::string_view bytes) {
+  return bytes.rfind("HEAD", 0) == 0 && (bytes.size() == 4 || bytes[4] == ' ' || bytes[4] == '\r');
+}
+
 void whole_request(std::string_view bytes) {
   static Daemon daemon;
   const server::detail::RequestHead head = server::detail::scan_request_head(bytes, 16u << 10);
@@ -68,8 +72,10 @@ void whole_request(std::string_view bytes) {
     std::fprintf(stderr, "%.300s\n", reply.c_str());
     fuzz::broken("a request got a 5xx");
   }
-  // note: a reply to HEAD has no body by HTTP's rule, so its error message is not checked.
-  if (status < 400 || status == 416 || bytes.rfind("HEAD ", 0) == 0) return;
+  // note: a reply to HEAD has no body by HTTP's rule, so its error message is
+  // not checked. The server takes the method from a request line that ends in
+  // CRLF even when the line has no target ("HEAD\r\n"), so HEAD may end there.
+  if (status < 400 || status == 416 || is_head(bytes)) return;
   const std::size_t blank = reply.find("\r\n\r\n");
   if (blank == std::string::npos) fuzz::broken("an error reply without a body");
   const nlohmann::json body = nlohmann::json::parse(reply.substr(blank + 4), nullptr, false);

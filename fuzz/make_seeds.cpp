@@ -252,6 +252,8 @@ void job_option_seeds(const fs::path& out) {
         "POST /jobs?ratio=2 HTTP/1.1\r\n" + auth +
             "Content-Type: application/octet-stream\r\nContent-Length: 9\r\n\r\nsolid x\n\n");
   write(r, "http_delete.txt", "DELETE /jobs/%2e%2e HTTP/1.1\r\n" + auth + "\r\n");
+  // CI's finding: a request line of a method alone, answered 400 without a body (it is HEAD).
+  write(r, "http_head_alone.txt", "HEAD\r\n\r\n");
 }
 
 // One DICOM Part 10 slice drawn element by element (PS3.10 meta group, then

@@ -9,11 +9,13 @@
 // the /health measurement; the figures are printed as one "abuse:" line.
 // note: GCC 12 at -O3 misreads the long strings these tests build
 // ("literal" + std::string(5000, ...)) once they are inlined, as overflows
-// (-Warray-bounds, -Wstringop-overflow); which line it picks moves with every
-// edit. The strings are ordinary std::string values.
+// (-Warray-bounds, -Wstringop-overflow) or overlapping copies (-Wrestrict);
+// which line it picks moves with every edit, here or in the headers. The
+// strings are ordinary std::string values.
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Warray-bounds"
 #pragma GCC diagnostic ignored "-Wstringop-overflow"
+#pragma GCC diagnostic ignored "-Wrestrict"
 #endif
 #include <arpa/inet.h>
 #include <fcntl.h>

@@ -144,6 +144,10 @@ std::uint32_t crc32(const void* data, std::size_t bytes, std::uint32_t crc) {
   return ~crc;
 }
 
+Bounds grid_bounds_for(const Mesh& mesh, const WriteOptions& options) {
+  return options.grid_bounds.empty ? compute_bounds(mesh.positions) : options.grid_bounds;
+}
+
 Status check_draco_options(int quantization_bits, int compression_level, std::string_view name) {
   if (quantization_bits != 0 && (quantization_bits < kMinQuantizationBits || quantization_bits > kMaxQuantizationBits))
     return error_in_file(name,
@@ -371,7 +375,7 @@ Result<Mesh> read_drc(Bytes bytes, std::string_view name, ReadInfo& info) {
 Status encode_drc(const Mesh& mesh, const WriteOptions& options, std::string_view name, OutBuffer& out) {
   PARE_RETURN_IF_ERROR(check_draco_options(options.quantization_bits, options.compression_level, name));
   DracoEncodeParams params;
-  params.grid = make_draco_grid(compute_bounds(mesh.positions), options.quantization_bits);
+  params.grid = make_draco_grid(grid_bounds_for(mesh, options), options.quantization_bits);
   params.compression_level = options.compression_level;
   auto bytes = encode_draco(mesh, params, name);
   if (!bytes) return bytes.status();

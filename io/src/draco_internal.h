@@ -62,6 +62,8 @@ Result<Mesh> from_draco(const draco::Mesh& dm, std::string_view where, std::vect
 std::uint32_t crc32(const void* data, std::size_t bytes, std::uint32_t crc = 0);
 
 Status check_draco_options(int quantization_bits, int compression_level, std::string_view name);
+// The box a write's grid spans: WriteOptions::grid_bounds, or the mesh's bounds.
+Bounds grid_bounds_for(const Mesh& mesh, const WriteOptions& options);
 
 // ---- format entry points used by mesh_io.cpp -------------------------------
 

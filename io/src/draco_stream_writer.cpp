@@ -310,7 +310,7 @@ namespace detail {
 Status write_draco_stream_for(const Mesh& mesh, const std::string& path, const WriteOptions& options,
                               std::string* memory) {
   DracoStreamOptions o;
-  o.bounds = compute_bounds(mesh.positions);
+  o.bounds = grid_bounds_for(mesh, options);
   o.quantization_bits = options.quantization_bits;
   o.compression_level = options.compression_level;
   // The header's totals: chunks as write_draco_stream will cut them, triangles, referenced vertices.

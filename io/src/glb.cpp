@@ -131,7 +131,7 @@ Status encode_glb(const Mesh& mesh, const WriteOptions& options, std::string_vie
   gltf_attributes(mesh, g, meta, dropped);
 
   DracoEncodeParams params;
-  params.grid = make_draco_grid(compute_bounds(mesh.positions), options.quantization_bits);
+  params.grid = make_draco_grid(grid_bounds_for(mesh, options), options.quantization_bits);
   params.compression_level = options.compression_level;
   params.metadata = false;
   DracoLayout layout;

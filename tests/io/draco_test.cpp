@@ -184,6 +184,35 @@ TEST(DracoDrc, RoundTripKeepsTrianglesEulerAndCoordinatesWithinHalfAStep) {
   }
 }
 
+// A job gives its input's bounds (WriteOptions::grid_bounds), so the grid is
+// the one its engine kept every new triangle's area on; the mesh inside is
+// written on that grid, not on one over its own bounds.
+TEST(DracoDrc, TheGridSpansTheBoundsGivenNotTheMeshs) {
+  const Mesh m = icosphere(3, 10.0f);
+  Bounds box = compute_bounds(m.positions);
+  for (int k = 0; k < 3; ++k) box.min[k] -= 3.7f, box.max[k] += 1.3f;
+  for (const io::Format f : {io::Format::Drc, io::Format::Glb, io::Format::DracoStream}) {
+    SCOPED_TRACE(int(f));
+    io::WriteOptions o;
+    o.quantization_bits = 10;
+    o.grid_bounds = box;
+    auto bytes = io::encode_mesh(m, f, o);
+    ASSERT_TRUE(bytes) << bytes.status().message();
+    auto back = read_bytes(bytes.value(), f);
+    ASSERT_TRUE(back) << back.status().message();
+    const DracoGrid given = io::make_draco_grid(box, 10), own = io::make_draco_grid(compute_bounds(m.positions), 10);
+    std::vector<std::size_t> source;
+    EXPECT_TRUE(match_vertices(m, back.value(), given, source));
+    // On the mesh's own grid the decoded vertices would sit elsewhere.
+    std::size_t off_own = 0;
+    for (std::size_t v = 0; v < back->vertex_count(); ++v) {
+      const double q = (double(back->positions[3 * v]) - own.origin[0]) / own.step();
+      off_own += std::abs(q - std::round(q)) > 0.01;
+    }
+    EXPECT_GT(off_own, back->vertex_count() / 2);
+  }
+}
+
 TEST(DracoDrc, AttributesComeBackAsDracoAttributes) {
   const Mesh m = sphere_with_attributes(3);
   ScratchDir dir;

@@ -94,6 +94,10 @@ struct WriteOptions {
   // Draco forms only, 0..10: Draco speed = 10 - level (0 keeps vertex order
   // and barely compresses; 10 is smallest and slowest).
   int compression_level = 7;
+  // Draco forms only: the box the quantization grid spans; empty means the
+  // mesh's own bounds. A decimation job passes its input's, the grid its
+  // engine kept every new triangle's area on.
+  Bounds grid_bounds;
 };
 
 // Checks the mesh first (index range, attribute sizes, finite positions: InvalidArgument)

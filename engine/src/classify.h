@@ -26,6 +26,9 @@ struct Fan {
   int feature[2] = {-1, -1};  // loop positions of the two feature edges (INTERIOR_EDGE)
   Vec3 normal;                // unit, area-weighted: the average plane's normal
   Vec3 centroid;              // area-weighted centroid: a point of the average plane
+  // How many new triangles may have no area on the output grid: fewer than
+  // the fan has (set by the decimator; 0 without a grid).
+  int flat_allowed = 0;
 
   void clear() {
     loop.clear();
@@ -34,6 +37,7 @@ struct Fan {
     tri_cross.clear();
     tri_len.clear();
     feature[0] = feature[1] = -1;
+    flat_allowed = 0;
     cls = VertexClass::Complex;
     closed = false;
   }

@@ -113,6 +113,7 @@ class Decimator {
   double best_fill(double d, double e);
   bool fan_fill(std::size_t j, std::vector<VertexIndex>& out, double& turn) const;
   bool fan_edges_free(std::size_t j) const;
+  int flat_on_grid_in_fan() const;
   double hinted_fill(VertexIndex v, double d, double min_ratio);
   void relink_points();
   void rekey_after_removal();
@@ -203,6 +204,7 @@ void Decimator::build() {
   const std::size_t nv = in_.positions.size() / 3;
   m_.positions = in_.positions.data();
   m_.locked = in_.locks_are_seams && !in_.locked.empty() ? in_.locked.data() : nullptr;
+  m_.grid = p_.output_grid.inverse_step > 0 ? &p_.output_grid : nullptr;
   m_.tris.assign(in_.triangles.begin(), in_.triangles.end());
   m_.rings.build(m_.tris, nv);
   m_.live_triangles = m_.tris.size() / 3;
@@ -436,6 +438,7 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   const VertexClass class_before = class_[v];
   const Verdict screened = screen(v, level, d, carried);
   if (screened != Verdict::Candidate) return screened;
+  if (m_.grid) fan_.flat_allowed = std::max(flat_on_grid_in_fan() - 1, 0);
   const VertexClass c = fan_.cls;
   const Vec3 p = m_.pos(v);
   const double limit = c == VertexClass::Simple ? plane_threshold(level) : edge_threshold(level);
@@ -498,6 +501,19 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   }
   apply(v, float(e));
   return Verdict::Removed;
+}
+
+// note: the vertices of Marching Cubes output crowd together where the surface
+// passes near a voxel corner, and those on one grid point make flat triangles
+// whatever fill replaces their neighbour; a fill may keep fewer of them than
+// the fan has, so the crowd thins out instead of being frozen.
+int Decimator::flat_on_grid_in_fan() const {
+  int flat = 0;
+  for (TriIndex t : fan_.tris) {
+    const VertexIndex* c = m_.corners(t);
+    flat += m_.flat_on_grid(c[0], c[1], c[2]) ? 1 : 0;
+  }
+  return flat;
 }
 
 // Klein et al.'s error: the vertex and every original vertex attached to the
@@ -603,10 +619,12 @@ bool Decimator::fan_fill(std::size_t j, std::vector<VertexIndex>& out, double& t
   const std::size_t k = fan_.loop.size();
   out.clear();
   double worst = 1.0;
+  int flat = 0;
   for (std::size_t i = 1; i + 1 < k; ++i) {
     const std::size_t b = (j + i) % k, c = (j + i + 1) % k;
     const Vec3 cr = cross(fan_.pts[b] - fan_.pts[j], fan_.pts[c] - fan_.pts[j]);
     if (!(dot(cr, fan_.normal) > 0)) return false;
+    if (m_.flat_on_grid(fan_.loop[j], fan_.loop[b], fan_.loop[c]) && ++flat > fan_.flat_allowed) return false;
     // The fan triangle on loop edge (b, c) is the one this triangle replaces
     // there; a boundary's closing edge replaces none.
     const double l = b < fan_.tris.size() ? length(cr) * fan_.tri_len[b] : 0.0;

@@ -19,6 +19,7 @@ Retri Retriangulator::run(const MeshState& m, const Fan& fan, double min_ratio) 
   min_ratio_ = min_ratio;
   out_.clear();
   topology_hit_ = false;
+  flat_left_ = fan.flat_allowed;
   worst_ratio_ = std::numeric_limits<double>::infinity();
   const std::size_t n = fan.tris.size();
 
@@ -78,8 +79,10 @@ Retri Retriangulator::split(const MeshState& m, std::size_t offset, std::size_t 
     const Corner* c = pool_.data() + offset;
     const Vec3 cr = cross(c[1].p - c[0].p, c[2].p - c[0].p);
     // note: strictly positive against the average plane, so no new triangle is
-    // degenerate or flipped relative to the surface it replaces.
+    // degenerate or flipped relative to the surface it replaces; on a
+    // quantized output's grid, a fill has fewer flat triangles than the fan.
     if (!(dot(cr, normal) > 0)) return Retri::Fold;
+    if (m.flat_on_grid(c[0].v, c[1].v, c[2].v) && flat_left_-- <= 0) return Retri::Fold;
     for (int j = 0; j < 3; ++j) out_.push_back(c[j].v);
     return Retri::Ok;
   }

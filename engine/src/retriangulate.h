@@ -41,6 +41,7 @@ class Retriangulator {
   double min_ratio_ = 0;
   double worst_ratio_ = 0;
   std::vector<VertexIndex> out_;
+  int flat_left_ = 0;     // new triangles that may still be flat on the output grid
   Scratch<Corner> pool_;  // sub-polygons, stacked
   Scratch<VertexIndex> half_;
   Scratch<Vec3> half_pts_;

@@ -3,12 +3,15 @@
 // triangles whose slots are reused by retriangulation, and the rings.
 #pragma once
 
+#include <array>
+#include <cmath>
 #include <cstdint>
 #include <span>
 #include <vector>
 
 #include "geometry.h"
 #include "pare/core/large_vector.h"
+#include "pare/engine/decimate.h"
 #include "ring.h"
 
 namespace pare::engine {
@@ -20,11 +23,33 @@ struct MeshState {
   LargeVector<VertexIndex> tris;  // 3 per slot; tris[3s] == kDeadTriangle marks a free slot
   TriangleRings rings;
   std::uint64_t live_triangles = 0;
+  const OutputGrid* grid = nullptr;  // set when the output is quantized
 
   Vec3 pos(VertexIndex v) const { return load(positions + 3 * std::size_t(v)); }
   const VertexIndex* corners(TriIndex t) const { return tris.data() + 3 * std::size_t(t); }
 
   static bool has(const VertexIndex* c, VertexIndex v) { return c[0] == v || c[1] == v || c[2] == v; }
+
+  // The grid point a vertex is written on, computed as Draco's quantizer does (in float).
+  std::array<std::int64_t, 3> snapped(VertexIndex v) const {
+    const float* p = positions + 3 * std::size_t(v);
+    std::array<std::int64_t, 3> q{};
+    for (int k = 0; k < 3; ++k) {
+      const float scaled = (p[k] - grid->origin[k]) * grid->inverse_step;
+      q[std::size_t(k)] = std::int64_t(std::floor(scaled + 0.5f));
+    }
+    return q;
+  }
+
+  // Would triangle abc have no area once written on the output grid?
+  bool flat_on_grid(VertexIndex a, VertexIndex b, VertexIndex c) const {
+    if (!grid) return false;
+    const auto qa = snapped(a), qb = snapped(b), qc = snapped(c);
+    const std::int64_t ux = qb[0] - qa[0], uy = qb[1] - qa[1], uz = qb[2] - qa[2];
+    const std::int64_t wx = qc[0] - qa[0], wy = qc[1] - qa[1], wz = qc[2] - qa[2];
+    // note: grid indices stay below 2^31, so each product fits in 62 bits.
+    return uy * wz == uz * wy && uz * wx == ux * wz && ux * wy == uy * wx;
+  }
 
   // Is there a triangle using both p and q? (An edge p-q exists.)
   bool edge_exists(VertexIndex p, VertexIndex q) const {

@@ -153,6 +153,21 @@ Status write_stream_chunks(const Mesh& mesh, std::span<const ChunkResult> done, 
   return status;
 }
 
+bool writes_draco(const DecimateJob& job) {
+  const io::Format f = io::format_from_path(job.output);
+  return f == io::Format::Drc || f == io::Format::DracoStream || f == io::Format::Glb;
+}
+
+// note: a Draco output's grid spans the input's bounds, not the output's, so
+// that it is known before decimation: the engine keeps every new triangle's
+// area on it (Parameters::output_grid). The output lies inside: decimation
+// only removes vertices.
+io::WriteOptions write_options(const JobRun& run) {
+  io::WriteOptions w = run.job.write;
+  if (writes_draco(run.job)) w.grid_bounds = run.input_bounds;
+  return w;
+}
+
 // Stage 1: read the input and cut it into chunks as it streams in.
 Result<Partitioned> read_input(JobRun& run) {
   const StageClock clock;
@@ -164,8 +179,15 @@ Result<Partitioned> read_input(JobRun& run) {
   r.input_triangles = p.triangles;
   r.input_vertices = p.vertices.vertex_count();
   if (run.cancelled()) return cancelled_status();
-  r.diagonal = compute_bounds(p.vertices.positions).diagonal();
+  run.input_bounds = compute_bounds(p.vertices.positions);
+  r.diagonal = run.input_bounds.diagonal();
   r.parameters = engine::resolve(run.job.spec, r.diagonal, r.input_triangles);
+  if (writes_draco(run.job)) {
+    const io::DracoGrid g = io::make_draco_grid(run.input_bounds, run.job.write.quantization_bits);
+    for (int k = 0; k < 3; ++k) r.parameters.output_grid.origin[k] = g.origin[k];
+    // note: as Draco's quantizer computes it, in float.
+    r.parameters.output_grid.inverse_step = static_cast<float>((std::int64_t{1} << g.bits) - 1) / g.range;
+  }
   return p;
 }
 
@@ -247,7 +269,7 @@ Status seam_pass(JobRun& run, FirstPass& first, StreamOutput& stream) {
       first.chunks > 1 ? partition::plan_seam_chunks(mesh, seam_chunk_size(first), first.tree) : ChunkPlan{};
   if (plan.chunk_count > 1 && io::format_from_path(job.output) == io::Format::DracoStream) {
     io::DracoStreamOptions o;
-    o.bounds = compute_bounds(mesh.positions);  // decimation only removes vertices
+    o.bounds = run.input_bounds;  // decimation only removes vertices
     o.quantization_bits = job.write.quantization_bits;
     o.compression_level = job.write.compression_level;
     stream.emplace();
@@ -301,7 +323,7 @@ Status seam_pass(JobRun& run, FirstPass& first, StreamOutput& stream) {
 Status write_output(JobRun& run, const Mesh& mesh, StreamOutput& stream) {
   if (run.progress) run.progress("write", 0);
   const StageClock clock;
-  PARE_RETURN_IF_ERROR(stream ? stream->finish() : io::write_mesh(mesh, run.job.output, run.job.write));
+  PARE_RETURN_IF_ERROR(stream ? stream->finish() : io::write_mesh(mesh, run.job.output, write_options(run)));
   run.report.time_write = clock.stop();
   run.report.seconds_write = run.report.time_write.seconds;
   return Status::ok();
@@ -336,8 +358,8 @@ Status measure_output(JobRun& run, const Mesh& mesh) {
                         metrics::compare_meshes(original, written ? *written : mesh, options));
   Measurement& out = run.report.measurement;
   if (draco) {
-    // note: a stream's grid was fixed when it opened (the seam pass's bounds); its header says which.
-    io::DracoGrid grid = io::make_draco_grid(compute_bounds(mesh.positions), job.write.quantization_bits);
+    // note: the file's header says which grid a stream used.
+    io::DracoGrid grid = io::make_draco_grid(run.input_bounds, job.write.quantization_bits);
     if (format == io::Format::DracoStream) {
       PARE_ASSIGN_OR_RETURN(const io::DracoStreamTable table, io::read_draco_stream_table(job.output));
       grid = table.header.grid;

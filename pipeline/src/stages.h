@@ -54,6 +54,7 @@ struct JobRun {
   const CancelToken* cancel;
   const ProgressCountsFn& counts;
   JobReport report;
+  Bounds input_bounds;  // a Draco output's grid spans them (write_options)
   std::chrono::steady_clock::time_point t_start, t_decimate;
   double cpu_start = process_cpu_seconds();
 };

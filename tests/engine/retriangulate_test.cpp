@@ -203,3 +203,38 @@ TEST(Retriangulate, NoNewEdgeBetweenTwoSeamVertices) {
   }
   EXPECT_TRUE(joined) << "the test's square no longer prefers the 1-3 diagonal; it tests nothing";
 }
+
+// A Draco output stores positions on a grid, where a sliver can lose its
+// area. Here only fans can fill the hole (the aspect ratio refuses every
+// split), and the first fan (from loop vertex 0) has the sliver 0-1-2, 0.004
+// high: on a grid of 0.01 its corners lie in a line. Given the grid, the
+// engine takes a fan that keeps every triangle's area on it.
+TEST(Retriangulate, GivenTheOutputGridNoNewTriangleIsFlatOnIt) {
+  const std::vector<std::array<float, 3>> loop = {{0, 0, 0}, {0.5f, -0.004f, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
+  engine::Parameters p = test::permissive();
+  p.aspect_ratio = 1.01;
+  p.target_triangles = 3;
+  engine::OutputGrid grid;
+  for (float& o : grid.origin) o = -0.5f;
+  grid.inverse_step = 100;
+  auto flat = [&](const Mesh& m, std::size_t t) {
+    long long q[3][3];
+    for (int c = 0; c < 3; ++c)
+      for (int k = 0; k < 3; ++k)
+        q[c][k] = (long long)std::floor(
+            (m.positions[3 * m.triangles[3 * t + c] + k] - grid.origin[k]) * grid.inverse_step + 0.5f);
+    const long long u[3] = {q[1][0] - q[0][0], q[1][1] - q[0][1], q[1][2] - q[0][2]};
+    const long long w[3] = {q[2][0] - q[0][0], q[2][1] - q[0][1], q[2][2] - q[0][2]};
+    return u[1] * w[2] == u[2] * w[1] && u[2] * w[0] == u[0] * w[2] && u[0] * w[1] == u[1] * w[0];
+  };
+  const Removal plain = remove_centre(loop, {0.5f, 0.5f, 0}, true, p);
+  expect_tiles(plain, loop);
+  std::size_t flat_plain = 0;
+  for (std::size_t t = 0; t < plain.out.triangle_count(); ++t) flat_plain += flat(plain.out, t);
+  EXPECT_EQ(flat_plain, 1u) << "without the grid the first fan wins, sliver and all";
+
+  p.output_grid = grid;
+  const Removal kept = remove_centre(loop, {0.5f, 0.5f, 0}, true, p);
+  expect_tiles(kept, loop);
+  for (std::size_t t = 0; t < kept.out.triangle_count(); ++t) EXPECT_FALSE(flat(kept.out, t)) << "triangle " << t;
+}

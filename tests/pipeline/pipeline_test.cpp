@@ -10,6 +10,7 @@
 #include <iterator>
 
 #include "common/shapes.h"
+#include "pare/io/draco_io.h"
 #include "pare/io/mesh_io.h"
 #include "pare/metrics/topology.h"
 #include "pare/pipeline/job.h"
@@ -368,5 +369,40 @@ TEST(Pipeline, StreamedObjAndAsciiStlDecimateAsTheirInCoreMeshes) {
     }
     ASSERT_FALSE(bytes[0].empty());
     EXPECT_TRUE(bytes[0] == bytes[1]) << "the streamed read decimates differently from the in-core one";
+  }
+}
+
+// A Draco output is quantized on a grid over the input's bounds, which hold
+// the output: the job knows it before decimating and the engine keeps its new
+// triangles' area on it. A grid over the output's own bounds would differ.
+TEST(Pipeline, ADracoOutputIsQuantizedOnTheInputsGrid) {
+  TempDir dir;
+  Mesh m = test::icosphere(5, 40.0f);
+  test::jitter_radial(m, 0.05f, 5);
+  const auto in = dir.path / "in.ply";
+  ASSERT_TRUE(io::write_mesh(m, in.string()));
+  const io::DracoGrid grid = io::make_draco_grid(compute_bounds(m.positions), 12);
+  for (const char* ext : {"drc", "glb", "pdrc"}) {
+    SCOPED_TRACE(ext);
+    pipeline::DecimateJob job;
+    job.input = in.string();
+    job.output = (dir.path / (std::string("out.") + ext)).string();
+    job.spec.ratio = 20;
+    job.write.quantization_bits = 12;
+    auto r = pipeline::run_decimate(job);
+    ASSERT_TRUE(r) << r.status().message();
+    auto out = io::read_mesh(job.output);
+    ASSERT_TRUE(out) << out.status().message();
+    const Bounds own = compute_bounds(out->positions), input = compute_bounds(m.positions);
+    const double step = grid.step();
+    ASSERT_TRUE(input.min[0] < own.min[0] - step || input.min[1] < own.min[1] - step ||
+                input.min[2] < own.min[2] - step)
+        << "the output keeps the input's lowest corner: this test cannot tell the grids apart";
+    std::size_t off = 0;
+    for (std::size_t i = 0; i < out->positions.size(); ++i) {
+      const double q = (double(out->positions[i]) - grid.origin[i % 3]) / grid.step();
+      off += std::abs(q - std::round(q)) > 0.01;
+    }
+    EXPECT_EQ(off, 0u) << "coordinates off the input's grid";
   }
 }

@@ -24,6 +24,13 @@ enum class VertexClass : std::uint8_t { Simple = 0, Complex, Boundary, InteriorE
 inline constexpr int kVertexClassCount = 5;
 const char* vertex_class_name(VertexClass c);
 
+// The grid a quantized output puts the positions on (Draco's explicit
+// quantization: q = floor((x - origin) * inverse_step + 0.5), in float).
+struct OutputGrid {
+  float origin[3] = {0, 0, 0};
+  float inverse_step = 0;  // 0: the output is not quantized
+};
+
 struct Parameters {
   // The paper's six (section 3.7).
   double distance_to_plane = 0.1;  // mm; SIMPLE vertices farther from their average plane stay
@@ -57,6 +64,14 @@ struct Parameters {
   // so the thresholds bound the error against the original surface rather
   // than against the last sweep. Target mode measures the error instead.
   bool accumulate_error = true;
+
+  // When the output will be quantized: a fill may not add triangles that
+  // lose their area on the grid (two corners on one grid point, or three in
+  // a line). Where the fan already has some, the fill must have fewer, so a
+  // crowd of vertices on one grid point still thins out; otherwise the fill
+  // is refused as a fold is. The paper's triangles are exact, a Draco file's
+  // are not.
+  OutputGrid output_grid;
 };
 
 // OVERALL QUALITY LEVEL (section 3.7): 1 (coarsest) .. 5 (finest). Distances

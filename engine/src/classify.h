@@ -26,9 +26,6 @@ struct Fan {
   int feature[2] = {-1, -1};  // loop positions of the two feature edges (INTERIOR_EDGE)
   Vec3 normal;                // unit, area-weighted: the average plane's normal
   Vec3 centroid;              // area-weighted centroid: a point of the average plane
-  // How many new triangles may have no area on the output grid: fewer than
-  // the fan has (set by the decimator; 0 without a grid).
-  int flat_allowed = 0;
 
   void clear() {
     loop.clear();
@@ -37,7 +34,6 @@ struct Fan {
     tri_cross.clear();
     tri_len.clear();
     feature[0] = feature[1] = -1;
-    flat_allowed = 0;
     cls = VertexClass::Complex;
     closed = false;
   }
@@ -53,5 +49,19 @@ struct ClassifyScratch {
 
 // Fills `fan` and returns its class. cos_feature = cos(FEATURE EDGE ANGLE).
 VertexClass classify(const MeshState& m, VertexIndex v, double cos_feature, Fan& fan, ClassifyScratch& s);
+
+// How many of a fill's triangles may have no area on the output grid: fewer
+// than the fan has. note: Marching Cubes crowds vertices where the surface
+// passes near a voxel corner, and those on one grid point make flat triangles
+// whatever fill replaces their neighbour; a fill with fewer of them lets the
+// crowd thin out instead of freezing it. Asked only when a fill has one.
+inline int flat_allowance(const MeshState& m, const Fan& fan) {
+  int flat = 0;
+  for (TriIndex t : fan.tris) {
+    const VertexIndex* c = m.corners(t);
+    flat += m.flat_on_grid(c[0], c[1], c[2]) ? 1 : 0;
+  }
+  return flat > 0 ? flat - 1 : 0;
+}
 
 }  // namespace pare::engine

@@ -113,7 +113,6 @@ class Decimator {
   double best_fill(double d, double e);
   bool fan_fill(std::size_t j, std::vector<VertexIndex>& out, double& turn) const;
   bool fan_edges_free(std::size_t j) const;
-  int flat_on_grid_in_fan() const;
   double hinted_fill(VertexIndex v, double d, double min_ratio);
   void relink_points();
   void rekey_after_removal();
@@ -191,6 +190,7 @@ class Decimator {
   LargeVector<std::uint8_t> hint_;
   int winner_ = -1;  // best_fill's winner: -1 the split fill, else the fan's loop position
   std::vector<VertexIndex> best_tris_, fan_tris_;
+  Scratch<MeshState::GridPoint> loop_q_;  // the loop vertices on the output grid, when there is one
 
   Fan fan_;
   ClassifyScratch scratch_;
@@ -438,7 +438,10 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   const VertexClass class_before = class_[v];
   const Verdict screened = screen(v, level, d, carried);
   if (screened != Verdict::Candidate) return screened;
-  if (m_.grid) fan_.flat_allowed = std::max(flat_on_grid_in_fan() - 1, 0);
+  if (m_.grid) {
+    loop_q_.clear();
+    for (VertexIndex u : fan_.loop) loop_q_.push_back(m_.snapped(u));
+  }
   const VertexClass c = fan_.cls;
   const Vec3 p = m_.pos(v);
   const double limit = c == VertexClass::Simple ? plane_threshold(level) : edge_threshold(level);
@@ -501,19 +504,6 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   }
   apply(v, float(e));
   return Verdict::Removed;
-}
-
-// note: the vertices of Marching Cubes output crowd together where the surface
-// passes near a voxel corner, and those on one grid point make flat triangles
-// whatever fill replaces their neighbour; a fill may keep fewer of them than
-// the fan has, so the crowd thins out instead of being frozen.
-int Decimator::flat_on_grid_in_fan() const {
-  int flat = 0;
-  for (TriIndex t : fan_.tris) {
-    const VertexIndex* c = m_.corners(t);
-    flat += m_.flat_on_grid(c[0], c[1], c[2]) ? 1 : 0;
-  }
-  return flat;
 }
 
 // Klein et al.'s error: the vertex and every original vertex attached to the
@@ -624,7 +614,8 @@ bool Decimator::fan_fill(std::size_t j, std::vector<VertexIndex>& out, double& t
     const std::size_t b = (j + i) % k, c = (j + i + 1) % k;
     const Vec3 cr = cross(fan_.pts[b] - fan_.pts[j], fan_.pts[c] - fan_.pts[j]);
     if (!(dot(cr, fan_.normal) > 0)) return false;
-    if (m_.flat_on_grid(fan_.loop[j], fan_.loop[b], fan_.loop[c]) && ++flat > fan_.flat_allowed) return false;
+    if (m_.grid && MeshState::flat(loop_q_[j], loop_q_[b], loop_q_[c]) && ++flat > flat_allowance(m_, fan_))
+      return false;
     // The fan triangle on loop edge (b, c) is the one this triangle replaces
     // there; a boundary's closing edge replaces none.
     const double l = b < fan_.tris.size() ? length(cr) * fan_.tri_len[b] : 0.0;

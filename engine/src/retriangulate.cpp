@@ -19,7 +19,8 @@ Retri Retriangulator::run(const MeshState& m, const Fan& fan, double min_ratio) 
   min_ratio_ = min_ratio;
   out_.clear();
   topology_hit_ = false;
-  flat_left_ = fan.flat_allowed;
+  fan_ = &fan;
+  flat_left_ = -1;
   worst_ratio_ = std::numeric_limits<double>::infinity();
   const std::size_t n = fan.tris.size();
 
@@ -66,7 +67,8 @@ Retri Retriangulator::run(const MeshState& m, const Fan& fan, double min_ratio) 
 
 Retri Retriangulator::fill(const MeshState& m, const VertexIndex* verts, const Vec3* pts, std::size_t k, Vec3 normal) {
   pool_.clear();
-  for (std::size_t i = 0; i < k; ++i) pool_.push_back({pts[i], verts[i]});
+  for (std::size_t i = 0; i < k; ++i)
+    pool_.push_back({pts[i], verts[i], m.grid ? m.snapped(verts[i]) : MeshState::GridPoint{}});
   const Retri r = split(m, 0, k, normal);
   if (r == Retri::NoSplit && topology_hit_) return Retri::Topology;
   return r;
@@ -82,7 +84,11 @@ Retri Retriangulator::split(const MeshState& m, std::size_t offset, std::size_t 
     // degenerate or flipped relative to the surface it replaces; on a
     // quantized output's grid, a fill has fewer flat triangles than the fan.
     if (!(dot(cr, normal) > 0)) return Retri::Fold;
-    if (m.flat_on_grid(c[0].v, c[1].v, c[2].v) && flat_left_-- <= 0) return Retri::Fold;
+    if (m.grid && MeshState::flat(c[0].q, c[1].q, c[2].q)) {
+      if (flat_left_ < 0) flat_left_ = flat_allowance(m, *fan_);
+      if (flat_left_ == 0) return Retri::Fold;
+      --flat_left_;
+    }
     for (int j = 0; j < 3; ++j) out_.push_back(c[j].v);
     return Retri::Ok;
   }

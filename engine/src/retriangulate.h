@@ -34,6 +34,7 @@ class Retriangulator {
   struct Corner {
     Vec3 p;
     VertexIndex v;
+    MeshState::GridPoint q;  // on the output grid, when there is one
   };
   Retri fill(const MeshState& m, const VertexIndex* verts, const Vec3* pts, std::size_t k, Vec3 normal);
   Retri split(const MeshState& m, std::size_t offset, std::size_t count, Vec3 normal);
@@ -41,7 +42,8 @@ class Retriangulator {
   double min_ratio_ = 0;
   double worst_ratio_ = 0;
   std::vector<VertexIndex> out_;
-  int flat_left_ = 0;     // new triangles that may still be flat on the output grid
+  const Fan* fan_ = nullptr;
+  int flat_left_ = -1;    // new triangles that may still be flat on the output grid; -1: not counted yet
   Scratch<Corner> pool_;  // sub-polygons, stacked
   Scratch<VertexIndex> half_;
   Scratch<Vec3> half_pts_;

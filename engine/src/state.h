@@ -30,21 +30,27 @@ struct MeshState {
 
   static bool has(const VertexIndex* c, VertexIndex v) { return c[0] == v || c[1] == v || c[2] == v; }
 
+  using GridPoint = std::array<std::int64_t, 3>;
+
   // The grid point a vertex is written on, computed as Draco's quantizer does (in float).
-  std::array<std::int64_t, 3> snapped(VertexIndex v) const {
+  GridPoint snapped(VertexIndex v) const {
     const float* p = positions + 3 * std::size_t(v);
     std::array<std::int64_t, 3> q{};
     for (int k = 0; k < 3; ++k) {
-      const float scaled = (p[k] - grid->origin[k]) * grid->inverse_step;
-      q[std::size_t(k)] = std::int64_t(std::floor(scaled + 0.5f));
+      const float s = (p[k] - grid->origin[k]) * grid->inverse_step + 0.5f;
+      // floor(s), without a call into libm (the baseline x86-64 has no floor instruction)
+      const auto t = std::int64_t(s);
+      q[std::size_t(k)] = s < float(t) ? t - 1 : t;
     }
     return q;
   }
 
   // Would triangle abc have no area once written on the output grid?
   bool flat_on_grid(VertexIndex a, VertexIndex b, VertexIndex c) const {
-    if (!grid) return false;
-    const auto qa = snapped(a), qb = snapped(b), qc = snapped(c);
+    return grid && flat(snapped(a), snapped(b), snapped(c));
+  }
+
+  static bool flat(const GridPoint& qa, const GridPoint& qb, const GridPoint& qc) {
     const std::int64_t ux = qb[0] - qa[0], uy = qb[1] - qa[1], uz = qb[2] - qa[2];
     const std::int64_t wx = qc[0] - qa[0], wy = qc[1] - qa[1], wz = qc[2] - qa[2];
     // note: grid indices stay below 2^31, so each product fits in 62 bits.

@@ -4,7 +4,6 @@
 #pragma once
 
 #include <array>
-#include <cmath>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -35,7 +34,7 @@ struct MeshState {
   // The grid point a vertex is written on, computed as Draco's quantizer does (in float).
   GridPoint snapped(VertexIndex v) const {
     const float* p = positions + 3 * std::size_t(v);
-    std::array<std::int64_t, 3> q{};
+    GridPoint q{};
     for (int k = 0; k < 3; ++k) {
       const float s = (p[k] - grid->origin[k]) * grid->inverse_step + 0.5f;
       // floor(s), without a call into libm (the baseline x86-64 has no floor instruction)

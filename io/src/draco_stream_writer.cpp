@@ -18,6 +18,7 @@
 #include <mutex>
 #include <numeric>
 #include <optional>
+#include <utility>
 
 #include "atomic_file.h"
 #include "draco_internal.h"
@@ -83,7 +84,7 @@ struct DracoStreamWriter::Impl {
     return Status::ok();
   }
   Status fail(Status s) {
-    if (status.is_ok()) status = s;
+    if (status.is_ok()) status = std::move(s);
     if (file) file->abort();
     return status;
   }

@@ -43,7 +43,11 @@ nice -n "$nice_level" cmake --build "$build" --parallel "$(nproc)" --target fuzz
 # from the buffer unchecked and decodes that many bits, 5.7 s in Release and
 # 10.7 s under ASan for a 1,152-byte .glb. It is bounded (256 MB, seconds),
 # and pare cannot see the count without decoding the mesh itself.
-fuzz_flags=(-max_len=16384 -rss_limit_mb=2048 -malloc_limit_mb=256 -timeout=30 -print_final_stats=1)
+# A unit is reported slow (a slow-unit-* file, which counts as a finding
+# below) only past the same 30 s: libFuzzer's default of 10 s made that known
+# unit a finding whenever two targets shared the two cores (CI, 10 s).
+fuzz_flags=(-max_len=16384 -rss_limit_mb=2048 -malloc_limit_mb=256 -timeout=30 -report_slow_units=30
+  -print_final_stats=1)
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:${ASAN_OPTIONS:-}"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
 

@@ -348,8 +348,7 @@ int run_info(const std::string& path, bool json, const std::string& series) {
     std::printf("  degenerate / duplicate triangles  %llu / %llu\n", (unsigned long long)t.degenerate_triangles,
                 (unsigned long long)t.duplicate_triangles);
   if (t.degenerate_triangles) {
-    const io::Format f = info.format;
-    const bool draco = f == io::Format::Drc || f == io::Format::DracoStream || f == io::Format::Glb;
+    const bool draco = io::is_draco(info.format);
     std::printf(
         "  note                  %llu of %zu triangles (%.1f%%) have no area%s\n",
         (unsigned long long)t.degenerate_triangles, mesh.triangle_count(),

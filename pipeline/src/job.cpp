@@ -153,10 +153,7 @@ Status write_stream_chunks(const Mesh& mesh, std::span<const ChunkResult> done, 
   return status;
 }
 
-bool writes_draco(const DecimateJob& job) {
-  const io::Format f = io::format_from_path(job.output);
-  return f == io::Format::Drc || f == io::Format::DracoStream || f == io::Format::Glb;
-}
+bool writes_draco(const DecimateJob& job) { return io::is_draco(io::format_from_path(job.output)); }
 
 // note: a Draco output's grid spans the input's bounds, not the output's, so
 // that it is known before decimation: the engine keeps every new triangle's
@@ -343,8 +340,7 @@ Status measure_output(JobRun& run, const Mesh& mesh) {
   // note: a Draco output is decoded from the file: measuring the mesh before
   // encoding would leave out the quantization (and the triangles it collapses).
   const io::Format format = io::format_from_path(job.output);
-  const bool draco = job.output != "-" &&
-                     (format == io::Format::Drc || format == io::Format::DracoStream || format == io::Format::Glb);
+  const bool draco = job.output != "-" && io::is_draco(format);
   std::optional<Mesh> written;
   if (draco) {
     PARE_ASSIGN_OR_RETURN(Mesh decoded, io::read_mesh(job.output));

@@ -269,8 +269,6 @@ namespace {
 
 Status usage(std::string m) { return Status(ErrorCode::InvalidArgument, std::move(m)); }
 
-bool is_draco(io::Format f) { return f == io::Format::Drc || f == io::Format::DracoStream || f == io::Format::Glb; }
-
 }  // namespace
 
 Status check_job(const DecimateJob& job) {
@@ -295,11 +293,11 @@ Status check_job(const DecimateJob& job) {
   }
   if (!job.output.empty()) {
     const io::Format f = io::format_from_path(job.output);
-    if (job.write.encoding == io::Encoding::Ascii && is_draco(f))
+    if (job.write.encoding == io::Encoding::Ascii && io::is_draco(f))
       return usage("--ascii applies to PLY and STL outputs; " + job.output + " is " + std::string(io::format_name(f)));
     if (job.write.encoding == io::Encoding::BinaryBigEndian && f != io::Format::Ply)
       return usage("--big-endian applies to PLY outputs; " + job.output + " is " + std::string(io::format_name(f)));
-    if (job.write.quantization_bits != 0 && f != io::Format::Unknown && !is_draco(f))
+    if (job.write.quantization_bits != 0 && f != io::Format::Unknown && !io::is_draco(f))
       return usage("--quantization applies to Draco outputs (.drc, .pdrc, .glb); " + job.output + " is " +
                    std::string(io::format_name(f)));
   }

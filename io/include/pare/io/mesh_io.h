@@ -48,6 +48,8 @@ enum class Format { Unknown, Ply, Stl, Obj, Drc, DracoStream, Glb };
 // By extension, case-insensitive: .ply .stl .obj .drc .pdrc .glb; the path "-"
 // (standard output) is a DracoStream.
 Format format_from_path(std::string_view path);
+// The Draco forms (.drc, .pdrc, .glb): positions quantized on a grid.
+constexpr bool is_draco(Format f) { return f == Format::Drc || f == Format::DracoStream || f == Format::Glb; }
 std::string_view format_name(Format f);
 
 struct ReadInfo {

@@ -33,6 +33,9 @@
 //    ones they replace (kFanTurnShare). That is target mode's normal
 //    criterion: it measures what a removal does to the normals, where
 //    Keeve's test looks at the vertex normals around it.
+//  - After each level, an edge whose other diagonal lies nearer the attached
+//    points is swapped (Parameters::flip_edges): vertices stay where they
+//    are and the topology stays as it is.
 // Levels run through Decimator::run_level, which engine::Stepper exposes so
 // chunks can share one schedule.
 #include "pare/engine/decimate.h"
@@ -83,6 +86,13 @@ constexpr std::uint8_t kNoHint = 0xFF, kSplitFill = 0xFE;
 // distance.
 constexpr double kFanTurnShare = 0.5;
 
+// note: a swap is refused when it makes the two triangles' crease sharper
+// than it was and sharper than this share of the normal variation angle (45
+// degrees by default). At 8.5:1 on two cortices, against no limit: mean
+// distance within 0.8%, normal deviation 0.4-0.6 degrees lower; 30 degrees
+// cost one of them 1.5% of mean distance, 60 gave up 0.06-0.14 degrees.
+constexpr double kFlipCreaseShare = 0.75;
+
 double cos_degrees(double deg) {
   // note: at 180 degrees or more nothing may exceed the angle; -2 is below
   // any rounded dot product of unit vectors.
@@ -96,6 +106,7 @@ class Decimator {
     cos_normal_ = std::cos(p.normal_variation * kPi / 180.0);
     min_ratio_ = p.aspect_ratio > 0 ? 1.0 / p.aspect_ratio : 0.0;
     fan_turn_degrees_ = p.normal_criterion ? std::max(kFanTurnShare * p.normal_variation, 1e-3) : 0.0;
+    flip_crease_degrees_ = p.normal_criterion ? kFlipCreaseShare * p.normal_variation : 180.0;
   }
 
   Output run(const ProgressFn& progress, const CancelToken* cancel);
@@ -130,6 +141,8 @@ class Decimator {
   Verdict evaluate(VertexIndex v, double threshold);
   void apply(VertexIndex v, float cost);
   Output compact();
+  void flip_all(bool rekey);
+  bool try_flip(TriIndex t, int j, bool rekey);
   void note_peak();
   void count_kept();
 
@@ -147,7 +160,8 @@ class Decimator {
   const Parameters p_;
   bool target_mode_ = false;
   double cos_feature_ = 0, cos_normal_ = 0, min_ratio_ = 0;
-  double fan_turn_degrees_ = 0;  // 0: fans are not weighed by their turn
+  double fan_turn_degrees_ = 0;         // 0: fans are not weighed by their turn
+  double flip_crease_degrees_ = 180.0;  // a swap may not sharpen a crease past this
 
   MeshState m_;
   LargeVector<std::uint8_t> flags_;
@@ -191,6 +205,11 @@ class Decimator {
   int winner_ = -1;  // best_fill's winner: -1 the split fill, else the fan's loop position
   std::vector<VertexIndex> best_tris_, fan_tris_;
   Scratch<MeshState::GridPoint> loop_q_;  // the loop vertices on the output grid, when there is one
+  Scratch<std::uint32_t> flip_pts_;       // the points attached to the two triangles of a flip
+  // Per slot: its triangle changed since the last swap pass (or waits in
+  // the pass's queue), so its edges are worth another look.
+  LargeVector<std::uint8_t> flip_mark_;
+  std::vector<TriIndex> flip_queue_;
 
   Fan fan_;
   ClassifyScratch scratch_;
@@ -221,6 +240,7 @@ void Decimator::build() {
     pt_head_.assign(m_.tris.size() / 3, kNoPoint);
     pt_next_.assign(nv, kNoPoint);
     hint_.assign(nv, kNoHint);
+    if (p_.flip_edges) flip_mark_.assign(m_.tris.size() / 3, 0);
   }
   if (keeps_normals()) normal_.assign(3 * nv, 0.0f);
   plane_.assign(nv, PlaneSums{});
@@ -246,6 +266,7 @@ void Decimator::build() {
       if ((flags_[v] & kDead) && in_.attached_to[v] < slots) {
         pt_next_[v] = pt_head_[in_.attached_to[v]];
         pt_head_[in_.attached_to[v]] = std::uint32_t(v);
+        if (!flip_mark_.empty()) flip_mark_[in_.attached_to[v]] = 1;
       }
 }
 
@@ -772,6 +793,7 @@ void Decimator::apply(VertexIndex v, float cost) {
         m_.rings.add(c[j], slot);
       }
       add_plane(c, 1.0);
+      if (!flip_mark_.empty()) flip_mark_[slot] = 1;
     } else {
       c[0] = c[1] = c[2] = kDeadTriangle;
     }
@@ -884,6 +906,145 @@ Output Decimator::compact() {
   return out;
 }
 
+// Target mode, after each level and at the end: an edge whose two triangles
+// would lie nearer the points attached to them with the other diagonal is
+// swapped (the edge swap of Hoppe, DeRose, Duchamp, McDonald & Stuetzle,
+// "Mesh optimization", 1993, without moving a vertex). Each removal chose its
+// fill against the points it saw then; later removals around it change which
+// diagonal fits best.
+// note: a swap is taken only when the attached points' sum of squared
+// distances falls, so the total falls with every swap and the pass ends.
+bool Decimator::try_flip(TriIndex t, int j, bool rekey) {
+  const VertexIndex* ct = m_.corners(t);
+  const VertexIndex a = ct[j], b = ct[(j + 1) % 3], c = ct[(j + 2) % 3];
+  TriIndex u = 0;
+  int found = 0;
+  for (TriIndex s : m_.rings.ring(a))
+    if (s != t && MeshState::has(m_.corners(s), b)) {
+      u = s;
+      ++found;
+    }
+  if (found != 1) return false;
+  const VertexIndex* cu = m_.corners(u);
+  int ia = 0;
+  while (cu[ia] != a) ++ia;
+  // u must run b -> a -> d, the edge's other side with the same orientation.
+  if (cu[(ia + 2) % 3] != b) return false;
+  const VertexIndex d = cu[(ia + 1) % 3];
+  if (d == c || m_.edge_exists(c, d) || m_.seam_edge(c, d)) return false;
+  if (!m_.rings.can_add(c, 1) || !m_.rings.can_add(d, 1)) return false;
+  if (pt_head_[t] == kNoPoint && pt_head_[u] == kNoPoint) return false;
+
+  const Vec3 A = m_.pos(a), B = m_.pos(b), C = m_.pos(c), D = m_.pos(d);
+  const Vec3 nt = cross(B - A, C - A), nu = cross(A - B, D - B);
+  const Vec3 n1 = cross(D - A, C - A), n2 = cross(B - D, C - D);  // (a, d, c) and (d, b, c)
+  if (!(dot(n1, nt) > 0 && dot(n1, nu) > 0 && dot(n2, nt) > 0 && dot(n2, nu) > 0 && dot(n1, n2) > 0)) return false;
+  if (flip_crease_degrees_ < 180.0) {
+    auto angle = [](Vec3 x, Vec3 y) {
+      const double l = length(x) * length(y);
+      return l > 0 ? std::acos(std::clamp(dot(x, y) / l, -1.0, 1.0)) * 180.0 / kPi : 0.0;
+    };
+    if (angle(n1, n2) > std::max(angle(nt, nu), flip_crease_degrees_)) return false;
+  }
+  if (m_.grid) {
+    const int before = int(m_.flat_on_grid(a, b, c)) + int(m_.flat_on_grid(b, a, d));
+    const int after = int(m_.flat_on_grid(a, d, c)) + int(m_.flat_on_grid(d, b, c));
+    if (after > 0 && after >= before) return false;
+  }
+
+  flip_pts_.clear();
+  double old_sum = 0, new_sum = 0, new_max = 0;
+  for (const TriIndex s : {t, u})
+    for (std::uint32_t q = pt_head_[s]; q != kNoPoint; q = pt_next_[q]) {
+      const Vec3 p = m_.pos(q);
+      old_sum += s == t ? distance2_to_triangle(p, A, B, C) : distance2_to_triangle(p, B, A, D);
+      const double e = std::min(distance2_to_triangle(p, A, D, C), distance2_to_triangle(p, D, B, C));
+      new_sum += e;
+      new_max = std::max(new_max, e);
+      flip_pts_.push_back(q);
+    }
+  // note: points on a flat quad lie at rounding-noise distances that depend
+  // on the corners' order; without a floor such a pair swaps back and forth.
+  const double floor2 = 1e-12 * std::max(length2(A - B), length2(C - D)) * double(flip_pts_.size());
+  if (!(new_sum < old_sum * (1.0 - 1e-6) - floor2)) return false;
+  // The largest removal cost bounds every attached point's distance (Stats); a swap keeps that true.
+  const double bound = stats_.max_accumulated_error;
+  if (new_max > bound * bound) return false;
+
+  add_plane(ct, -1.0);
+  add_plane(cu, -1.0);
+  m_.rings.remove(a, u);
+  m_.rings.remove(b, t);
+  m_.rings.add(c, u);
+  m_.rings.add(d, t);
+  VertexIndex* wt = m_.tris.data() + 3 * std::size_t(t);
+  VertexIndex* wu = m_.tris.data() + 3 * std::size_t(u);
+  wt[0] = a, wt[1] = d, wt[2] = c;
+  wu[0] = d, wu[1] = b, wu[2] = c;
+  add_plane(wt, 1.0);
+  add_plane(wu, 1.0);
+  pt_head_[t] = pt_head_[u] = kNoPoint;
+  for (std::uint32_t q : flip_pts_) {
+    const Vec3 p = m_.pos(q);
+    const TriIndex s = distance2_to_triangle(p, A, D, C) <= distance2_to_triangle(p, D, B, C) ? t : u;
+    pt_next_[q] = pt_head_[s];
+    pt_head_[s] = q;
+  }
+  const float e = float(std::sqrt(new_max));
+  for (VertexIndex w : {a, b, c, d}) error_[w] = std::max(error_[w], e);
+  ++stats_.flips;
+  // Before the target: the four corners' fans changed, so they are keyed
+  // afresh as a removal's loop is.
+  if (rekey) {
+    const float now = float(watermark_);
+    for (VertexIndex w : {a, b, c, d}) {
+      if (flags_[w] & (kDead | kLocked)) continue;
+      cost_[w] = class_[w] == VertexClass::Simple ? float(std::max(plane_distance(w), carried_in(w))) : now;
+      hint_[w] = kNoHint;
+      heap_.update(w, cost_.data());
+    }
+  }
+  return true;
+}
+
+void Decimator::flip_all(bool rekey) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::size_t slots = m_.tris.size() / 3;
+  auto& queue = flip_queue_;
+  queue.clear();
+  for (std::size_t t = 0; t < slots; ++t)
+    if (flip_mark_[t]) {
+      if (m_.tris[3 * t] != kDeadTriangle && pt_head_[t] != kNoPoint)
+        queue.push_back(TriIndex(t));
+      else
+        flip_mark_[t] = 0;
+    }
+  // note: every swap lowers the attached points' total, so the pass ends;
+  // the cap only bounds a pass that would crawl through tiny gains.
+  const std::size_t max_visits = 16 * queue.size();
+  std::size_t head = 0;
+  for (std::size_t visits = 0; head < queue.size() && visits < max_visits; ++visits) {
+    const TriIndex t = queue[head++];
+    flip_mark_[t] = 0;
+    if (head > (std::size_t(1) << 16) && head * 2 > queue.size()) {
+      queue.erase(queue.begin(), queue.begin() + std::ptrdiff_t(head));
+      head = 0;
+    }
+    for (int j = 0; j < 3; ++j) {
+      if (!try_flip(t, j, rekey)) continue;
+      // Both slots changed; between them they hold the quad's four outer edges.
+      const VertexIndex* c = m_.corners(t);
+      for (TriIndex s : m_.rings.ring(c[2]))
+        if (!flip_mark_[s] && MeshState::has(m_.corners(s), c[1])) {
+          flip_mark_[s] = 1;
+          queue.push_back(s);
+        }
+      break;
+    }
+  }
+  stats_.seconds_flip += seconds_since(t0);
+}
+
 void Decimator::start(double initial_level) {
   using clock = std::chrono::steady_clock;
   auto t0 = clock::now();
@@ -900,10 +1061,10 @@ void Decimator::start(double initial_level) {
 
 void Decimator::note_peak() {
   // note: the vertex normals are counted as held, not per vertex: target mode keeps none.
-  peak_bytes_ =
-      std::max(peak_bytes_, m_.tris.capacity() * 4 + m_.rings.bytes() + heap_.bytes() + pt_head_.capacity() * 4 +
-                                pt_next_.capacity() * 4 + hint_.capacity() + normal_.capacity() * 4 +
-                                flags_.size() * (1 + 4 + 4 + 1 + 1 + sizeof(PlaneSums)));
+  peak_bytes_ = std::max(peak_bytes_, m_.tris.capacity() * 4 + m_.rings.bytes() + heap_.bytes() +
+                                          pt_head_.capacity() * 4 + pt_next_.capacity() * 4 + hint_.capacity() +
+                                          normal_.capacity() * 4 + flip_mark_.capacity() + flip_queue_.capacity() * 4 +
+                                          flags_.size() * (1 + 4 + 4 + 1 + 1 + sizeof(PlaneSums)));
 }
 
 std::uint64_t Decimator::run_level(double level, std::uint64_t stop_at, const ProgressFn& progress,
@@ -925,9 +1086,15 @@ std::uint64_t Decimator::run_level(double level, std::uint64_t stop_at, const Pr
       }
       pop_and_evaluate(level);
     }
+    // note: swapping after every level, not only at the end, lets the next
+    // level's removals start from the better diagonals: on two cortices and
+    // the scalp at 8.5:1, 0.6-1.6% less mean distance, 0.04-0.17 degrees less
+    // normal deviation.
+    const double flip_before = stats_.seconds_flip;
+    if (p_.flip_edges && m_.live_triangles > stop_at && !(cancel && cancel->cancelled())) flip_all(true);
     stats_.sweeps.push_back({level, removed_in_sweep_, m_.live_triangles});
     stats_.final_threshold = std::max(stats_.final_threshold, watermark_);
-    stats_.seconds_decimate += seconds_since(t0);
+    stats_.seconds_decimate += seconds_since(t0) - (stats_.seconds_flip - flip_before);
     return before - m_.live_triangles;
   }
   for (int s = 0; s < std::max(1, p_.sweeps_per_level); ++s) {
@@ -944,12 +1111,12 @@ std::uint64_t Decimator::run_level(double level, std::uint64_t stop_at, const Pr
 Output Decimator::finish() {
   note_peak();
   count_kept();
+  if (target_mode_ && p_.flip_edges) flip_all(false);
   const auto t0 = std::chrono::steady_clock::now();
   Output out = compact();
   stats_.seconds_compact = seconds_since(t0);
-  stats_.peak_engine_bytes =
-      peak_bytes_ + out.positions.capacity() * 4 + out.triangles.capacity() * 4 + out.vertex_map.capacity() * 4 +
-      out.attached_to.capacity() * 4;
+  stats_.peak_engine_bytes = peak_bytes_ + out.positions.capacity() * 4 + out.triangles.capacity() * 4 +
+                             out.vertex_map.capacity() * 4 + out.attached_to.capacity() * 4;
   out.stats = stats_;
   return out;
 }

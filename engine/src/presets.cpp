@@ -59,6 +59,7 @@ Parameters resolve(const ParameterSpec& s, double diagonal, std::uint64_t input_
   if (s.normal_variation >= 0) p.normal_variation = s.normal_variation;
   if (s.iterations > 0) p.iterations = s.iterations;
   p.normal_criterion = s.normal_criterion;
+  p.flip_edges = s.flip_edges;
 
   std::uint64_t target = s.target_triangles;
   if (s.ratio > 0) {

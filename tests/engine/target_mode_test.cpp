@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <set>
 
@@ -82,6 +83,16 @@ double distance2_to_triangle(const float* p, const float* a, const float* b, con
   return std::min({seg(a, b), seg(b, c), seg(c, a)});
 }
 
+// The distance of point p to the nearest triangle of an output.
+double distance_to(const float* p, const engine::Output& o) {
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t t = 0; t < o.triangles.size(); t += 3)
+    best =
+        std::min(best, distance2_to_triangle(p, &o.positions[3 * o.triangles[t]], &o.positions[3 * o.triangles[t + 1]],
+                                             &o.positions[3 * o.triangles[t + 2]]));
+  return std::sqrt(best);
+}
+
 }  // namespace
 
 TEST(TargetMode, AFoldedSurfaceReachesItsTargetWithTheNormalCriterionOn) {
@@ -141,14 +152,7 @@ TEST(TargetMode, TheReportedErrorBoundsEveryOriginalVertex) {
   const double bound = o.stats.max_accumulated_error;
   ASSERT_GT(bound, 0.0);
   double worst = 0;
-  for (std::size_t v = 0; v < in.vertex_count(); ++v) {
-    double best = std::numeric_limits<double>::infinity();
-    for (std::size_t t = 0; t < o.triangles.size(); t += 3)
-      best = std::min(
-          best, distance2_to_triangle(&in.positions[3 * v], &o.positions[3 * o.triangles[t]],
-                                      &o.positions[3 * o.triangles[t + 1]], &o.positions[3 * o.triangles[t + 2]]));
-    worst = std::max(worst, std::sqrt(best));
-  }
+  for (std::size_t v = 0; v < in.vertex_count(); ++v) worst = std::max(worst, distance_to(&in.positions[3 * v], o));
   EXPECT_LE(worst, bound * (1 + 1e-6) + 1e-7);
   // The bound is the measured error, not a sum of steps: it is met closely.
   EXPECT_GT(worst, 0.5 * bound);
@@ -159,14 +163,7 @@ namespace {
 // The largest distance of the given points to a mesh.
 double farthest(const float* pts, std::size_t n, const engine::Output& o) {
   double worst = 0;
-  for (std::size_t v = 0; v < n; ++v) {
-    double best = std::numeric_limits<double>::infinity();
-    for (std::size_t t = 0; t < o.triangles.size(); t += 3)
-      best = std::min(best, distance2_to_triangle(&pts[3 * v], &o.positions[3 * o.triangles[t]],
-                                                  &o.positions[3 * o.triangles[t + 1]],
-                                                  &o.positions[3 * o.triangles[t + 2]]));
-    worst = std::max(worst, std::sqrt(best));
-  }
+  for (std::size_t v = 0; v < n; ++v) worst = std::max(worst, distance_to(&pts[3 * v], o));
   return worst;
 }
 
@@ -241,4 +238,37 @@ TEST(TargetMode, TheCheapestVertexGoesFirst) {
       bump_kept += o.vertex_map[v] != kInvalidVertex;
     }
   EXPECT_GT(double(bump_kept), 0.9 * double(bump_in));
+}
+
+// After each level and at the end, an edge whose other diagonal lies nearer
+// the removed vertices attached to its two triangles is swapped: the output
+// lies nearer the input, and the topology stays exact.
+TEST(TargetMode, EdgeSwapsBringTheSurfaceNearerTheRemovedVertices) {
+  for (const bool folded : {false, true}) {
+    Mesh in = folded ? folded_sphere() : test::icosphere(4);
+    if (!folded) test::jitter_radial(in, 0.02f, 9);
+    engine::Parameters p = at_ratio(in, 8.5);
+    ASSERT_TRUE(p.flip_edges);
+    const engine::Output with = engine::decimate(test::input_of(in), p);
+    p.flip_edges = false;
+    const engine::Output without = engine::decimate(test::input_of(in), p);
+    EXPECT_GT(with.stats.flips, 0u) << folded;
+    EXPECT_EQ(without.stats.flips, 0u) << folded;
+    auto mean_distance = [&](const engine::Output& o) {
+      double sum = 0;
+      for (std::size_t v = 0; v < in.vertex_count(); ++v) sum += distance_to(&in.positions[3 * v], o);
+      return sum / double(in.vertex_count());
+    };
+    const double m_with = mean_distance(with), m_without = mean_distance(without);
+    std::printf("%s: mean distance %.6f with swaps, %.6f without (%llu swaps)\n", folded ? "folded" : "jittered",
+                m_with, m_without, static_cast<unsigned long long>(with.stats.flips));
+    EXPECT_LT(m_with, m_without) << folded;
+    EXPECT_TRUE(with.stats.target_met) << folded;
+    const auto a = metrics::analyze_topology(in), b = metrics::analyze_topology(test::mesh_of(with));
+    EXPECT_EQ(b.euler, a.euler) << folded;
+    EXPECT_EQ(b.boundary_loops, a.boundary_loops) << folded;
+    EXPECT_EQ(b.non_manifold_edges, 0u) << folded;
+    EXPECT_EQ(b.duplicate_triangles, 0u) << folded;
+    EXPECT_EQ(b.degenerate_triangles, 0u) << folded;
+  }
 }

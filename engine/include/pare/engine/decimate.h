@@ -65,6 +65,14 @@ struct Parameters {
   // than against the last sweep. Target mode measures the error instead.
   bool accumulate_error = true;
 
+  // Target mode, after each level and at the end: swap the diagonal of two
+  // triangles wherever the other one lies nearer the removed vertices
+  // attached to them (Hoppe et al.'s edge swap, on Klein's points), unless
+  // the swap sharpens their crease past 3/4 of normal_variation (with the
+  // normal criterion on) or takes a point farther than the largest removal
+  // cost. No vertex moves, none is added, and the topology stays as it is.
+  bool flip_edges = true;
+
   // When the output will be quantized: a fill may not add triangles that
   // lose their area on the grid (two corners on one grid point, or three in
   // a line). Where the fan already has some, the fill must have fewer, so a
@@ -89,6 +97,7 @@ struct ParameterSpec {
   int iterations = -1;
   bool relative = false;
   bool normal_criterion = true;
+  bool flip_edges = true;                                           // target mode's edge swaps (Parameters::flip_edges)
   double ratio = 0;                                                 // input/output triangles; 0 = no ratio target
   std::uint64_t target_triangles = 0;                               // 0 = no count target
   double initial_error = -1, error_increment = -1, max_error = -1;  // mm (or relative)
@@ -111,6 +120,7 @@ struct Stats {
   std::uint64_t rejected_distance = 0;                             // kept by distance to plane/edge
   std::uint64_t rejected_triangulation = 0;                        // no split met the aspect ratio, or it would fold
   std::uint64_t rejected_topology = 0;                             // would create an existing edge or triangle
+  std::uint64_t flips = 0;                                         // edges swapped after the removals (flip_edges)
   // Why the surviving vertices survived, by their last verdict: what to relax
   // when a target is not met.
   struct Kept {
@@ -122,7 +132,7 @@ struct Stats {
     std::uint64_t topology = 0;
   } kept;
   std::vector<SweepStats> sweeps;
-  double seconds_build = 0, seconds_classify = 0, seconds_decimate = 0, seconds_compact = 0;
+  double seconds_build = 0, seconds_classify = 0, seconds_decimate = 0, seconds_flip = 0, seconds_compact = 0;
   bool target_met = true;      // false when max_error stopped target mode first
   double final_threshold = 0;  // target mode: the highest level a removal reached
   // Fixed-threshold mode: the largest error bound held by a vertex at the

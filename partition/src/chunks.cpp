@@ -370,6 +370,8 @@ void add_stats(engine::Stats& into, const engine::Stats& s) {
   into.seconds_classify += s.seconds_classify;
   into.seconds_decimate += s.seconds_decimate;
   into.seconds_compact += s.seconds_compact;
+  into.seconds_flip += s.seconds_flip;
+  into.flips += s.flips;
   into.target_met = into.target_met && s.target_met;
   into.final_threshold = std::max(into.final_threshold, s.final_threshold);
   into.max_accumulated_error = std::max(into.max_accumulated_error, s.max_accumulated_error);

@@ -28,6 +28,7 @@ constexpr std::array kFields = {
     // note: the option is its negation (--no-normal-criterion); the report
     // says what the engine ran.
     Field{"", "normal_criterion", &Parameters::normal_criterion},
+    Field{"", "flip_edges", &Parameters::flip_edges},
     Field{"target-triangles", "", &Parameters::target_triangles},
     Field{"initial-error", "", &Parameters::initial_error},
     Field{"error-increment", "", &Parameters::error_increment},

@@ -78,7 +78,9 @@ std::string report_to_json(const JobReport& r) {
   j["seconds_by_phase"] = {{"build", r.stats.seconds_build},
                            {"classify", r.stats.seconds_classify},
                            {"decimate", r.stats.seconds_decimate},
+                           {"flip", r.stats.seconds_flip},
                            {"compact", r.stats.seconds_compact}};
+  j["flips"] = r.stats.flips;
   j["engine_peak_bytes"] = r.stats.peak_engine_bytes;
   if (r.read_info.welded_vertices) j["welded_vertices"] = r.read_info.welded_vertices;
   if (r.measured) {

@@ -101,10 +101,10 @@ void put_stats(Out& o, const engine::Stats& s) {
   for (std::uint64_t c : s.initial_classes) o.put(c);
   for (std::uint64_t v : {s.rejected_normal, s.rejected_distance, s.rejected_triangulation, s.rejected_topology,
                           s.kept.locked, s.kept.classification, s.kept.normal, s.kept.distance, s.kept.triangulation,
-                          s.kept.topology, std::uint64_t(s.peak_engine_bytes), std::uint64_t(s.target_met)})
+                          s.kept.topology, s.flips, std::uint64_t(s.peak_engine_bytes), std::uint64_t(s.target_met)})
     o.put(v);
-  for (double d : {s.seconds_build, s.seconds_classify, s.seconds_decimate, s.seconds_compact, s.final_threshold,
-                   s.max_accumulated_error})
+  for (double d : {s.seconds_build, s.seconds_classify, s.seconds_decimate, s.seconds_flip, s.seconds_compact,
+                   s.final_threshold, s.max_accumulated_error})
     o.put(d);
 }
 
@@ -112,14 +112,14 @@ bool get_stats(In& in, engine::Stats& s) {
   for (std::uint64_t& c : s.initial_classes)
     if (!in.get(c)) return false;
   std::uint64_t peak = 0, met = 0;
-  for (std::uint64_t* v :
-       {&s.rejected_normal, &s.rejected_distance, &s.rejected_triangulation, &s.rejected_topology, &s.kept.locked,
-        &s.kept.classification, &s.kept.normal, &s.kept.distance, &s.kept.triangulation, &s.kept.topology, &peak, &met})
+  for (std::uint64_t* v : {&s.rejected_normal, &s.rejected_distance, &s.rejected_triangulation, &s.rejected_topology,
+                           &s.kept.locked, &s.kept.classification, &s.kept.normal, &s.kept.distance,
+                           &s.kept.triangulation, &s.kept.topology, &s.flips, &peak, &met})
     if (!in.get(*v)) return false;
   s.peak_engine_bytes = std::size_t(peak);
   s.target_met = met != 0;
-  for (double* d : {&s.seconds_build, &s.seconds_classify, &s.seconds_decimate, &s.seconds_compact, &s.final_threshold,
-                    &s.max_accumulated_error})
+  for (double* d : {&s.seconds_build, &s.seconds_classify, &s.seconds_decimate, &s.seconds_flip, &s.seconds_compact,
+                    &s.final_threshold, &s.max_accumulated_error})
     if (!in.get(*d)) return false;
   return true;
 }
@@ -210,8 +210,7 @@ Status read_results(const std::string& path, const Wave& w, std::uint64_t vertic
         !in.get_all(r.triangles) || !in.get_all(r.removed) || !in.get_all(r.removed_triangle) ||
         !get_stats(in, r.stats))
       return in.error();
-    if (r.error.size() != r.kept.size() || r.triangles.size() % 3 != 0 ||
-        r.removed.size() != r.removed_triangle.size())
+    if (r.error.size() != r.kept.size() || r.triangles.size() % 3 != 0 || r.removed.size() != r.removed_triangle.size())
       return Status(ErrorCode::InvalidInput, path + ": inconsistent sizes");
     for (VertexIndex v : r.removed)
       if (v >= vertices) return Status(ErrorCode::InvalidInput, path + ": vertex id out of range");

@@ -22,7 +22,8 @@ namespace pare::pipeline {
 
 // 2: the manifest's parameters are keyed as the report's (with their units).
 // 3: a result lists the vertices its chunks removed (docs/steps.md).
-inline constexpr int kStepsFormatVersion = 3;
+// 4: the manifest's parameters and a result's stats carry the edge swaps.
+inline constexpr int kStepsFormatVersion = 4;
 
 struct StepsSummary {
   std::uint32_t chunks = 0, tasks = 0;

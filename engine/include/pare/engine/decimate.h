@@ -69,8 +69,9 @@ struct Parameters {
   // triangles wherever the other one lies nearer the removed vertices
   // attached to them (Hoppe et al.'s edge swap, on Klein's points), unless
   // the swap sharpens their crease past 3/4 of normal_variation (with the
-  // normal criterion on) or takes a point farther than the largest removal
-  // cost. No vertex moves, none is added, and the topology stays as it is.
+  // normal criterion on), or takes a point or either diagonal's midpoint
+  // farther from the other pair than the largest removal cost. No vertex
+  // moves, none is added, and the topology stays as it is.
   bool flip_edges = true;
 
   // When the output will be quantized: a fill may not add triangles that

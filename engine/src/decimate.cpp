@@ -126,7 +126,7 @@ class Decimator {
   bool fan_edges_free(std::size_t j) const;
   double hinted_fill(VertexIndex v, double d, double min_ratio);
   void relink_points();
-  void rekey_after_removal();
+  void rekey(VertexIndex u);
   double plane_distance(VertexIndex v) const;
   void pop_and_evaluate(double cap);
   void record(VertexIndex v, Verdict r);
@@ -141,8 +141,8 @@ class Decimator {
   Verdict evaluate(VertexIndex v, double threshold);
   void apply(VertexIndex v, float cost);
   Output compact();
-  void flip_all(bool rekey);
-  bool try_flip(TriIndex t, int j, bool rekey);
+  void flip_all(bool before_target);
+  bool try_flip(TriIndex t, int j, bool before_target);
   void note_peak();
   void count_kept();
 
@@ -697,20 +697,16 @@ void Decimator::relink_points() {
   }
 }
 
-// A removal changed the loop vertices' fans: they get a fresh key, a lower
+// A removal (or a swap) changed the vertex's fan: it gets a fresh key, a lower
 // bound where one is cheap (a SIMPLE vertex's plane distance) and the current
-// level otherwise, so they are evaluated again when that key comes up.
-void Decimator::rekey_after_removal() {
-  const float now = float(watermark_);
-  float* key = cost_.data();
-  for (VertexIndex u : fan_.loop) {
-    if (flags_[u] & (kDead | kLocked)) continue;
-    // note: a stale key (the cost before this removal) would save most
-    // evaluations but misorders removals: 7% more mean error on a cortex.
-    key[u] = class_[u] == VertexClass::Simple ? float(std::max(plane_distance(u), carried_in(u))) : now;
-    hint_[u] = kNoHint;
-    heap_.update(u, key);
-  }
+// level otherwise, so it is evaluated again when that key comes up.
+void Decimator::rekey(VertexIndex u) {
+  if (flags_[u] & (kDead | kLocked)) return;
+  // note: a stale key (the cost before this removal) would save most
+  // evaluations but misorders removals: 7% more mean error on a cortex.
+  cost_[u] = class_[u] == VertexClass::Simple ? float(std::max(plane_distance(u), carried_in(u))) : float(watermark_);
+  hint_[u] = kNoHint;
+  heap_.update(u, cost_.data());
 }
 
 // Target mode's step: the cheapest vertex is evaluated at the level it brings
@@ -808,7 +804,7 @@ void Decimator::apply(VertexIndex v, float cost) {
   }
   if (target_mode_) {
     relink_points();
-    rekey_after_removal();
+    for (VertexIndex u : fan_.loop) rekey(u);
     return;
   }
   // Loop vertices changed rings: they need a fresh verdict. Their neighbours
@@ -914,7 +910,7 @@ Output Decimator::compact() {
 // diagonal fits best.
 // note: a swap is taken only when the attached points' sum of squared
 // distances falls, so the total falls with every swap and the pass ends.
-bool Decimator::try_flip(TriIndex t, int j, bool rekey) {
+bool Decimator::try_flip(TriIndex t, int j, bool before_target) {
   const VertexIndex* ct = m_.corners(t);
   const VertexIndex a = ct[j], b = ct[(j + 1) % 3], c = ct[(j + 2) % 3];
   TriIndex u = 0;
@@ -1009,19 +1005,12 @@ bool Decimator::try_flip(TriIndex t, int j, bool rekey) {
   ++stats_.flips;
   // Before the target: the four corners' fans changed, so they are keyed
   // afresh as a removal's loop is.
-  if (rekey) {
-    const float now = float(watermark_);
-    for (VertexIndex w : {a, b, c, d}) {
-      if (flags_[w] & (kDead | kLocked)) continue;
-      cost_[w] = class_[w] == VertexClass::Simple ? float(std::max(plane_distance(w), carried_in(w))) : now;
-      hint_[w] = kNoHint;
-      heap_.update(w, cost_.data());
-    }
-  }
+  if (before_target)
+    for (VertexIndex w : {a, b, c, d}) rekey(w);
   return true;
 }
 
-void Decimator::flip_all(bool rekey) {
+void Decimator::flip_all(bool before_target) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::size_t slots = m_.tris.size() / 3;
   auto& queue = flip_queue_;
@@ -1045,7 +1034,7 @@ void Decimator::flip_all(bool rekey) {
       head = 0;
     }
     for (int j = 0; j < 3; ++j) {
-      if (!try_flip(t, j, rekey)) continue;
+      if (!try_flip(t, j, before_target)) continue;
       // Both slots changed; between them they hold the quad's four outer edges.
       const VertexIndex* c = m_.corners(t);
       for (TriIndex s : m_.rings.ring(c[2]))

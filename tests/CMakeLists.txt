@@ -33,6 +33,10 @@ pare_module_tests(pipeline pare_pipeline pare_metrics pare_io pare_testutil)
 pare_module_tests(cli pare_termination pare_io pare_metrics pare_testutil nlohmann_json::nlohmann_json)
 pare_module_tests(extract pare_extract pare_pipeline pare_io pare_metrics pare_testutil pare_test_dicom)
 pare_module_tests(server pare_server pare_pipeline pare_io pare_testutil pare_test_dicom PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)
+# The heap test reads the engine's private heap.
+if(TARGET test_engine)
+  target_include_directories(test_engine PRIVATE ${PROJECT_SOURCE_DIR}/engine/src)
+endif()
 # The io tests write .nii.gz and gzip NRRD files with zlib.
 if(TARGET test_io)
   target_link_libraries(test_io PRIVATE ZLIB::ZLIB)

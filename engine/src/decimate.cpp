@@ -106,6 +106,7 @@ class Decimator {
     cos_normal_ = std::cos(p.normal_variation * kPi / 180.0);
     min_ratio_ = p.aspect_ratio > 0 ? 1.0 / p.aspect_ratio : 0.0;
     fan_turn_degrees_ = p.normal_criterion ? std::max(kFanTurnShare * p.normal_variation, 1e-3) : 0.0;
+    cos_fan_turn_ = std::cos(fan_turn_degrees_ * kPi / 180.0) + 1e-9;
     flip_crease_degrees_ = p.normal_criterion ? kFlipCreaseShare * p.normal_variation : 180.0;
   }
 
@@ -161,6 +162,7 @@ class Decimator {
   bool target_mode_ = false;
   double cos_feature_ = 0, cos_normal_ = 0, min_ratio_ = 0;
   double fan_turn_degrees_ = 0;         // 0: fans are not weighed by their turn
+  double cos_fan_turn_ = 2.0;           // a fan turning less (a larger cosine) costs 1
   double flip_crease_degrees_ = 180.0;  // a swap may not sharpen a crease past this
 
   MeshState m_;
@@ -644,7 +646,9 @@ bool Decimator::fan_fill(std::size_t j, std::vector<VertexIndex>& out, double& t
     out.insert(out.end(), {fan_.loop[j], fan_.loop[b], fan_.loop[c]});
   }
   turn = 1.0;
-  if (fan_turn_degrees_ > 0)
+  // note: a fan that turns less than the limit costs 1 whatever its angle;
+  // the cosine's margin keeps that test on the safe side of acos's rounding.
+  if (fan_turn_degrees_ > 0 && !(worst > cos_fan_turn_))
     turn = std::max(1.0, std::acos(std::clamp(worst, -1.0, 1.0)) * 180.0 / kPi / fan_turn_degrees_);
   return true;
 }
@@ -714,7 +718,7 @@ void Decimator::rekey(VertexIndex u) {
 // is known), and either goes or returns to the heap with its new cost.
 void Decimator::pop_and_evaluate(double cap) {
   float* key = cost_.data();
-  const VertexIndex v = heap_.pop(key);
+  const VertexIndex v = heap_.pop();
   double level = std::max(double(key[v]), watermark_);
   if (!heap_.empty()) level = std::max(level, double(key[heap_.top()]));
   level = std::min(level, cap);

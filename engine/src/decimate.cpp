@@ -166,9 +166,21 @@ class Decimator {
   double flip_crease_degrees_ = 180.0;  // a swap may not sharpen a crease past this
 
   MeshState m_;
-  LargeVector<std::uint8_t> flags_;
-  LargeVector<float> cost_;    // lower bound of the threshold at which the vertex can go
-  LargeVector<float> error_;   // accumulated error bound carried by the vertex
+  // note: what the removal loop reads and writes of a vertex, side by side:
+  // as separate arrays they were a cache miss each on every neighbour a
+  // removal re-keys.
+  struct VertexState {
+    float cost = 0;   // lower bound of the threshold at which the vertex can go
+    float error = 0;  // accumulated error bound carried by the vertex
+    std::uint8_t flags = kDirty;
+    VertexClass cls = VertexClass::Complex;  // the class found by the last evaluation
+    Verdict verdict = Verdict::TooFar;       // the last evaluation's verdict
+    // Target mode: which fill won the vertex's last evaluation that kept it
+    // (kSplitFill, or the loop position a fan starts from), while its fan is
+    // unchanged; kNoHint once a removal changes the fan.
+    std::uint8_t hint = kNoHint;
+  };
+  LargeVector<VertexState> vs_;
   LargeVector<float> normal_;  // cached unit vertex normals, 3 per vertex
   // Per vertex, the sums that define its average plane (3.4) over its current
   // triangles: sum of cross products (2 x area x normal), sum of corner sums
@@ -178,8 +190,6 @@ class Decimator {
     double w = 0;
   };
   LargeVector<PlaneSums> plane_;
-  LargeVector<VertexClass> class_;  // the class found by the last evaluation
-  LargeVector<Verdict> verdict_;    // the last evaluation's verdict
   Stats stats_;
 
   // Target mode.
@@ -200,10 +210,6 @@ class Decimator {
   VertexIndex attached_for_ = kInvalidVertex;  // the fan attached_ was gathered for
   std::size_t worst_at_ = 0;
   Scratch<Vec3> tri_pts_;  // corners of the new triangles
-  // Target mode: which fill won a vertex's last evaluation that kept it
-  // (kSplitFill, or the loop position a fan starts from), while its fan is
-  // unchanged; kNoHint once a removal changes the fan.
-  LargeVector<std::uint8_t> hint_;
   int winner_ = -1;  // best_fill's winner: -1 the split fill, else the fan's loop position
   std::vector<VertexIndex> best_tris_, fan_tris_;
   Scratch<MeshState::GridPoint> loop_q_;  // the loop vertices on the output grid, when there is one
@@ -229,24 +235,18 @@ void Decimator::build() {
   m_.tris.assign(in_.triangles.begin(), in_.triangles.end());
   m_.rings.build(m_.tris, nv);
   m_.live_triangles = m_.tris.size() / 3;
-  flags_.assign(nv, kDirty);
-  cost_.assign(nv, 0.0f);
-  verdict_.assign(nv, Verdict::TooFar);
+  vs_.assign(nv, VertexState{});
   if (in_.carried_error.size() == nv)
-    error_.assign(in_.carried_error.begin(), in_.carried_error.end());
-  else
-    error_.assign(nv, 0.0f);
+    for (std::size_t v = 0; v < nv; ++v) vs_[v].error = in_.carried_error[v];
   if (target_mode_) {
     if (in_.carried_error.size() == nv) carried_ = in_.carried_error;
     heap_.reset(nv);
     pt_head_.assign(m_.tris.size() / 3, kNoPoint);
     pt_next_.assign(nv, kNoPoint);
-    hint_.assign(nv, kNoHint);
     if (p_.flip_edges) flip_mark_.assign(m_.tris.size() / 3, 0);
   }
   if (keeps_normals()) normal_.assign(3 * nv, 0.0f);
   plane_.assign(nv, PlaneSums{});
-  class_.assign(nv, VertexClass::Complex);
   for (std::size_t t = 0; t < m_.tris.size(); t += 3) add_plane(m_.tris.data() + t, 1.0);
   std::vector<std::uint32_t> valence;
   if (m_.rings.overfull()) {
@@ -254,18 +254,18 @@ void Decimator::build() {
     for (VertexIndex v : m_.tris) ++valence[v];
   }
   for (std::size_t v = 0; v < nv; ++v) {
-    if (m_.rings.size(VertexIndex(v)) == 0) flags_[v] = kDead;
-    if (!in_.locked.empty() && in_.locked[v]) flags_[v] |= kLocked;
+    if (m_.rings.size(VertexIndex(v)) == 0) vs_[v].flags = kDead;
+    if (!in_.locked.empty() && in_.locked[v]) vs_[v].flags |= kLocked;
     // note: a vertex with more triangles than a ring holds keeps a truncated
     // ring; locking it keeps every decision around it exact.
-    if (!valence.empty() && m_.rings.truncated(VertexIndex(v), valence[v])) flags_[v] |= kLocked;
+    if (!valence.empty() && m_.rings.truncated(VertexIndex(v), valence[v])) vs_[v].flags |= kLocked;
   }
   // An earlier pass's removed vertices rejoin the lists of the triangles
   // they were attached to.
   const std::size_t slots = m_.tris.size() / 3;
   if (target_mode_ && in_.attached_to.size() == nv)
     for (std::size_t v = 0; v < nv; ++v)
-      if ((flags_[v] & kDead) && in_.attached_to[v] < slots) {
+      if ((vs_[v].flags & kDead) && in_.attached_to[v] < slots) {
         pt_next_[v] = pt_head_[in_.attached_to[v]];
         pt_head_[in_.attached_to[v]] = std::uint32_t(v);
         if (!flip_mark_.empty()) flip_mark_[in_.attached_to[v]] = 1;
@@ -277,12 +277,12 @@ void Decimator::build() {
 // verdict until a removal touches it, so the first sweep evaluates only the
 // candidates: the result is the same, and most vertices are classified once.
 void Decimator::classify_all(double level) {
-  const std::size_t nv = flags_.size();
+  const std::size_t nv = vs_.size();
   for (std::size_t v = 0; v < nv; ++v)
-    if (keeps_normals() && !(flags_[v] & kDead)) refresh_normal(VertexIndex(v));
+    if (keeps_normals() && !(vs_[v].flags & kDead)) refresh_normal(VertexIndex(v));
   for (std::size_t v = 0; v < nv; ++v) {
-    if (flags_[v] & kDead) continue;
-    if (flags_[v] & kLocked) {
+    if (vs_[v].flags & kDead) continue;
+    if (vs_[v].flags & kLocked) {
       ++stats_.initial_classes[std::size_t(classify(m_, VertexIndex(v), cos_feature_, fan_, scratch_))];
       continue;
     }
@@ -292,14 +292,14 @@ void Decimator::classify_all(double level) {
     if (target_mode_) {
       // note: a candidate's key is its distance criterion, a lower bound of
       // the removal's error; the exact error is measured when it comes up.
-      if (r == Verdict::Candidate) cost_[v] = float(std::max(d, carried));
+      if (r == Verdict::Candidate) vs_[v].cost = float(std::max(d, carried));
       record(VertexIndex(v), r);
-      if (cost_[v] < kNever) heap_.update(VertexIndex(v), cost_.data());
+      if (vs_[v].cost < kNever) heap_.update(VertexIndex(v), vs_[v].cost);
       continue;
     }
     if (r == Verdict::Candidate) continue;  // stays dirty: the first sweep retriangulates it
     record(VertexIndex(v), r);
-    flags_[v] &= std::uint8_t(~kDirty);
+    vs_[v].flags &= std::uint8_t(~kDirty);
   }
 }
 
@@ -340,15 +340,15 @@ double Decimator::plane_distance(VertexIndex v) const {
 
 bool Decimator::plane_too_far(VertexIndex v, double level) {
   const double d = plane_distance(v);
-  const double carried = p_.accumulate_error ? double(error_[v]) : 0.0;
+  const double carried = p_.accumulate_error ? double(vs_[v].error) : 0.0;
   if (d + carried <= plane_threshold(level)) return false;
-  cost_[v] = float(d + carried);
+  vs_[v].cost = float(d + carried);
   return true;
 }
 
 // Counts a verdict; the evaluation that reached it has set the vertex's cost.
 void Decimator::record(VertexIndex v, Verdict r) {
-  verdict_[v] = r;
+  vs_[v].verdict = r;
   switch (r) {
     case Verdict::Removed:
     case Verdict::Candidate:
@@ -396,13 +396,13 @@ Verdict Decimator::screen(VertexIndex v, double level, double& d, double& carrie
   const double relaxed = relax(level);
   const VertexClass c =
       classify(m_, v, relaxed == 1.0 ? cos_feature_ : cos_degrees(p_.feature_angle * relaxed), fan_, scratch_);
-  class_[v] = c;
+  vs_[v].cls = c;
   if (c == VertexClass::Complex || (c == VertexClass::Corner && !target_mode_)) {
-    cost_[v] = kNever;
+    vs_[v].cost = kNever;
     return Verdict::Never;
   }
   if (c == VertexClass::Corner) {
-    cost_[v] = float(level_for_angle(corner_angle(fan_, p_.feature_angle * relaxed), p_.feature_angle));
+    vs_[v].cost = float(level_for_angle(corner_angle(fan_, p_.feature_angle * relaxed), p_.feature_angle));
     return Verdict::Held;
   }
 
@@ -419,7 +419,7 @@ Verdict Decimator::screen(VertexIndex v, double level, double& d, double& carrie
     for (VertexIndex u : fan_.loop) {
       const float* nu = &normal_[3 * std::size_t(u)];
       if (nv.x * nu[0] + nv.y * nu[1] + nv.z * nu[2] < cos_normal_) {
-        cost_[v] = kNever;
+        vs_[v].cost = kNever;
         return Verdict::Normal;
       }
     }
@@ -442,14 +442,14 @@ Verdict Decimator::screen(VertexIndex v, double level, double& d, double& carrie
     // The error measured in this pass; `carried` holds an earlier pass's.
     carried = carried_in(v);
     if (std::max(d, carried) > limit) {
-      cost_[v] = float(std::max(d, carried));
+      vs_[v].cost = float(std::max(d, carried));
       return Verdict::TooFar;
     }
     return Verdict::Candidate;
   }
-  carried = p_.accumulate_error ? double(error_[v]) : 0.0;
+  carried = p_.accumulate_error ? double(vs_[v].error) : 0.0;
   if (d + carried > limit) {
-    cost_[v] = float(d + carried);
+    vs_[v].cost = float(d + carried);
     return Verdict::TooFar;
   }
   return Verdict::Candidate;
@@ -458,7 +458,7 @@ Verdict Decimator::screen(VertexIndex v, double level, double& d, double& carrie
 Verdict Decimator::evaluate(VertexIndex v, double level) {
   attached_for_ = kInvalidVertex;  // a new fan: its points are gathered afresh
   double d = 0, carried = 0;
-  const VertexClass class_before = class_[v];
+  const VertexClass class_before = vs_[v].cls;
   const Verdict screened = screen(v, level, d, carried);
   if (screened != Verdict::Candidate) return screened;
   if (m_.grid) {
@@ -472,8 +472,8 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
 
   double e = std::numeric_limits<double>::infinity();
   // note: a relaxed feature angle can change the class, and with it which fills are allowed.
-  if (target_mode_ && hint_[v] != kNoHint && c == class_before) e = hinted_fill(v, d, min_ratio_ / relaxed);
-  if (target_mode_) hint_[v] = kNoHint;
+  if (target_mode_ && vs_[v].hint != kNoHint && c == class_before) e = hinted_fill(v, d, min_ratio_ / relaxed);
+  if (target_mode_) vs_[v].hint = kNoHint;
   if (!(e < std::numeric_limits<double>::infinity())) {
     const Retri r = retri_.run(m_, fan_, min_ratio_ / relaxed);
     // note: in target mode a fan may fill a hole that no split plane can (the
@@ -484,18 +484,18 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
       retri_.mutable_triangles().clear();
       e = best_fill(d, e);
       if (!(e < std::numeric_limits<double>::infinity())) {
-        cost_[v] = kNever;
+        vs_[v].cost = kNever;
         if (r == Retri::Topology) return Verdict::Topology;
         // The level whose aspect ratio admits the best split fill there is.
         if (min_ratio_ > 0 && retri_.run(m_, fan_, 0.0) == Retri::Ok && retri_.worst_ratio() > 0)
-          cost_[v] = float(std::max(level, angle_ref_ * min_ratio_ / retri_.worst_ratio()) * (1.0 + 1e-6));
+          vs_[v].cost = float(std::max(level, angle_ref_ * min_ratio_ / retri_.worst_ratio()) * (1.0 + 1e-6));
         return Verdict::NoSplit;
       }
     } else if (r == Retri::Topology || r == Retri::Blocked) {
-      cost_[v] = kNever;
+      vs_[v].cost = kNever;
       return Verdict::Topology;
     } else if (r != Retri::Ok) {
-      cost_[v] = kNever;
+      vs_[v].cost = kNever;
       return Verdict::NoSplit;
     } else if (target_mode_) {
       e = best_fill(d, std::max(d, std::sqrt(attached_error2())));
@@ -521,8 +521,8 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   const double base = target_mode_ ? 0.0 : carried;
   if (e <= limit) e = std::max(e, std::sqrt(new_edge_distance2(limit - base)) + base);
   if (e > limit) {
-    cost_[v] = float(e);
-    if (target_mode_) hint_[v] = winner_ < 0 ? kSplitFill : winner_ < kSplitFill ? std::uint8_t(winner_) : kNoHint;
+    vs_[v].cost = float(e);
+    if (target_mode_) vs_[v].hint = winner_ < 0 ? kSplitFill : winner_ < kSplitFill ? std::uint8_t(winner_) : kNoHint;
     return Verdict::TooFar;
   }
   apply(v, float(e));
@@ -670,7 +670,7 @@ bool Decimator::fan_edges_free(std::size_t j) const {
 // allowed (an edge it needs has appeared elsewhere) and the full evaluation
 // must run.
 double Decimator::hinted_fill(VertexIndex v, double d, double min_ratio) {
-  const std::uint8_t h = hint_[v];
+  const std::uint8_t h = vs_[v].hint;
   if (h == kSplitFill) {
     if (retri_.run(m_, fan_, min_ratio) != Retri::Ok) return std::numeric_limits<double>::infinity();
   } else {
@@ -705,33 +705,33 @@ void Decimator::relink_points() {
 // bound where one is cheap (a SIMPLE vertex's plane distance) and the current
 // level otherwise, so it is evaluated again when that key comes up.
 void Decimator::rekey(VertexIndex u) {
-  if (flags_[u] & (kDead | kLocked)) return;
+  if (vs_[u].flags & (kDead | kLocked)) return;
   // note: a stale key (the cost before this removal) would save most
   // evaluations but misorders removals: 7% more mean error on a cortex.
-  cost_[u] = class_[u] == VertexClass::Simple ? float(std::max(plane_distance(u), carried_in(u))) : float(watermark_);
-  hint_[u] = kNoHint;
-  heap_.update(u, cost_.data());
+  vs_[u].cost = vs_[u].cls == VertexClass::Simple ? float(std::max(plane_distance(u), carried_in(u))) : float(watermark_);
+  vs_[u].hint = kNoHint;
+  heap_.update(u, vs_[u].cost);
 }
 
 // Target mode's step: the cheapest vertex is evaluated at the level it brings
 // (never below the level reached so far, nor the next key: nothing cheaper
 // is known), and either goes or returns to the heap with its new cost.
 void Decimator::pop_and_evaluate(double cap) {
-  float* key = cost_.data();
   const VertexIndex v = heap_.pop();
-  double level = std::max(double(key[v]), watermark_);
-  if (!heap_.empty()) level = std::max(level, double(key[heap_.top()]));
+  float& key = vs_[v].cost;
+  double level = std::max(double(key), watermark_);
+  if (!heap_.empty()) level = std::max(level, double(heap_.top_key()));
   level = std::min(level, cap);
-  watermark_ = std::max(watermark_, std::min(double(key[v]), cap));
+  watermark_ = std::max(watermark_, std::min(double(key), cap));
   const Verdict r = evaluate(v, level);
   record(v, r);
-  if (r == Verdict::Removed || !(key[v] < kNever)) return;
+  if (r == Verdict::Removed || !(key < kNever)) return;
   // note: the new key must lie above the level just tried, or the vertex
   // would come straight back with the same verdict.
-  if (!(double(key[v]) > level)) {
+  if (!(double(key) > level)) {
     float above = float(level);
     while (!(double(above) > level)) above = std::nextafter(above, kNever);
-    key[v] = above;
+    key = above;
   }
   heap_.update(v, key);
 }
@@ -800,11 +800,11 @@ void Decimator::apply(VertexIndex v, float cost) {
   }
   m_.live_triangles -= fan_.tris.size() - new_count;
   m_.rings.release(v);
-  flags_[v] = kDead;
+  vs_[v].flags = kDead;
 
   for (VertexIndex u : fan_.loop) {
     if (keeps_normals()) refresh_normal(u);
-    if (p_.accumulate_error || target_mode_) error_[u] = std::max(error_[u], cost);
+    if (p_.accumulate_error || target_mode_) vs_[u].error = std::max(vs_[u].error, cost);
   }
   if (target_mode_) {
     relink_points();
@@ -815,31 +815,31 @@ void Decimator::apply(VertexIndex v, float cost) {
   // only see changed normals, which matter solely to a vertex the normal test
   // held back; any other verdict (distance, triangulation, class) depends on
   // the vertex's own fan alone, and a later evaluation redoes the normal test.
-  for (VertexIndex u : fan_.loop) flags_[u] |= kDirty;
+  for (VertexIndex u : fan_.loop) vs_[u].flags |= kDirty;
   if (!p_.normal_criterion) return;
   for (VertexIndex u : fan_.loop)
     for (TriIndex t : m_.rings.ring(u)) {
       const VertexIndex* c = m_.corners(t);
       for (int j = 0; j < 3; ++j)
-        if (verdict_[c[j]] == Verdict::Normal) flags_[c[j]] |= kDirty;
+        if (vs_[c[j]].verdict == Verdict::Normal) vs_[c[j]].flags |= kDirty;
     }
 }
 
 void Decimator::sweep(double level, std::uint64_t target, const ProgressFn& progress, const CancelToken* cancel,
                       double progress_base, double progress_span) {
   removed_in_sweep_ = 0;
-  const std::size_t nv = flags_.size();
+  const std::size_t nv = vs_.size();
   const float flevel = float(level);
   for (std::size_t v = 0; v < nv; ++v) {
     if ((v & 0x3FFF) == 0) {
       if (cancel && cancel->cancelled()) return;
       if (progress) progress("decimate", progress_base + progress_span * double(v) / double(nv));
     }
-    const std::uint8_t f = flags_[v];
+    const std::uint8_t f = vs_[v].flags;
     if (f & (kDead | kLocked)) continue;
-    if (!(f & kDirty) && cost_[v] > flevel) continue;
-    flags_[v] = std::uint8_t(f & ~kDirty);
-    if (class_[v] == VertexClass::Simple && plane_too_far(VertexIndex(v), level)) {
+    if (!(f & kDirty) && vs_[v].cost > flevel) continue;
+    vs_[v].flags = std::uint8_t(f & ~kDirty);
+    if (vs_[v].cls == VertexClass::Simple && plane_too_far(VertexIndex(v), level)) {
       record(VertexIndex(v), Verdict::TooFar);
       continue;
     }
@@ -851,26 +851,26 @@ void Decimator::sweep(double level, std::uint64_t target, const ProgressFn& prog
 // The smallest threshold at which some vertex could go: 0 if a vertex awaits
 // a fresh verdict, infinity if every vertex is kept for good.
 double Decimator::next_candidate_cost() const {
-  if (target_mode_) return heap_.empty() ? double(kNever) : double(cost_[heap_.top()]);
+  if (target_mode_) return heap_.empty() ? double(kNever) : double(heap_.top_key());
   float best = kNever;
-  for (std::size_t v = 0; v < flags_.size(); ++v) {
-    const std::uint8_t f = flags_[v];
+  for (std::size_t v = 0; v < vs_.size(); ++v) {
+    const std::uint8_t f = vs_[v].flags;
     if (f & (kDead | kLocked)) continue;
     if (f & kDirty) return 0.0;
-    best = std::min(best, cost_[v]);
+    best = std::min(best, vs_[v].cost);
   }
   return double(best);
 }
 
 void Decimator::count_kept() {
   Stats::Kept& k = stats_.kept;
-  for (std::size_t v = 0; v < flags_.size(); ++v) {
-    if (flags_[v] & kDead) continue;
-    if (flags_[v] & kLocked) {
+  for (std::size_t v = 0; v < vs_.size(); ++v) {
+    if (vs_[v].flags & kDead) continue;
+    if (vs_[v].flags & kLocked) {
       ++k.locked;
       continue;
     }
-    switch (verdict_[v]) {
+    switch (vs_[v].verdict) {
       case Verdict::Never:
       case Verdict::Held: ++k.classification; break;
       case Verdict::Normal: ++k.normal; break;
@@ -883,16 +883,17 @@ void Decimator::count_kept() {
 
 Output Decimator::compact() {
   Output out;
-  const std::size_t nv = flags_.size();
+  const std::size_t nv = vs_.size();
   out.vertex_map.assign(nv, kInvalidVertex);
   VertexIndex next = 0;
   for (std::size_t v = 0; v < nv; ++v)
-    if (!(flags_[v] & kDead)) out.vertex_map[v] = next++;
+    if (!(vs_[v].flags & kDead)) out.vertex_map[v] = next++;
   out.positions.resize(3 * std::size_t(next));
   for (std::size_t v = 0; v < nv; ++v)
     if (out.vertex_map[v] != kInvalidVertex)
       for (int k = 0; k < 3; ++k) out.positions[3 * std::size_t(out.vertex_map[v]) + k] = in_.positions[3 * v + k];
-  out.error.assign(error_.begin(), error_.end());
+  out.error.resize(nv);
+  for (std::size_t v = 0; v < nv; ++v) out.error[v] = vs_[v].error;
   out.triangles.reserve(3 * m_.live_triangles);
   const bool attach = target_mode_ && in_.report_attached;
   if (attach) out.attached_to.assign(nv, kInvalidVertex);
@@ -1005,7 +1006,7 @@ bool Decimator::try_flip(TriIndex t, int j, bool before_target) {
     pt_head_[s] = q;
   }
   const float e = float(std::sqrt(new_max));
-  for (VertexIndex w : {a, b, c, d}) error_[w] = std::max(error_[w], e);
+  for (VertexIndex w : {a, b, c, d}) vs_[w].error = std::max(vs_[w].error, e);
   ++stats_.flips;
   // Before the target: the four corners' fans changed, so they are keyed
   // afresh as a removal's loop is.
@@ -1069,9 +1070,9 @@ void Decimator::start(double initial_level) {
 void Decimator::note_peak() {
   // note: the vertex normals are counted as held, not per vertex: target mode keeps none.
   peak_bytes_ = std::max(peak_bytes_, m_.tris.capacity() * 4 + m_.rings.bytes() + heap_.bytes() +
-                                          pt_head_.capacity() * 4 + pt_next_.capacity() * 4 + hint_.capacity() +
+                                          pt_head_.capacity() * 4 + pt_next_.capacity() * 4 +
                                           normal_.capacity() * 4 + flip_mark_.capacity() + flip_queue_.capacity() * 4 +
-                                          flags_.size() * (1 + 4 + 4 + 1 + 1 + sizeof(PlaneSums)));
+                                          vs_.size() * (sizeof(VertexState) + sizeof(PlaneSums)));
 }
 
 std::uint64_t Decimator::run_level(double level, std::uint64_t stop_at, const ProgressFn& progress,
@@ -1084,7 +1085,7 @@ std::uint64_t Decimator::run_level(double level, std::uint64_t stop_at, const Pr
   if (target_mode_) {
     removed_in_sweep_ = 0;
     std::uint64_t steps = 0;
-    while (m_.live_triangles > stop_at && !heap_.empty() && double(cost_[heap_.top()]) <= level) {
+    while (m_.live_triangles > stop_at && !heap_.empty() && double(heap_.top_key()) <= level) {
       if ((++steps & 0xFFF) == 0) {
         if (cancel && cancel->cancelled()) break;
         if (progress)

@@ -1,4 +1,4 @@
-// An indexed min-heap of vertices, keyed by a caller-owned array of costs:
+// An indexed min-heap of vertices keyed by their costs:
 // target mode removes the cheapest vertex first (as vtkDecimatePro does), and
 // a vertex's key changes whenever a removal changes its fan. Ties go to the
 // lower vertex index, so the order of removals depends only on the costs,
@@ -33,9 +33,11 @@ class VertexHeap {
   VertexIndex top() const { return heap_[0].v; }
   bool contains(VertexIndex v) const { return pos_[v] != kAbsent; }
 
-  // Inserts v, or moves it to where key[v] (changed by the caller) puts it.
-  void update(VertexIndex v, const float* key) {
-    const Entry e{key[v], v};
+  float top_key() const { return heap_[0].key; }
+
+  // Inserts v with this key, or moves it to where its new key puts it.
+  void update(VertexIndex v, float key) {
+    const Entry e{key, v};
     std::uint32_t i = pos_[v];
     if (i == kAbsent) {
       i = std::uint32_t(heap_.size());

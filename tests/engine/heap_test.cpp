@@ -28,7 +28,7 @@ TEST(VertexHeap, PopsByKeyThenIndexThroughUpdatesAndPops) {
   auto set_key = [&](VertexIndex v, float k) {
     if (heap.contains(v)) expected.erase({key[v], v});
     key[v] = k;
-    heap.update(v, key.data());
+    heap.update(v, k);
     expected.insert({k, v});
   };
   for (std::size_t v = 0; v < kVertices; v += 2) set_key(VertexIndex(v), float(key_of(rng)) * 0.25f);
@@ -59,7 +59,7 @@ TEST(VertexHeap, EraseKeepsTheRestInOrder) {
   std::vector<float> key = {5, 1, 4, 1, 3, 9, 2, 6};
   VertexHeap heap;
   heap.reset(key.size());
-  for (std::size_t v = 0; v < key.size(); ++v) heap.update(VertexIndex(v), key.data());
+  for (std::size_t v = 0; v < key.size(); ++v) heap.update(VertexIndex(v), key[v]);
   heap.erase(4);  // key 3
   heap.erase(1);  // key 1, the top
   EXPECT_FALSE(heap.contains(4));

@@ -210,7 +210,7 @@ class Decimator {
   VertexIndex attached_for_ = kInvalidVertex;  // the fan attached_ was gathered for
   std::size_t worst_at_ = 0;
   Scratch<Vec3> tri_pts_;  // corners of the new triangles
-  int winner_ = -1;  // best_fill's winner: -1 the split fill, else the fan's loop position
+  int winner_ = -1;        // best_fill's winner: -1 the split fill, else the fan's loop position
   std::vector<VertexIndex> best_tris_, fan_tris_;
   Scratch<MeshState::GridPoint> loop_q_;  // the loop vertices on the output grid, when there is one
   Scratch<std::uint32_t> flip_pts_;       // the points attached to the two triangles of a flip
@@ -234,6 +234,7 @@ void Decimator::build() {
   m_.grid = p_.output_grid.inverse_step > 0 ? &p_.output_grid : nullptr;
   m_.tris.assign(in_.triangles.begin(), in_.triangles.end());
   m_.rings.build(m_.tris, nv);
+  m_.start_neighbour_bits(nv);
   m_.live_triangles = m_.tris.size() / 3;
   vs_.assign(nv, VertexState{});
   if (in_.carried_error.size() == nv)
@@ -708,7 +709,8 @@ void Decimator::rekey(VertexIndex u) {
   if (vs_[u].flags & (kDead | kLocked)) return;
   // note: a stale key (the cost before this removal) would save most
   // evaluations but misorders removals: 7% more mean error on a cortex.
-  vs_[u].cost = vs_[u].cls == VertexClass::Simple ? float(std::max(plane_distance(u), carried_in(u))) : float(watermark_);
+  vs_[u].cost =
+      vs_[u].cls == VertexClass::Simple ? float(std::max(plane_distance(u), carried_in(u))) : float(watermark_);
   vs_[u].hint = kNoHint;
   heap_.update(u, vs_[u].cost);
 }
@@ -801,6 +803,7 @@ void Decimator::apply(VertexIndex v, float cost) {
   m_.live_triangles -= fan_.tris.size() - new_count;
   m_.rings.release(v);
   vs_[v].flags = kDead;
+  for (VertexIndex u : fan_.loop) m_.refresh_neighbour_bits(u);
 
   for (VertexIndex u : fan_.loop) {
     if (keeps_normals()) refresh_normal(u);
@@ -998,6 +1001,7 @@ bool Decimator::try_flip(TriIndex t, int j, bool before_target) {
   wu[2] = c;
   add_plane(wt, 1.0);
   add_plane(wu, 1.0);
+  for (VertexIndex w : {a, b, c, d}) m_.refresh_neighbour_bits(w);
   pt_head_[t] = pt_head_[u] = kNoPoint;
   for (std::uint32_t q : flip_pts_) {
     const Vec3 p = m_.pos(q);
@@ -1069,10 +1073,11 @@ void Decimator::start(double initial_level) {
 
 void Decimator::note_peak() {
   // note: the vertex normals are counted as held, not per vertex: target mode keeps none.
-  peak_bytes_ = std::max(peak_bytes_, m_.tris.capacity() * 4 + m_.rings.bytes() + heap_.bytes() +
-                                          pt_head_.capacity() * 4 + pt_next_.capacity() * 4 +
-                                          normal_.capacity() * 4 + flip_mark_.capacity() + flip_queue_.capacity() * 4 +
-                                          vs_.size() * (sizeof(VertexState) + sizeof(PlaneSums)));
+  peak_bytes_ =
+      std::max(peak_bytes_, m_.tris.capacity() * 4 + m_.rings.bytes() + heap_.bytes() +
+                                m_.neighbour_bits.capacity() * 8 + pt_head_.capacity() * 4 + pt_next_.capacity() * 4 +
+                                normal_.capacity() * 4 + flip_mark_.capacity() + flip_queue_.capacity() * 4 +
+                                vs_.size() * (sizeof(VertexState) + sizeof(PlaneSums)));
 }
 
 std::uint64_t Decimator::run_level(double level, std::uint64_t stop_at, const ProgressFn& progress,

@@ -1075,9 +1075,9 @@ void Decimator::note_peak() {
   // note: the vertex normals are counted as held, not per vertex: target mode keeps none.
   peak_bytes_ =
       std::max(peak_bytes_, m_.tris.capacity() * 4 + m_.rings.bytes() + heap_.bytes() +
-                                m_.neighbour_bits.capacity() * 8 + pt_head_.capacity() * 4 + pt_next_.capacity() * 4 +
-                                normal_.capacity() * 4 + flip_mark_.capacity() + flip_queue_.capacity() * 4 +
-                                vs_.size() * (sizeof(VertexState) + sizeof(PlaneSums)));
+                                m_.neighbour_bits.capacity() * sizeof(m_.neighbour_bits[0]) + pt_head_.capacity() * 4 +
+                                pt_next_.capacity() * 4 + normal_.capacity() * 4 + flip_mark_.capacity() +
+                                flip_queue_.capacity() * 4 + vs_.size() * (sizeof(VertexState) + sizeof(PlaneSums)));
 }
 
 std::uint64_t Decimator::run_level(double level, std::uint64_t stop_at, const ProgressFn& progress,

@@ -60,20 +60,21 @@ struct MeshState {
   // diagonal) ask about an edge that does not exist. A word per vertex with a
   // bit for each neighbour (chosen by a hash of its index) says so for most
   // of them without reading the vertex's triangles, which were a cache miss
-  // each. The bits are a superset: set from every triangle at the start and
+  // each (32 bits were as fast as 64 on a 2.1M scalp, for half the memory).
+  // The bits are a superset: set from every triangle at the start and
   // recomputed for a vertex whenever its ring changes. Empty: no filter.
-  LargeVector<std::uint64_t> neighbour_bits;
-  static std::uint64_t bit_of(VertexIndex v) { return std::uint64_t(1) << ((v * 0x9E3779B1u) >> 26); }
+  LargeVector<std::uint32_t> neighbour_bits;
+  static std::uint32_t bit_of(VertexIndex v) { return std::uint32_t(1) << ((v * 0x9E3779B1u) >> 27); }
   void start_neighbour_bits(std::size_t vertex_count) {
     neighbour_bits.assign(vertex_count, 0);
     for (std::size_t t = 0; t < tris.size(); t += 3) {
       const VertexIndex* c = tris.data() + t;
-      const std::uint64_t all = bit_of(c[0]) | bit_of(c[1]) | bit_of(c[2]);
+      const std::uint32_t all = bit_of(c[0]) | bit_of(c[1]) | bit_of(c[2]);
       for (int j = 0; j < 3; ++j) neighbour_bits[c[j]] |= all;
     }
   }
   void refresh_neighbour_bits(VertexIndex v) {
-    std::uint64_t bits = 0;
+    std::uint32_t bits = 0;
     for (TriIndex t : rings.ring(v)) {
       const VertexIndex* c = corners(t);
       bits |= bit_of(c[0]) | bit_of(c[1]) | bit_of(c[2]);

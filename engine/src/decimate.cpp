@@ -803,9 +803,9 @@ void Decimator::apply(VertexIndex v, float cost) {
   m_.live_triangles -= fan_.tris.size() - new_count;
   m_.rings.release(v);
   vs_[v].flags = kDead;
-  for (VertexIndex u : fan_.loop) m_.refresh_neighbour_bits(u);
 
   for (VertexIndex u : fan_.loop) {
+    m_.refresh_neighbour_bits(u);
     if (keeps_normals()) refresh_normal(u);
     if (p_.accumulate_error || target_mode_) vs_[u].error = std::max(vs_[u].error, cost);
   }

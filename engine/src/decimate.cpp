@@ -28,6 +28,9 @@
 //    triangles (Klein, Liebich & Strasser, "Mesh reduction with error
 //    control", 1996). The accumulated bound overstated error where removals
 //    pile up, and held back exactly the flat regions that should go first.
+//    The largest distance orders removals better for the mean distance too:
+//    keyed by 3/4 of it plus 1/4 of the points' mean distance, a cortex and
+//    the scalp at 8.5:1 came out with 3% and 6% more mean distance.
 //  - Besides the split planes' fill, a fan from each loop vertex may fill
 //    the hole; its cost is weighed by how far its triangles turn from the
 //    ones they replace (kFanTurnShare). That is target mode's normal
@@ -83,7 +86,13 @@ constexpr std::uint8_t kNoHint = 0xFF, kSplitFill = 0xFE;
 // degrees on a cortex. It is target mode's form of the normal criterion;
 // half the normal variation angle (30 degrees by default) was the best of
 // 20, 30 and 45 measured; as a veto, or on the split fill too, it cost mean
-// distance.
+// distance. A weight on every turn, 1 + 20 (1 - cos), on the split fill too,
+// helps at mild ratios (at 3.5:1 the scalp's mean distance -31% and normal
+// deviation -1.1 degrees, a cortex's -10% and -0.6) but not on a third MRI
+// surface (+3% mean) nor on a model with sharp edges (Wuson, +44%), and
+// costs mean distance from 5:1 on (3-12% at 5:1 and 6:1 on the three MRI
+// surfaces); fading it out as the level rises still cost 1-9% at 8.5:1: the
+// vertices it keeps early are the wrong ones to have left later.
 constexpr double kFanTurnShare = 0.5;
 
 // note: a swap is refused when it makes the two triangles' crease sharper

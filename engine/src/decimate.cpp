@@ -91,7 +91,7 @@ constexpr std::uint8_t kNoHint = 0xFF, kSplitFill = 0xFE;
 // deviation -1.1 degrees, a cortex's -10% and -0.6) but not on a third MRI
 // surface (+3% mean) nor on a model with sharp edges (Wuson, +44%), and
 // costs mean distance from 5:1 on (3-12% at 5:1 and 6:1 on the three MRI
-// surfaces); fading it out as the level rises still cost 1-9% at 8.5:1: the
+// surfaces); fading it out as the level rises still cost 1-14% at 8.5:1: the
 // vertices it keeps early are the wrong ones to have left later.
 constexpr double kFanTurnShare = 0.5;
 

@@ -23,14 +23,22 @@
 //    ratio; a vertex held by an angle is held only while cheaper ones exist
 //    (vtkDecimate scheduled its feature angle the same way).
 //  - The error is measured, not bounded: every removed vertex stays attached
-//    to the nearest triangle of the patch that replaced it, and a removal
-//    costs the largest distance of the attached original vertices to the new
-//    triangles (Klein, Liebich & Strasser, "Mesh reduction with error
-//    control", 1996). The accumulated bound overstated error where removals
-//    pile up, and held back exactly the flat regions that should go first.
-//    The largest distance orders removals better for the mean distance too:
-//    keyed by 3/4 of it plus 1/4 of the points' mean distance, a cortex and
-//    the scalp at 8.5:1 came out with 3% and 6% more mean distance.
+//    to the nearest triangle of the patch that replaced it (Klein, Liebich &
+//    Strasser, "Mesh reduction with error control", 1996), and a removal
+//    costs the root of the summed squared distances of the attached original
+//    vertices to the new triangles. The accumulated bound overstated error
+//    where removals pile up, and held back exactly the flat regions that
+//    should go first. The sum, not the largest distance, is the quadric
+//    decimators' idea on exact points: a patch that has absorbed many points
+//    grows dear, so the removals spread over the surface rather than
+//    flattening one region down to the level. Against the largest distance
+//    at 8.5:1 it cut the mean distance by 15-21% on three MRI surfaces (the
+//    scalp 0.0384 -> 0.0304 mm) and the normal deviation by up to 1.2
+//    degrees; the Hausdorff distance rose (0.36 -> 0.43 mm on the scalp).
+//    The root of the sum is at least the largest distance, so the level
+//    still bounds every point. Keyed by 3/4 of the largest plus 1/4 of the
+//    points' mean distance instead, a cortex and the scalp came out with 3%
+//    and 6% more mean distance than the largest alone.
 //  - Besides the split planes' fill, a fan from each loop vertex may fill
 //    the hole; its cost is weighed by how far its triangles turn from the
 //    ones they replace (kFanTurnShare). That is target mode's normal
@@ -539,11 +547,10 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   return Verdict::Removed;
 }
 
-// Klein et al.'s error: the vertex and every original vertex attached to the
-// fan go to their nearest new triangle; returns the largest squared distance.
-// Unless `assign` asks for the assignment (kept in attached_ for
-// relink_points()), it only measures: a point's search stops once it cannot
-// raise the maximum, and once the maximum reaches give_up2 it returns early.
+// Klein et al.'s points: the vertex and every original vertex attached to the
+// fan go to their nearest new triangle; returns the sum of their squared
+// distances, or, once the sum reaches give_up2, the sum so far. `assign`
+// keeps each point's nearest triangle in attached_ for relink_points().
 double Decimator::attached_error2(double give_up2, bool assign) {
   const auto& nt = retri_.triangles();
   const std::size_t k = nt.size() / 3;
@@ -560,8 +567,7 @@ double Decimator::attached_error2(double give_up2, bool assign) {
     attached_for_ = fan_.centre;
     worst_at_ = 0;
   }
-  double worst = 0;
-  const bool measure_only = !assign;
+  double sum = 0, worst = 0;
   const std::size_t n = attached_.size();
   // The point farthest from the last fill tried goes first: the likeliest to
   // end a losing fill's measure at once.
@@ -576,20 +582,17 @@ double Decimator::attached_error2(double give_up2, bool assign) {
       if (d2 < best) {
         best = d2;
         nearest = std::uint32_t(i);
-        // A measure only needs to know the point cannot raise the maximum; an
-        // assignment needs the nearest (a farther one overstates every later
-        // error: 3% more mean distance on a cortex).
-        if (measure_only && best <= worst) break;
       }
     }
-    if (!measure_only) attached_[idx].tri = nearest;
+    if (assign) attached_[idx].tri = nearest;
+    sum += best;
     if (best > worst) {
       worst = best;
       worst_at_ = idx;
     }
-    if (worst >= give_up2) return worst;
+    if (sum >= give_up2) return sum;
   }
-  return worst;
+  return sum;
 }
 
 // Target mode: besides the split-plane fill (3.5), each fan from one loop
@@ -1192,7 +1195,11 @@ Schedule target_schedule(const Parameters& p, double diagonal) {
   Schedule s;
   s.initial = p.initial_error > 0 ? p.initial_error : 0.0005 * diagonal;
   s.step = p.error_increment > 0 ? p.error_increment : 0.0005 * diagonal;
-  s.max = p.max_error > 0 ? p.max_error : 0.05 * diagonal;
+  // note: a summed cost climbs past the largest distance as points pile up;
+  // capped at 5% of the diagonal, small models stopped short of their target
+  // (assimp's sphereWithHole at 5.2:1 of 8.5, Spider at 7.1:1), where a
+  // level past the diagonal measures nothing any more.
+  s.max = p.max_error > 0 ? p.max_error : diagonal;
   return s;
 }
 

@@ -72,7 +72,7 @@ constexpr std::array kOptions = {
     OptionInfo{"error-increment", OptionType::Number, "mm", "0.0005 x diagonal", 0, kNoLimit, false,
                "Target mode: threshold step", true,
                [](DecimateJob& j, const V& v) { j.spec.error_increment = v.number; }},
-    OptionInfo{"max-error", OptionType::Number, "mm", "--distance-to-plane if given, else 0.05 x diagonal", 0, kNoLimit,
+    OptionInfo{"max-error", OptionType::Number, "mm", "--distance-to-plane if given, else the diagonal", 0, kNoLimit,
                false, "Target mode: largest threshold", true,
                [](DecimateJob& j, const V& v) { j.spec.max_error = v.number; }},
     OptionInfo{"threads", OptionType::Integer, "", "0", 0, 1024, false, "Worker threads (0 = all cores)", true,

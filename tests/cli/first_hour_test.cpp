@@ -253,7 +253,7 @@ TEST_F(FirstHour, TargetModeReportsTheErrorScheduleItResolvedInMm) {
   const double diagonal = r.at("bounding_box_diagonal_mm").get<double>();
   EXPECT_DOUBLE_EQ(p.at("initial_error_mm").get<double>(), 0.0005 * diagonal);
   EXPECT_DOUBLE_EQ(p.at("error_increment_mm").get<double>(), 0.0005 * diagonal);
-  EXPECT_DOUBLE_EQ(p.at("max_error_mm").get<double>(), 0.05 * diagonal);
+  EXPECT_DOUBLE_EQ(p.at("max_error_mm").get<double>(), diagonal);
 }
 
 // ---- 8. smaller things -----------------------------------------------------------------

@@ -194,6 +194,7 @@ TEST(TargetMode, AnEarlierPassesAttachedVerticesCountInTheError) {
   ASSERT_GT(attached.size(), first.positions.size() / 3);
 
   engine::Parameters p = at_ratio(in, 10.0);
+  double measured[2] = {0, 0};  // the second pass's largest removal cost, without and with the points
   for (bool hand_on : {true, false}) {
     engine::Input second_in;
     second_in.positions = pos;
@@ -204,16 +205,19 @@ TEST(TargetMode, AnEarlierPassesAttachedVerticesCountInTheError) {
     const engine::Output second = engine::decimate(second_in, p);
     ASSERT_TRUE(second.stats.target_met);
     const double bound = std::max(first.stats.max_accumulated_error, second.stats.max_accumulated_error);
-    const double worst = farthest(in.positions.data(), nv, second);
+    measured[hand_on] = second.stats.max_accumulated_error;
     if (hand_on) {
-      EXPECT_LE(worst, bound * (1 + 1e-6) + 1e-7);
+      EXPECT_LE(farthest(in.positions.data(), nv, second), bound * (1 + 1e-6) + 1e-7);
       // The points go on to the second pass's triangles.
       for (std::size_t v = first.positions.size() / 3; v < pos.size() / 3; ++v)
         ASSERT_LT(second.attached_to[v], second.triangles.size() / 3) << v;
-    } else {
-      EXPECT_GT(worst, bound * 1.05) << "the first pass's removed vertices went unmeasured, yet stayed in bounds";
     }
   }
+  // note: a removal costs the root of its points' summed squared distances,
+  // which bounds the farthest by a margin, so a pass that ignores the points
+  // still stays within the bound here; what shows they count is the cost
+  // they add (measured: 0.0496 mm with them, 0.0311 mm without).
+  EXPECT_GT(measured[1], 1.3 * measured[0]) << "the first pass's removed vertices went unmeasured";
 }
 
 TEST(TargetMode, TheCheapestVertexGoesFirst) {

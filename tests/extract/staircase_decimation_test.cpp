@@ -62,12 +62,13 @@ TEST(StaircaseDecimation, TheStepsKeepTheirOrientationAtATarget) {
   }
   std::printf("normal deviation %.2f / %.2f degrees, mean %.4f / %.4f (with / without the criterion)\n", normal_deg[1],
               normal_deg[0], mean[1], mean[0]);
-  // Measured when the weight came in (19,612 -> 2,306 triangles) and again
-  // when it became the criterion: 13.06 degrees and 0.0513 with it, 13.83
-  // and 0.0545 without. The bounds lie between.
-  EXPECT_LT(normal_deg[1], 13.45);
-  EXPECT_LT(mean[1], 0.053);
-  EXPECT_GT(normal_deg[0], 13.45) << "--no-normal-criterion no longer drops the weight";
+  // Measured when the cost became the summed squared distance (19,612 ->
+  // 2,306 triangles): 12.35 degrees and 0.0427 with the weight, 13.27 and
+  // 0.0444 without (under the largest distance: 13.06 and 0.0513, 13.83 and
+  // 0.0545). The bounds lie between.
+  EXPECT_LT(normal_deg[1], 12.8);
+  EXPECT_LT(mean[1], 0.0436);
+  EXPECT_GT(normal_deg[0], 12.8) << "--no-normal-criterion no longer drops the weight";
 }
 
 }  // namespace

@@ -195,35 +195,50 @@ TEST(DecimateChunks, SameResultForAnyThreadCount) {
   EXPECT_EQ(e1, e2);
 }
 
+// note: the pipeline hands the first pass's removed vertices on to the seam
+// pass unless a tight --memory forbids it; without them the seam pass has only
+// the carried error per vertex, which under the summed-distance cost is
+// largest along the seams (the removals there pile up against locked
+// vertices). Measured here: 317 of 928 old seam vertices left with the points,
+// 494 without (the largest-distance cost left 335 and 420).
 TEST(DecimateChunks, SecondShiftedPassTakesTheSeamsDown) {
   const Mesh m = bumpy_sphere();
   const double diag = compute_bounds(m.positions).diagonal();
   const auto params = target_params(m, 8);
-  Mesh out = m;
-  std::vector<float> error;
-  std::vector<std::uint8_t> seams;
-  ChunkPass first;
-  first.target_triangles = m.triangle_count() / 8 + m.triangle_count() / 16;  // leave the seams' share
-  decimate_chunks(out, error, plan_chunks(out, 2000, false), params, diag, first, {}, nullptr, &seams);
-  std::size_t seam_before = 0;
-  for (std::uint8_t s : seams) seam_before += s;
-  ASSERT_GT(seam_before, 0u);
+  for (bool with_points : {true, false}) {
+    SCOPED_TRACE(with_points ? "the first pass's points handed on" : "no points handed on");
+    Mesh out = m;
+    std::vector<float> error;
+    std::vector<std::uint8_t> seams;
+    Attachments points;
+    ChunkPass first;
+    first.target_triangles = m.triangle_count() / 8 + m.triangle_count() / 16;  // leave the seams' share
+    if (with_points) first.attached_out = &points;
+    decimate_chunks(out, error, plan_chunks(out, 2000, false), params, diag, first, {}, nullptr, &seams);
+    std::size_t seam_before = 0;
+    for (std::uint8_t s : seams) seam_before += s;
+    ASSERT_GT(seam_before, 0u);
 
-  ChunkPass second;
-  second.target_triangles = m.triangle_count() / 8;
-  // Which old seam vertices survive the second pass: carry the flag as an attribute.
-  VertexAttribute flag;
-  flag.name = "seam";
-  flag.type = ScalarType::UInt8;
-  flag.components = 1;
-  flag.data.resize(seams.size());
-  for (std::size_t v = 0; v < seams.size(); ++v) flag.data[v] = std::byte(seams[v]);
-  out.attributes.push_back(flag);
-  decimate_chunks(out, error, plan_chunks(out, 2000, true), params, diag, second, {}, nullptr);
-  std::size_t seam_after = 0;
-  for (std::byte b : out.attributes[0].data) seam_after += b != std::byte(0);
-  EXPECT_LT(seam_after, seam_before / 2) << "the old seams stayed dense";
-  expect_same_topology(m, out);
+    ChunkPass second;
+    second.target_triangles = m.triangle_count() / 8;
+    if (with_points) second.attached_in = &points;
+    // Which old seam vertices survive the second pass: carry the flag as an attribute.
+    VertexAttribute flag;
+    flag.name = "seam";
+    flag.type = ScalarType::UInt8;
+    flag.components = 1;
+    flag.data.resize(seams.size());
+    for (std::size_t v = 0; v < seams.size(); ++v) flag.data[v] = std::byte(seams[v]);
+    out.attributes.push_back(flag);
+    decimate_chunks(out, error, plan_chunks(out, 2000, true), params, diag, second, {}, nullptr);
+    std::size_t seam_after = 0;
+    for (std::byte b : out.attributes[0].data) seam_after += b != std::byte(0);
+    if (with_points)
+      EXPECT_LT(seam_after, seam_before * 2 / 5) << "the old seams stayed dense";
+    else
+      EXPECT_LT(seam_after, seam_before * 3 / 5) << "the old seams stayed dense";
+    expect_same_topology(m, out);
+  }
 }
 
 namespace {

@@ -44,18 +44,19 @@ struct Parameters {
 
   // Target mode: when target_triangles > 0 the cheapest vertex goes first
   // until the triangle count is at or below the target. A vertex's cost is
-  // the level (mm) at which it may go: its measured error (the largest
-  // distance of the original vertices attached to its patch to the new
-  // triangles), raised by the normal test, or the level at which a relaxed
-  // angle admits it. Past distance_to_plane, the feature angle and the aspect
-  // ratio grow in proportion to the level. The level is raised in steps,
+  // the level (mm) at which it may go: its measured error (the root of the
+  // summed squared distances of the original vertices attached to its patch
+  // to the new triangles, so at least the largest of them), raised by the
+  // normal test's weight, or the level at which a relaxed angle admits it.
+  // Past distance_to_plane, the feature angle and the aspect ratio grow in
+  // proportion to the level. The level is raised in steps,
   // from initial_error by error_increment up to max_error, only so that
   // several chunks can share it (Stepper); removals within and across steps
   // are in cost order.
   std::uint64_t target_triangles = 0;
   double initial_error = 0.0;    // mm; 0 = derived: 0.0005 x bounding-box diagonal
   double error_increment = 0.0;  // mm; 0 = derived: 0.0005 x bounding-box diagonal
-  double max_error = 0.0;        // mm; 0 = derived: 0.05 x bounding-box diagonal
+  double max_error = 0.0;        // mm; 0 = derived: the bounding-box diagonal
   // Fixed-threshold sweeps allowed at each level (a sweep that removes
   // nothing moves on at once); target mode does not sweep.
   int sweeps_per_level = 2;

@@ -138,7 +138,9 @@ class Decimator {
   void build();
   void classify_all(double level);
   Verdict screen(VertexIndex v, double level, double& d, double& carried);
-  double attached_error2(double give_up2 = std::numeric_limits<double>::infinity(), bool assign = false);
+  double attached_error2(double give_up2 = std::numeric_limits<double>::infinity());
+  void keep_assignment();
+  void restore_assignment();
   double best_fill(double d, double e);
   bool fan_fill(std::size_t j, std::vector<VertexIndex>& out, double& turn) const;
   bool fan_edges_free(std::size_t j) const;
@@ -229,8 +231,9 @@ class Decimator {
   Scratch<Vec3> tri_pts_;  // corners of the new triangles
   int winner_ = -1;        // best_fill's winner: -1 the split fill, else the fan's loop position
   std::vector<VertexIndex> best_tris_, fan_tris_;
-  Scratch<MeshState::GridPoint> loop_q_;  // the loop vertices on the output grid, when there is one
-  Scratch<std::uint32_t> flip_pts_;       // the points attached to the two triangles of a flip
+  std::vector<std::uint32_t> best_nearest_;  // the winning fill's nearest triangle of each attached point
+  Scratch<MeshState::GridPoint> loop_q_;     // the loop vertices on the output grid, when there is one
+  Scratch<std::uint32_t> flip_pts_;          // the points attached to the two triangles of a flip
   // Per slot: its triangle changed since the last swap pass (or waits in
   // the pass's queue), so its edges are worth another look.
   LargeVector<std::uint8_t> flip_mark_;
@@ -549,9 +552,10 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
 
 // Klein et al.'s points: the vertex and every original vertex attached to the
 // fan go to their nearest new triangle; returns the sum of their squared
-// distances, or, once the sum reaches give_up2, the sum so far. `assign`
-// keeps each point's nearest triangle in attached_ for relink_points().
-double Decimator::attached_error2(double give_up2, bool assign) {
+// distances, or, once the sum reaches give_up2, the sum so far. Each point's
+// nearest triangle is kept in attached_: a fill that wins was measured to
+// the end, so relink_points() needs no measure of its own.
+double Decimator::attached_error2(double give_up2) {
   const auto& nt = retri_.triangles();
   const std::size_t k = nt.size() / 3;
   tri_pts_.resize(3 * k);
@@ -584,7 +588,7 @@ double Decimator::attached_error2(double give_up2, bool assign) {
         nearest = std::uint32_t(i);
       }
     }
-    if (assign) attached_[idx].tri = nearest;
+    attached_[idx].tri = nearest;
     sum += best;
     if (best > worst) {
       worst = best;
@@ -612,6 +616,8 @@ double Decimator::best_fill(double d, double e) {
   auto& out = retri_.mutable_triangles();
   best_tris_.assign(out.begin(), out.end());
   double best = e;
+  // The split fill, when it was measured, holds the assignment so far.
+  if (e < std::numeric_limits<double>::infinity()) keep_assignment();
   const bool crease = fan_.cls == VertexClass::InteriorEdge;
   for (std::size_t j = 0; j < k; ++j) {
     // note: on a crease only a fan from one end of the feature edges keeps
@@ -630,10 +636,21 @@ double Decimator::best_fill(double d, double e) {
       winner_ = int(j);
       best = fe;
       best_tris_.swap(fan_tris_);
+      keep_assignment();
     }
   }
   out.assign(best_tris_.begin(), best_tris_.end());
+  if (best < std::numeric_limits<double>::infinity()) restore_assignment();
   return best;
+}
+
+void Decimator::keep_assignment() {
+  best_nearest_.resize(attached_.size());
+  for (std::size_t i = 0; i < attached_.size(); ++i) best_nearest_[i] = attached_[i].tri;
+}
+
+void Decimator::restore_assignment() {
+  for (std::size_t i = 0; i < attached_.size(); ++i) attached_[i].tri = best_nearest_[i];
 }
 
 // The fan from loop position j: false if a triangle of it would face
@@ -703,9 +720,9 @@ double Decimator::hinted_fill(VertexIndex v, double d, double min_ratio) {
 // After apply() put new triangle i into slot fan_.tris[i]: each attached
 // vertex joins the list of its nearest new triangle.
 void Decimator::relink_points() {
-  // note: only the removal's own fill needs each point's nearest triangle;
-  // the evaluations measured their fills' maxima alone.
-  attached_error2(std::numeric_limits<double>::infinity(), true);
+  // note: the evaluation that chose this fill left each point's nearest
+  // triangle in attached_ (best_fill restores the winner's).
+  if (attached_for_ != fan_.centre) attached_error2();
   for (TriIndex t : fan_.tris) pt_head_[t] = kNoPoint;
   for (const Attached& a : attached_) {
     const TriIndex slot = fan_.tris[a.tri];

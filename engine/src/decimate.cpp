@@ -32,7 +32,7 @@
 //    decimators' idea on exact points: a patch that has absorbed many points
 //    grows dear, so the removals spread over the surface rather than
 //    flattening one region down to the level. Against the largest distance
-//    at 8.5:1 it cut the mean distance by 15-21% on three MRI surfaces (the
+//    at 8.5:1 it cut the mean distance by 15-21% on four MRI surfaces (the
 //    scalp 0.0384 -> 0.0304 mm) and the normal deviation by up to 1.2
 //    degrees; the Hausdorff distance rose (0.36 -> 0.43 mm on the scalp).
 //    The root of the sum is at least the largest distance, so the level

@@ -33,8 +33,8 @@
 //    grows dear, so the removals spread over the surface rather than
 //    flattening one region down to the level. Against the largest distance
 //    at 8.5:1 it cut the mean distance by 15-21% on four MRI surfaces (the
-//    scalp 0.0384 -> 0.0304 mm) and the normal deviation by up to 1.2
-//    degrees; the Hausdorff distance rose (0.36 -> 0.43 mm on the scalp).
+//    scalp 0.0384 -> 0.0304 mm) and moved the normal deviation by -1.2 to
+//    +0.6 degrees; the Hausdorff distance rose (0.36 -> 0.43 mm on the scalp).
 //    The root of the sum is at least the largest distance, so the level
 //    still bounds every point. Keyed by 3/4 of the largest plus 1/4 of the
 //    points' mean distance instead, a cortex and the scalp came out with 3%

@@ -228,8 +228,8 @@ class Decimator {
   Scratch<Vec3> attached_pts_;
   VertexIndex attached_for_ = kInvalidVertex;  // the fan attached_ was gathered for
   std::size_t worst_at_ = 0;
-  Scratch<Vec3> tri_pts_;  // corners of the new triangles
-  int winner_ = -1;        // best_fill's winner: -1 the split fill, else the fan's loop position
+  Scratch<PreparedTriangle> tri_pts_;  // the new triangles
+  int winner_ = -1;                    // best_fill's winner: -1 the split fill, else the fan's loop position
   std::vector<VertexIndex> best_tris_, fan_tris_;
   std::vector<std::uint32_t> best_nearest_;  // the winning fill's nearest triangle of each attached point
   Scratch<MeshState::GridPoint> loop_q_;     // the loop vertices on the output grid, when there is one
@@ -558,8 +558,9 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
 double Decimator::attached_error2(double give_up2) {
   const auto& nt = retri_.triangles();
   const std::size_t k = nt.size() / 3;
-  tri_pts_.resize(3 * k);
-  for (std::size_t i = 0; i < 3 * k; ++i) tri_pts_[i] = m_.pos(nt[i]);
+  tri_pts_.resize(k);
+  for (std::size_t i = 0; i < k; ++i)
+    tri_pts_[i] = PreparedTriangle(m_.pos(nt[3 * i]), m_.pos(nt[3 * i + 1]), m_.pos(nt[3 * i + 2]));
   // note: the fills of one fan share their points; they are gathered once.
   if (attached_for_ != fan_.centre) {
     attached_.clear();
@@ -576,18 +577,24 @@ double Decimator::attached_error2(double give_up2) {
   // The point farthest from the last fill tried goes first: the likeliest to
   // end a losing fill's measure at once.
   const std::size_t first = worst_at_;
+  std::uint32_t last = 0;
   for (std::size_t s = 0; s < n; ++s) {
     const std::size_t idx = s == 0 ? first : (s <= first ? s - 1 : s);
     const Vec3 q = attached_pts_[idx];
-    double best = std::numeric_limits<double>::infinity();
-    std::uint32_t nearest = 0;
+    // note: points on one old triangle lie together, so the last point's
+    // nearest triangle is tried first, and a triangle whose plane is no
+    // nearer than the best so far is passed over.
+    std::uint32_t nearest = last;
+    double best = tri_pts_[last].distance2(q);
     for (std::size_t i = 0; i < k; ++i) {
-      const double d2 = distance2_to_triangle(q, tri_pts_[3 * i], tri_pts_[3 * i + 1], tri_pts_[3 * i + 2]);
+      if (i == last || !(tri_pts_[i].plane2(q) < best)) continue;
+      const double d2 = tri_pts_[i].distance2(q);
       if (d2 < best) {
         best = d2;
         nearest = std::uint32_t(i);
       }
     }
+    last = nearest;
     attached_[idx].tri = nearest;
     sum += best;
     if (best > worst) {

@@ -72,4 +72,42 @@ inline double distance2_to_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {
   return length2(p - (a + ab * v + ac * w));
 }
 
+// A triangle set up for many distance queries: the plane distance is a lower
+// bound that is cheap to test first, and a point whose projection falls
+// inside the triangle (the usual case for its nearest one) needs nothing
+// more; the rest take distance2_to_triangle's regions.
+struct PreparedTriangle {
+  Vec3 a, b, c, e0, e1, n;
+  double d00 = 0, d01 = 0, d11 = 0, det = 0, inv_nn = 0;
+
+  PreparedTriangle() = default;
+  PreparedTriangle(Vec3 pa, Vec3 pb, Vec3 pc) : a(pa), b(pb), c(pc), e0(pb - pa), e1(pc - pa) {
+    n = cross(e0, e1);
+    d00 = dot(e0, e0);
+    d01 = dot(e0, e1);
+    d11 = dot(e1, e1);
+    det = d00 * d11 - d01 * d01;
+    const double nn = length2(n);
+    // note: a sliver's plane is no bound (its normal is rounding), so it bounds nothing.
+    inv_nn = nn > 1e-12 * d00 * d11 && det > 0 ? 1.0 / nn : 0.0;
+  }
+  // The squared distance to the plane, or 0 for a sliver: never above distance2().
+  double plane2(Vec3 q) const {
+    const double h = dot(q - a, n);
+    return h * h * inv_nn;
+  }
+  double distance2(Vec3 q) const {
+    if (inv_nn > 0) {
+      const Vec3 w = q - a;
+      const double p0 = dot(w, e0), p1 = dot(w, e1);
+      const double s = d11 * p0 - d01 * p1, t = d00 * p1 - d01 * p0;
+      if (s >= 0 && t >= 0 && s + t <= det) {
+        const double h = dot(w, n);
+        return h * h * inv_nn;
+      }
+    }
+    return distance2_to_triangle(q, a, b, c);
+  }
+};
+
 }  // namespace pare::engine

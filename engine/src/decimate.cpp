@@ -110,6 +110,17 @@ constexpr double kFanTurnShare = 0.5;
 // cost one of them 1.5% of mean distance, 60 gave up 0.06-0.14 degrees.
 constexpr double kFlipCreaseShare = 0.75;
 
+// note: a removal changes its loop vertices' fans, and their keys were the
+// plane distance alone, far below the measured cost: each came up soon after
+// and was measured to be kept again, 2.4 evaluations that kept a vertex per
+// removal on the scalp at 8.5:1. Most costs rise when a neighbour goes (its
+// points join the fan); about a quarter fall. Keeping 0.7 of the last measured
+// cost (a distance's, or a corner's angle level) cut those evaluations by
+// 17-21% on four MRI surfaces at 3.5, 8.5 and 20:1 for 0.1-0.7% more mean
+// distance. The whole cost (a stale key) cost 8% of mean distance on a
+// cortex at 8.5:1, 0.8 cost 1-1.6%, and the whole angle level 3% on the scalp.
+constexpr double kStaleKeyShare = 0.7;
+
 double cos_degrees(double deg) {
   // note: at 180 degrees or more nothing may exceed the angle; -2 is below
   // any rounded dot product of unit vectors.
@@ -743,10 +754,14 @@ void Decimator::relink_points() {
 // level otherwise, so it is evaluated again when that key comes up.
 void Decimator::rekey(VertexIndex u) {
   if (vs_[u].flags & (kDead | kLocked)) return;
-  // note: a stale key (the cost before this removal) would save most
-  // evaluations but misorders removals: 7% more mean error on a cortex.
-  vs_[u].cost =
-      vs_[u].cls == VertexClass::Simple ? float(std::max(plane_distance(u), carried_in(u))) : float(watermark_);
+  // note: a vertex last kept by its distance or an angle keys at least
+  // kStaleKeyShare of the cost it was last measured at.
+  const VertexState& s = vs_[u];
+  const double kept = (s.verdict == Verdict::TooFar || s.verdict == Verdict::Held) && s.cost < kNever
+                          ? kStaleKeyShare * double(s.cost)
+                          : 0.0;
+  vs_[u].cost = vs_[u].cls == VertexClass::Simple ? float(std::max({plane_distance(u), carried_in(u), kept}))
+                                                  : float(std::max(watermark_, kept));
   vs_[u].hint = kNoHint;
   heap_.update(u, vs_[u].cost);
 }

@@ -121,6 +121,16 @@ constexpr double kFlipCreaseShare = 0.75;
 // cortex at 8.5:1, 0.8 cost 1-1.6%, and the whole angle level 3% on the scalp.
 constexpr double kStaleKeyShare = 0.7;
 
+// The smallest float at or above x: a vertex kept at cost x comes back at a
+// level that admits x. note: float(x) may round below x, and the vertex
+// came back to be kept again at the same level (4% of the evaluations on
+// the scalp at 8.5:1).
+float key_at_least(double x) {
+  float f = float(x);
+  if (double(f) < x) f = std::nextafter(f, kNever);
+  return f;
+}
+
 double cos_degrees(double deg) {
   // note: at 180 degrees or more nothing may exceed the angle; -2 is below
   // any rounded dot product of unit vectors.
@@ -324,7 +334,7 @@ void Decimator::classify_all(double level) {
     if (target_mode_) {
       // note: a candidate's key is its distance criterion, a lower bound of
       // the removal's error; the exact error is measured when it comes up.
-      if (r == Verdict::Candidate) vs_[v].cost = float(std::max(d, carried));
+      if (r == Verdict::Candidate) vs_[v].cost = key_at_least(std::max(d, carried));
       record(VertexIndex(v), r);
       if (vs_[v].cost < kNever) heap_.update(VertexIndex(v), vs_[v].cost);
       continue;
@@ -474,7 +484,7 @@ Verdict Decimator::screen(VertexIndex v, double level, double& d, double& carrie
     // The error measured in this pass; `carried` holds an earlier pass's.
     carried = carried_in(v);
     if (std::max(d, carried) > limit) {
-      vs_[v].cost = float(std::max(d, carried));
+      vs_[v].cost = key_at_least(std::max(d, carried));
       return Verdict::TooFar;
     }
     return Verdict::Candidate;
@@ -550,10 +560,15 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   // vertices, across a fold the fan covered; the midpoints of the new edges
   // (the split lines, and a boundary's closing edge) are where they leave it
   // most, so their distance to the old fan counts too.
-  const double base = target_mode_ ? 0.0 : carried;
-  if (e <= limit) e = std::max(e, std::sqrt(new_edge_distance2(limit - base)) + base);
+  // note: in target mode the whole distance is the key of a vertex kept by
+  // it: a key without the new edges' part, or with only the part that
+  // passed the level, brought the vertex back to be kept again.
+  if (target_mode_)
+    e = std::max(e, std::sqrt(new_edge_distance2(std::numeric_limits<double>::infinity())));
+  else if (e <= limit)
+    e = std::max(e, std::sqrt(new_edge_distance2(limit - carried)) + carried);
   if (e > limit) {
-    vs_[v].cost = float(e);
+    vs_[v].cost = key_at_least(e);
     if (target_mode_) vs_[v].hint = winner_ < 0 ? kSplitFill : winner_ < kSplitFill ? std::uint8_t(winner_) : kNoHint;
     return Verdict::TooFar;
   }
@@ -760,8 +775,8 @@ void Decimator::rekey(VertexIndex u) {
   const double kept = (s.verdict == Verdict::TooFar || s.verdict == Verdict::Held) && s.cost < kNever
                           ? kStaleKeyShare * double(s.cost)
                           : 0.0;
-  vs_[u].cost = vs_[u].cls == VertexClass::Simple ? float(std::max({plane_distance(u), carried_in(u), kept}))
-                                                  : float(std::max(watermark_, kept));
+  vs_[u].cost = vs_[u].cls == VertexClass::Simple ? key_at_least(std::max({plane_distance(u), carried_in(u), kept}))
+                                                  : key_at_least(std::max(watermark_, kept));
   vs_[u].hint = kNoHint;
   heap_.update(u, vs_[u].cost);
 }

@@ -176,7 +176,7 @@ class Decimator {
   // Vertex normals serve the paper's normal test alone (fixed thresholds).
   bool keeps_normals() const { return p_.normal_criterion && !target_mode_; }
   bool plane_too_far(VertexIndex v, double level);
-  double new_edge_distance2(double budget) const;
+  double new_edge_distance2(double budget);
   void sweep(double threshold, std::uint64_t target, const ProgressFn& progress, const CancelToken* cancel,
              double progress_base, double progress_span);
   Verdict evaluate(VertexIndex v, double threshold);
@@ -249,8 +249,10 @@ class Decimator {
   Scratch<Vec3> attached_pts_;
   VertexIndex attached_for_ = kInvalidVertex;  // the fan attached_ was gathered for
   std::size_t worst_at_ = 0;
-  Scratch<PreparedTriangle> tri_pts_;  // the new triangles
-  int winner_ = -1;                    // best_fill's winner: -1 the split fill, else the fan's loop position
+  Scratch<PreparedTriangle> tri_pts_;   // the new triangles
+  Scratch<PreparedTriangle> fan_prep_;  // the fan's triangles, for new_edge_distance2
+  Scratch<std::uint32_t> corner_slot_;  // loop position of each new triangle's corners
+  int winner_ = -1;                     // best_fill's winner: -1 the split fill, else the fan's loop position
   std::vector<VertexIndex> best_tris_, fan_tris_;
   std::vector<std::uint32_t> best_nearest_;  // the winning fill's nearest triangle of each attached point
   Scratch<MeshState::GridPoint> loop_q_;     // the loop vertices on the output grid, when there is one
@@ -807,23 +809,23 @@ void Decimator::pop_and_evaluate(double cap) {
 // The largest squared distance from the midpoint of a new edge to the fan the
 // new triangles replace; once it passes budget^2 the exact value no longer
 // matters and the search stops.
-double Decimator::new_edge_distance2(double budget) const {
+double Decimator::new_edge_distance2(double budget) {
   const auto& nt = retri_.triangles();
   const std::size_t k = fan_.loop.size(), n = fan_.tris.size();
   const Vec3 p = m_.pos(fan_.centre);
   const double budget2 = budget * budget;
-  auto slot = [&](VertexIndex u) {
-    for (std::size_t i = 0; i < k; ++i)
-      if (fan_.loop[i] == u) return i;
-    return k;
-  };
-  auto fan_triangle = [&](std::size_t i, Vec3 q) {
-    return distance2_to_triangle(q, p, fan_.pts[i], fan_.pts[i + 1 == k ? 0 : i + 1]);
-  };
+  corner_slot_.resize(nt.size());
+  for (std::size_t c = 0; c < nt.size(); ++c) {
+    std::size_t i = 0;
+    while (i < k && fan_.loop[i] != nt[c]) ++i;
+    corner_slot_[c] = std::uint32_t(i);
+  }
+  fan_prep_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) fan_prep_[i] = PreparedTriangle(p, fan_.pts[i], fan_.pts[i + 1 == k ? 0 : i + 1]);
   double worst = 0;
   for (std::size_t t = 0; t < nt.size(); t += 3)
-    for (int j = 0; j < 3; ++j) {
-      const std::size_t ia = slot(nt[t + std::size_t(j)]), ib = slot(nt[t + std::size_t((j + 1) % 3)]);
+    for (std::size_t j = 0; j < 3; ++j) {
+      const std::size_t ia = corner_slot_[t + j], ib = corner_slot_[t + (j + 1) % 3];
       const std::size_t lo = std::min(ia, ib), hi = std::max(ia, ib);
       const bool closing = !fan_.closed && lo == 0 && hi == k - 1;
       const bool old_edge = hi == lo + 1 || (fan_.closed && lo == 0 && hi == k - 1);
@@ -832,8 +834,10 @@ double Decimator::new_edge_distance2(double budget) const {
       const Vec3 mid = (fan_.pts[ia] + fan_.pts[ib]) * 0.5;
       // The fan triangles at the line's ends are the likeliest nearest; a
       // midpoint already within `worst` cannot raise it, so its search stops.
-      double best = fan_triangle(ia < n ? ia : n - 1, mid);
-      for (std::size_t i = 0; i < n && best > worst; ++i) best = std::min(best, fan_triangle(i, mid));
+      const std::size_t first = ia < n ? ia : n - 1;
+      double best = fan_prep_[first].distance2(mid);
+      for (std::size_t i = 0; i < n && best > worst; ++i)
+        if (i != first && fan_prep_[i].plane2(mid) < best) best = std::min(best, fan_prep_[i].distance2(mid));
       worst = std::max(worst, best);
       if (worst > budget2) return worst;
     }

@@ -112,13 +112,16 @@ constexpr double kFlipCreaseShare = 0.75;
 
 // note: a removal changes its loop vertices' fans, and their keys were the
 // plane distance alone, far below the measured cost: each came up soon after
-// and was measured to be kept again, 2.4 evaluations that kept a vertex per
+// and was measured to be kept again, 2.6 verdicts "too far" per
 // removal on the scalp at 8.5:1. Most costs rise when a neighbour goes (its
 // points join the fan); about a quarter fall. Keeping 0.7 of the last measured
-// cost (a distance's, or a corner's angle level) cut those evaluations by
-// 17-21% on four MRI surfaces at 3.5, 8.5 and 20:1 for 0.1-0.7% more mean
-// distance. The whole cost (a stale key) cost 8% of mean distance on a
-// cortex at 8.5:1, 0.8 cost 1-1.6%, and the whole angle level 3% on the scalp.
+// distance cut the evaluations that kept a vertex by 17-21% on four MRI
+// surfaces at 3.5, 8.5 and 20:1, for -2% to +0.8% of mean distance; keeping
+// 0.7 of a held corner's angle level as well cut the evaluations that did not
+// end in a removal or a distance (mostly corners held again) from 547k to
+// 325k on the scalp at 8.5:1, at the same mean. The whole cost (a
+// stale key) cost 8% of mean distance on a cortex at 8.5:1, 0.8 cost 1-1.6%,
+// and the whole angle level 3% on the scalp.
 constexpr double kStaleKeyShare = 0.7;
 
 // The smallest float at or above x: a vertex kept at cost x comes back at a

@@ -608,6 +608,7 @@ double Decimator::attached_error2(double give_up2) {
   // The point farthest from the last fill tried goes first: the likeliest to
   // end a losing fill's measure at once.
   const std::size_t first = worst_at_;
+  if (k == 0) return std::numeric_limits<double>::infinity();  // no fill: nothing may go
   std::uint32_t last = 0;
   for (std::size_t s = 0; s < n; ++s) {
     const std::size_t idx = s == 0 ? first : (s <= first ? s - 1 : s);

@@ -770,21 +770,22 @@ void Decimator::relink_points() {
   }
 }
 
-// A removal (or a swap) changed the vertex's fan: it gets a fresh key, a lower
-// bound where one is cheap (a SIMPLE vertex's plane distance) and the current
-// level otherwise, so it is evaluated again when that key comes up.
+// A removal (or a swap) changed the vertex's fan: it gets a fresh key, so it
+// is evaluated again when that key comes up. The key is a lower bound where
+// one is cheap (a SIMPLE vertex's plane distance, the current level
+// otherwise), raised to kStaleKeyShare of the cost a vertex was last kept at:
+// that share is an estimate, not a bound, and a vertex whose cost fell comes
+// up later than its cost would bring it.
 void Decimator::rekey(VertexIndex u) {
-  if (vs_[u].flags & (kDead | kLocked)) return;
-  // note: a vertex last kept by its distance or an angle keys at least
-  // kStaleKeyShare of the cost it was last measured at.
-  const VertexState& s = vs_[u];
+  VertexState& s = vs_[u];
+  if (s.flags & (kDead | kLocked)) return;
   const double kept = (s.verdict == Verdict::TooFar || s.verdict == Verdict::Held) && s.cost < kNever
                           ? kStaleKeyShare * double(s.cost)
                           : 0.0;
-  vs_[u].cost = vs_[u].cls == VertexClass::Simple ? key_at_least(std::max({plane_distance(u), carried_in(u), kept}))
-                                                  : key_at_least(std::max(watermark_, kept));
-  vs_[u].hint = kNoHint;
-  heap_.update(u, vs_[u].cost);
+  s.cost = s.cls == VertexClass::Simple ? key_at_least(std::max({plane_distance(u), carried_in(u), kept}))
+                                        : key_at_least(std::max(watermark_, kept));
+  s.hint = kNoHint;
+  heap_.update(u, s.cost);
 }
 
 // Target mode's step: the cheapest vertex is evaluated at the level it brings

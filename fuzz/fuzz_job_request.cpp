@@ -55,8 +55,11 @@ struct Daemon {
   }
 };
 
+// note: the server splits the request line at a tab as at a space
+// ("HEAD\t\r\n" is a HEAD request, answered without a body).
 bool is_head(std::string_view bytes) {
-  return bytes.rfind("HEAD", 0) == 0 && (bytes.size() == 4 || bytes[4] == ' ' || bytes[4] == '\r');
+  return bytes.rfind("HEAD", 0) == 0 &&
+         (bytes.size() == 4 || bytes[4] == ' ' || bytes[4] == '\t' || bytes[4] == '\r' || bytes[4] == '\n');
 }
 
 void whole_request(std::string_view bytes) {

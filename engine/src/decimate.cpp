@@ -124,6 +124,9 @@ constexpr double kFlipCreaseShare = 0.75;
 // and the whole angle level 3% on the scalp.
 constexpr double kStaleKeyShare = 0.7;
 
+// new_surface_error2's weight of a new triangle's centroid against an edge's midpoint.
+constexpr double kCentroidWeight = 2.0;
+
 // The smallest float at or above x: a vertex kept at cost x comes back at a
 // level that admits x. note: float(x) may round below x, and the vertex
 // came back to be kept again at the same level (4% of the evaluations on
@@ -180,6 +183,9 @@ class Decimator {
   bool keeps_normals() const { return p_.normal_criterion && !target_mode_; }
   bool plane_too_far(VertexIndex v, double level);
   double new_edge_distance2(double budget);
+  double new_surface_error2();
+  void prepare_fan_measure();
+  bool new_edge_once(std::size_t ia, std::size_t ib) const;
   void sweep(double threshold, std::uint64_t target, const ProgressFn& progress, const CancelToken* cancel,
              double progress_base, double progress_span);
   Verdict evaluate(VertexIndex v, double threshold);
@@ -222,6 +228,8 @@ class Decimator {
     // (kSplitFill, or the loop position a fan starts from), while its fan is
     // unchanged; kNoHint once a removal changes the fan.
     std::uint8_t hint = kNoHint;
+    // Target mode: new_surface_error2 of the hinted fill, while the hint holds.
+    float samples = 0;
   };
   LargeVector<VertexState> vs_;
   LargeVector<float> normal_;  // cached unit vertex normals, 3 per vertex
@@ -519,7 +527,11 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
 
   double e = std::numeric_limits<double>::infinity();
   // note: a relaxed feature angle can change the class, and with it which fills are allowed.
-  if (target_mode_ && vs_[v].hint != kNoHint && c == class_before) e = hinted_fill(v, d, min_ratio_ / relaxed);
+  bool hinted = false;
+  if (target_mode_ && vs_[v].hint != kNoHint && c == class_before) {
+    e = hinted_fill(v, d, min_ratio_ / relaxed);
+    hinted = e < std::numeric_limits<double>::infinity();
+  }
   if (target_mode_) vs_[v].hint = kNoHint;
   if (!(e < std::numeric_limits<double>::infinity())) {
     const Retri r = retri_.run(m_, fan_, min_ratio_ / relaxed);
@@ -568,13 +580,24 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   // note: in target mode the whole distance is the key of a vertex kept by
   // it: a key without the new edges' part, or with only the part that
   // passed the level, brought the vertex back to be kept again.
-  if (target_mode_)
-    e = std::max(e, std::sqrt(new_edge_distance2(std::numeric_limits<double>::infinity())));
-  else if (e <= limit)
+  // note: in target mode the new surface is sampled and its distance to the
+  // old one joins the attached points' sum (new_surface_error2): the points
+  // measure the old surface against the new, the samples the new against
+  // the old, as the two-sided meter does.
+  // note: a hinted fill is the one measured last time on the same fan, so its
+  // samples' sum is too.
+  double samples = 0;
+  if (target_mode_) {
+    samples = hinted ? double(vs_[v].samples) : new_surface_error2();
+    e = std::sqrt(e * e + samples);
+  } else if (e <= limit)
     e = std::max(e, std::sqrt(new_edge_distance2(limit - carried)) + carried);
   if (e > limit) {
     vs_[v].cost = key_at_least(e);
-    if (target_mode_) vs_[v].hint = winner_ < 0 ? kSplitFill : winner_ < kSplitFill ? std::uint8_t(winner_) : kNoHint;
+    if (target_mode_) {
+      vs_[v].hint = winner_ < 0 ? kSplitFill : winner_ < kSplitFill ? std::uint8_t(winner_) : kNoHint;
+      vs_[v].samples = float(samples);
+    }
     return Verdict::TooFar;
   }
   apply(v, float(e));
@@ -814,11 +837,12 @@ void Decimator::pop_and_evaluate(double cap) {
 // The largest squared distance from the midpoint of a new edge to the fan the
 // new triangles replace; once it passes budget^2 the exact value no longer
 // matters and the search stops.
-double Decimator::new_edge_distance2(double budget) {
+// The loop position of each new triangle's corners, and the fan's triangles
+// prepared for distance queries.
+void Decimator::prepare_fan_measure() {
   const auto& nt = retri_.triangles();
   const std::size_t k = fan_.loop.size(), n = fan_.tris.size();
   const Vec3 p = m_.pos(fan_.centre);
-  const double budget2 = budget * budget;
   corner_slot_.resize(nt.size());
   for (std::size_t c = 0; c < nt.size(); ++c) {
     std::size_t i = 0;
@@ -827,15 +851,29 @@ double Decimator::new_edge_distance2(double budget) {
   }
   fan_prep_.resize(n);
   for (std::size_t i = 0; i < n; ++i) fan_prep_[i] = PreparedTriangle(p, fan_.pts[i], fan_.pts[i + 1 == k ? 0 : i + 1]);
+}
+
+// Is the edge between loop positions ia and ib of a new triangle a new edge
+// (a split line, or a boundary's closing edge), and this its one direction?
+bool Decimator::new_edge_once(std::size_t ia, std::size_t ib) const {
+  const std::size_t k = fan_.loop.size();
+  const std::size_t lo = std::min(ia, ib), hi = std::max(ia, ib);
+  const bool closing = !fan_.closed && lo == 0 && hi == k - 1;
+  const bool old_edge = hi == lo + 1 || (fan_.closed && lo == 0 && hi == k - 1);
+  // Each split line appears once in each direction: take it once.
+  return !old_edge && (ia < ib || closing);
+}
+
+double Decimator::new_edge_distance2(double budget) {
+  const auto& nt = retri_.triangles();
+  const std::size_t n = fan_.tris.size();
+  const double budget2 = budget * budget;
+  prepare_fan_measure();
   double worst = 0;
   for (std::size_t t = 0; t < nt.size(); t += 3)
     for (std::size_t j = 0; j < 3; ++j) {
       const std::size_t ia = corner_slot_[t + j], ib = corner_slot_[t + (j + 1) % 3];
-      const std::size_t lo = std::min(ia, ib), hi = std::max(ia, ib);
-      const bool closing = !fan_.closed && lo == 0 && hi == k - 1;
-      const bool old_edge = hi == lo + 1 || (fan_.closed && lo == 0 && hi == k - 1);
-      // Each split line appears once in each direction: take it once.
-      if (old_edge || (ia > ib && !closing)) continue;
+      if (!new_edge_once(ia, ib)) continue;
       const Vec3 mid = (fan_.pts[ia] + fan_.pts[ib]) * 0.5;
       // The fan triangles at the line's ends are the likeliest nearest; a
       // midpoint already within `worst` cannot raise it, so its search stops.
@@ -847,6 +885,42 @@ double Decimator::new_edge_distance2(double budget) {
       if (worst > budget2) return worst;
     }
   return worst;
+}
+
+// Target mode: the new triangles sampled at their centroids and at the
+// midpoints of their new edges (the split lines, and a boundary's closing
+// edge), and the samples' squared distances to the fan the triangles replace,
+// summed; a centroid counts twice, for the triangle's inside.
+// note: against the attached points alone, these samples cut the mean
+// distance by 8-30% at 3.5:1 and 1-8% at 8.5:1 on three MRI surfaces, and the
+// normal deviation by 0.5-1.1 degrees at both. The points miss the new
+// triangles that cut across the old surface's folds and voxel steps: they
+// lie off the old surface between the vertices, where no point was. A
+// centroid's weight of 1 gave 1-5% more mean distance on two of them, 0.5
+// more still; choosing each fill by the samples too was 30-60% slower and
+// no better.
+double Decimator::new_surface_error2() {
+  const auto& nt = retri_.triangles();
+  const std::size_t n = fan_.tris.size();
+  if (n == 0) return 0.0;
+  prepare_fan_measure();
+  const auto nearest2 = [&](Vec3 q, std::size_t first) {
+    double best = fan_prep_[first].distance2(q);
+    for (std::size_t i = 0; i < n; ++i)
+      if (i != first && fan_prep_[i].plane2(q) < best) best = std::min(best, fan_prep_[i].distance2(q));
+    return best;
+  };
+  double sum = 0;
+  for (std::size_t t = 0; t < nt.size(); t += 3) {
+    const std::size_t s0 = corner_slot_[t], s1 = corner_slot_[t + 1], s2 = corner_slot_[t + 2];
+    sum += kCentroidWeight * nearest2((fan_.pts[s0] + fan_.pts[s1] + fan_.pts[s2]) * (1.0 / 3.0), s0 < n ? s0 : n - 1);
+    for (std::size_t j = 0; j < 3; ++j) {
+      const std::size_t ia = corner_slot_[t + j], ib = corner_slot_[t + (j + 1) % 3];
+      if (!new_edge_once(ia, ib)) continue;
+      sum += nearest2((fan_.pts[ia] + fan_.pts[ib]) * 0.5, ia < n ? ia : n - 1);
+    }
+  }
+  return sum;
 }
 
 void Decimator::apply(VertexIndex v, float cost) {

@@ -62,13 +62,14 @@ TEST(StaircaseDecimation, TheStepsKeepTheirOrientationAtATarget) {
   }
   std::printf("normal deviation %.2f / %.2f degrees, mean %.4f / %.4f (with / without the criterion)\n", normal_deg[1],
               normal_deg[0], mean[1], mean[0]);
-  // Measured when the cost became the summed squared distance (19,612 ->
-  // 2,306 triangles): 12.35 degrees and 0.0427 with the weight, 13.27 and
-  // 0.0444 without (under the largest distance: 13.06 and 0.0513, 13.83 and
-  // 0.0545). The bounds lie between.
-  EXPECT_LT(normal_deg[1], 12.8);
-  EXPECT_LT(mean[1], 0.0436);
-  EXPECT_GT(normal_deg[0], 12.8) << "--no-normal-criterion no longer drops the weight";
+  // Measured when the new surface's samples joined the cost (19,612 ->
+  // 2,306 triangles): 11.35 degrees and 0.0402 with the weight, 11.41 and
+  // 0.0393 without. The samples took most of what the weight did here: under
+  // the attached points alone it was 12.35 degrees and 0.0427 with, 13.27 and
+  // 0.0444 without.
+  EXPECT_LT(normal_deg[1], 11.8);
+  EXPECT_LT(mean[1], 0.0420);
+  EXPECT_GT(normal_deg[0], normal_deg[1]) << "--no-normal-criterion no longer drops the weight";
 }
 
 }  // namespace

@@ -1,6 +1,6 @@
 // A chunked Draco stream (.pdrc) from the pipeline is written chunk by chunk
 // as the seam pass finishes them, and welds back to the mesh the same job
-// writes as PLY.
+// writes as one Draco file (on the same grid).
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -84,7 +84,7 @@ class StreamOutput : public ::testing::TestWithParam<bool> {
   std::string in_;
 };
 
-TEST_P(StreamOutput, ChunksAreWrittenAsTheSeamPassFinishesThemAndWeldToThePlyOutput) {
+TEST_P(StreamOutput, ChunksAreWrittenAsTheSeamPassFinishesThemAndWeldToTheDracoOutput) {
   // Watches the stream's temporary while the seam pass reports progress.
   std::uintmax_t seen_during_pass2 = 0;
   pipeline::DecimateJob j = job("out.pdrc", 2);
@@ -105,15 +105,19 @@ TEST_P(StreamOutput, ChunksAreWrittenAsTheSeamPassFinishesThemAndWeldToThePlyOut
 
   auto welded = io::read_mesh(j.output);
   ASSERT_TRUE(welded) << welded.status().message();
-  pipeline::DecimateJob jp = job("out.ply", 2);
+  // note: a Draco output's grid takes part in decimation (no fill may lay a
+  // triangle flat on it), so the reference is a single Draco file on the
+  // same grid, at the level that keeps the vertex order.
+  pipeline::DecimateJob jp = job("out.drc", 2);
+  jp.write.compression_level = 0;
   auto rp = pipeline::run_decimate(jp);
   ASSERT_TRUE(rp) << rp.status().message();
-  auto ply = io::read_mesh(jp.output);
-  ASSERT_TRUE(ply) << ply.status().message();
-  ASSERT_EQ(welded->vertex_count(), ply->vertex_count());
-  ASSERT_EQ(welded->triangle_count(), ply->triangle_count());
-  EXPECT_EQ(canonical(welded.value()), canonical(ply.value())) << "the welded stream is not the same surface";
-  const auto ta = metrics::analyze_topology(welded.value()), tb = metrics::analyze_topology(ply.value());
+  auto one = io::read_mesh(jp.output);
+  ASSERT_TRUE(one) << one.status().message();
+  ASSERT_EQ(welded->vertex_count(), one->vertex_count());
+  ASSERT_EQ(welded->triangle_count(), one->triangle_count());
+  EXPECT_EQ(canonical(welded.value()), canonical(one.value())) << "the welded stream is not the same surface";
+  const auto ta = metrics::analyze_topology(welded.value()), tb = metrics::analyze_topology(one.value());
   EXPECT_EQ(ta.euler, tb.euler);
   EXPECT_EQ(ta.non_manifold_edges, 0u);
   EXPECT_EQ(ta.boundary_edges, 0u);
@@ -121,9 +125,9 @@ TEST_P(StreamOutput, ChunksAreWrittenAsTheSeamPassFinishesThemAndWeldToThePlyOut
   // Half a step, plus the float rounding of origin + q x step (a few ulps).
   double worst = 0;
   for (std::size_t i = 0; i < welded->positions.size(); ++i) {
-    const double d = std::abs(double(welded->positions[i]) - double(ply->positions[i]));
+    const double d = std::abs(double(welded->positions[i]) - double(one->positions[i]));
     const double ulps =
-        4.0 * std::numeric_limits<float>::epsilon() * std::max(1.0, std::abs(double(ply->positions[i])));
+        4.0 * std::numeric_limits<float>::epsilon() * std::max(1.0, std::abs(double(one->positions[i])));
     worst = std::max(worst, d - ulps);
   }
   EXPECT_LE(worst, 0.5 * step) << "a coordinate moved more than half a quantization step";

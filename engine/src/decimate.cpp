@@ -249,8 +249,8 @@ class Decimator {
   double watermark_ = 0;            // the highest level a removal has reached
   std::span<const float> carried_;  // Input::carried_error, or empty
   // The removed vertices attached to each triangle slot, as singly linked
-  // lists through the (dead) vertices: Klein et al.'s exact error.
-  LargeVector<std::uint32_t> pt_head_;  // per slot
+  // lists through the (dead) vertices, from the slot's head (MeshState::head):
+  // Klein et al.'s exact error.
   LargeVector<std::uint32_t> pt_next_;  // per vertex
   struct Attached {
     VertexIndex v;
@@ -286,27 +286,26 @@ void Decimator::build() {
   m_.positions = in_.positions.data();
   m_.locked = in_.locks_are_seams && !in_.locked.empty() ? in_.locked.data() : nullptr;
   m_.grid = p_.output_grid.inverse_step > 0 ? &p_.output_grid : nullptr;
-  m_.tris.assign(in_.triangles.begin(), in_.triangles.end());
-  m_.rings.build(m_.tris, nv);
+  m_.load_triangles(in_.triangles, kNoPoint);
+  m_.rings.build(in_.triangles, nv);
   m_.start_neighbour_bits(nv);
-  m_.live_triangles = m_.tris.size() / 3;
+  m_.live_triangles = m_.slots();
   vs_.assign(nv, VertexState{});
   if (in_.carried_error.size() == nv)
     for (std::size_t v = 0; v < nv; ++v) vs_[v].error = in_.carried_error[v];
   if (target_mode_) {
     if (in_.carried_error.size() == nv) carried_ = in_.carried_error;
     heap_.reset(nv);
-    pt_head_.assign(m_.tris.size() / 3, kNoPoint);
     pt_next_.assign(nv, kNoPoint);
-    if (p_.flip_edges) flip_mark_.assign(m_.tris.size() / 3, 0);
+    if (p_.flip_edges) flip_mark_.assign(m_.slots(), 0);
   }
   if (keeps_normals()) normal_.assign(3 * nv, 0.0f);
   plane_.assign(nv, PlaneSums{});
-  for (std::size_t t = 0; t < m_.tris.size(); t += 3) add_plane(m_.tris.data() + t, 1.0);
+  for (std::size_t t = 0; t < m_.slots(); ++t) add_plane(m_.corners(TriIndex(t)), 1.0);
   std::vector<std::uint32_t> valence;
   if (m_.rings.overfull()) {
     valence.assign(nv, 0);
-    for (VertexIndex v : m_.tris) ++valence[v];
+    for (VertexIndex v : in_.triangles) ++valence[v];
   }
   for (std::size_t v = 0; v < nv; ++v) {
     if (m_.rings.size(VertexIndex(v)) == 0) vs_[v].flags = kDead;
@@ -317,12 +316,12 @@ void Decimator::build() {
   }
   // An earlier pass's removed vertices rejoin the lists of the triangles
   // they were attached to.
-  const std::size_t slots = m_.tris.size() / 3;
+  const std::size_t slots = m_.slots();
   if (target_mode_ && in_.attached_to.size() == nv)
     for (std::size_t v = 0; v < nv; ++v)
       if ((vs_[v].flags & kDead) && in_.attached_to[v] < slots) {
-        pt_next_[v] = pt_head_[in_.attached_to[v]];
-        pt_head_[in_.attached_to[v]] = std::uint32_t(v);
+        pt_next_[v] = m_.head(in_.attached_to[v]);
+        m_.head(in_.attached_to[v]) = std::uint32_t(v);
         if (!flip_mark_.empty()) flip_mark_[in_.attached_to[v]] = 1;
       }
 }
@@ -621,7 +620,7 @@ double Decimator::attached_error2(double give_up2) {
     attached_pts_.clear();
     attached_.push_back({fan_.centre, 0});
     for (TriIndex t : fan_.tris)
-      for (std::uint32_t q = pt_head_[t]; q != kNoPoint; q = pt_next_[q]) attached_.push_back({q, 0});
+      for (std::uint32_t q = m_.head(t); q != kNoPoint; q = pt_next_[q]) attached_.push_back({q, 0});
     for (const Attached& a : attached_) attached_pts_.push_back(m_.pos(a.v));
     attached_for_ = fan_.centre;
     worst_at_ = 0;
@@ -785,11 +784,11 @@ void Decimator::relink_points() {
   // note: the evaluation that chose this fill left each point's nearest
   // triangle in attached_ (best_fill restores the winner's).
   if (attached_for_ != fan_.centre) attached_error2();
-  for (TriIndex t : fan_.tris) pt_head_[t] = kNoPoint;
+  for (TriIndex t : fan_.tris) m_.head(t) = kNoPoint;
   for (const Attached& a : attached_) {
     const TriIndex slot = fan_.tris[a.tri];
-    pt_next_[a.v] = pt_head_[slot];
-    pt_head_[slot] = a.v;
+    pt_next_[a.v] = m_.head(slot);
+    m_.head(slot) = a.v;
   }
 }
 
@@ -937,7 +936,7 @@ void Decimator::apply(VertexIndex v, float cost) {
   }
   for (std::size_t k = 0; k < fan_.tris.size(); ++k) {
     const TriIndex slot = fan_.tris[k];
-    VertexIndex* c = m_.tris.data() + 3 * std::size_t(slot);
+    VertexIndex* c = m_.corners(slot);
     if (k < new_count) {
       for (int j = 0; j < 3; ++j) {
         c[j] = nt[3 * k + std::size_t(j)];
@@ -1049,12 +1048,13 @@ Output Decimator::compact() {
   out.triangles.reserve(3 * m_.live_triangles);
   const bool attach = target_mode_ && in_.report_attached;
   if (attach) out.attached_to.assign(nv, kInvalidVertex);
-  for (std::size_t t = 0; t < m_.tris.size(); t += 3) {
-    if (m_.tris[t] == kDeadTriangle) continue;
+  for (TriIndex t = 0; t < m_.slots(); ++t) {
+    const VertexIndex* c = m_.corners(t);
+    if (c[0] == kDeadTriangle) continue;
     if (attach)
-      for (std::uint32_t q = pt_head_[t / 3]; q != kNoPoint; q = pt_next_[q])
+      for (std::uint32_t q = m_.head(t); q != kNoPoint; q = pt_next_[q])
         out.attached_to[q] = std::uint32_t(out.triangles.size() / 3);
-    for (int k = 0; k < 3; ++k) out.triangles.push_back(out.vertex_map[m_.tris[t + std::size_t(k)]]);
+    for (int k = 0; k < 3; ++k) out.triangles.push_back(out.vertex_map[c[k]]);
   }
   return out;
 }
@@ -1086,7 +1086,7 @@ bool Decimator::try_flip(TriIndex t, int j, bool before_target) {
   const VertexIndex d = cu[(ia + 1) % 3];
   if (d == c || m_.edge_exists(c, d) || m_.seam_edge(c, d)) return false;
   if (!m_.rings.can_add(c, 1) || !m_.rings.can_add(d, 1)) return false;
-  if (pt_head_[t] == kNoPoint && pt_head_[u] == kNoPoint) return false;
+  if (m_.head(t) == kNoPoint && m_.head(u) == kNoPoint) return false;
 
   const Vec3 A = m_.pos(a), B = m_.pos(b), C = m_.pos(c), D = m_.pos(d);
   const Vec3 nt = cross(B - A, C - A), nu = cross(A - B, D - B);
@@ -1108,7 +1108,7 @@ bool Decimator::try_flip(TriIndex t, int j, bool before_target) {
   flip_pts_.clear();
   double old_sum = 0, new_sum = 0, new_max = 0;
   for (const TriIndex s : {t, u})
-    for (std::uint32_t q = pt_head_[s]; q != kNoPoint; q = pt_next_[q]) {
+    for (std::uint32_t q = m_.head(s); q != kNoPoint; q = pt_next_[q]) {
       const Vec3 p = m_.pos(q);
       old_sum += s == t ? distance2_to_triangle(p, A, B, C) : distance2_to_triangle(p, B, A, D);
       const double e = std::min(distance2_to_triangle(p, A, D, C), distance2_to_triangle(p, D, B, C));
@@ -1140,8 +1140,8 @@ bool Decimator::try_flip(TriIndex t, int j, bool before_target) {
   m_.rings.remove(b, t);
   m_.rings.add(c, u);
   m_.rings.add(d, t);
-  VertexIndex* wt = m_.tris.data() + 3 * std::size_t(t);
-  VertexIndex* wu = m_.tris.data() + 3 * std::size_t(u);
+  VertexIndex* wt = m_.corners(t);
+  VertexIndex* wu = m_.corners(u);
   wt[0] = a;
   wt[1] = d;
   wt[2] = c;
@@ -1151,12 +1151,12 @@ bool Decimator::try_flip(TriIndex t, int j, bool before_target) {
   add_plane(wt, 1.0);
   add_plane(wu, 1.0);
   for (VertexIndex w : {a, b, c, d}) m_.refresh_neighbour_bits(w);
-  pt_head_[t] = pt_head_[u] = kNoPoint;
+  m_.head(t) = m_.head(u) = kNoPoint;
   for (std::uint32_t q : flip_pts_) {
     const Vec3 p = m_.pos(q);
     const TriIndex s = distance2_to_triangle(p, A, D, C) <= distance2_to_triangle(p, D, B, C) ? t : u;
-    pt_next_[q] = pt_head_[s];
-    pt_head_[s] = q;
+    pt_next_[q] = m_.head(s);
+    m_.head(s) = q;
   }
   const float e = float(std::sqrt(new_max));
   for (VertexIndex w : {a, b, c, d}) vs_[w].error = std::max(vs_[w].error, e);
@@ -1170,12 +1170,12 @@ bool Decimator::try_flip(TriIndex t, int j, bool before_target) {
 
 void Decimator::flip_all(bool before_target) {
   const auto t0 = std::chrono::steady_clock::now();
-  const std::size_t slots = m_.tris.size() / 3;
+  const std::size_t slots = m_.slots();
   auto& queue = flip_queue_;
   queue.clear();
   for (std::size_t t = 0; t < slots; ++t)
     if (flip_mark_[t]) {
-      if (m_.tris[3 * t] != kDeadTriangle && pt_head_[t] != kNoPoint)
+      if (m_.corners(TriIndex(t))[0] != kDeadTriangle && m_.head(TriIndex(t)) != kNoPoint)
         queue.push_back(TriIndex(t));
       else
         flip_mark_[t] = 0;
@@ -1224,9 +1224,9 @@ void Decimator::note_peak() {
   // note: the vertex normals are counted as held, not per vertex: target mode keeps none.
   peak_bytes_ =
       std::max(peak_bytes_, m_.tris.capacity() * 4 + m_.rings.bytes() + heap_.bytes() +
-                                m_.neighbour_bits.capacity() * sizeof(m_.neighbour_bits[0]) + pt_head_.capacity() * 4 +
-                                pt_next_.capacity() * 4 + normal_.capacity() * 4 + flip_mark_.capacity() +
-                                flip_queue_.capacity() * 4 + vs_.size() * (sizeof(VertexState) + sizeof(PlaneSums)));
+                                m_.neighbour_bits.capacity() * sizeof(m_.neighbour_bits[0]) + pt_next_.capacity() * 4 +
+                                normal_.capacity() * 4 + flip_mark_.capacity() + flip_queue_.capacity() * 4 +
+                                vs_.size() * (sizeof(VertexState) + sizeof(PlaneSums)));
 }
 
 std::uint64_t Decimator::run_level(double level, std::uint64_t stop_at, const ProgressFn& progress,
@@ -1367,9 +1367,9 @@ Output decimate(const Input& input, const Parameters& params, const ProgressFn& 
 std::vector<VertexClass> classify_vertices(const Input& input, const Parameters& params) {
   MeshState m;
   m.positions = input.positions.data();
-  m.tris.assign(input.triangles.begin(), input.triangles.end());
+  m.load_triangles(input.triangles, 0);
   const std::size_t nv = input.positions.size() / 3;
-  m.rings.build(m.tris, nv);
+  m.rings.build(input.triangles, nv);
   std::vector<VertexClass> out(nv, VertexClass::Complex);
   Fan fan;
   ClassifyScratch scratch;

@@ -19,13 +19,34 @@ struct MeshState {
   const float* positions = nullptr;
   // The caller's locks when they are chunk seams (Input::locks_are_seams), or null.
   const std::uint8_t* locked = nullptr;
-  LargeVector<VertexIndex> tris;  // 3 per slot; tris[3s] == kDeadTriangle marks a free slot
+  // Four words per slot: the three corners, then the head of the slot's list
+  // of attached points (target mode). tris[4s] == kDeadTriangle marks a free slot.
+  // note: the head shares the corners' cache line; in an array of its own
+  // it was a cache miss for every fan triangle whose points were gathered.
+  static constexpr std::size_t kSlotWords = 4;
+  LargeVector<VertexIndex> tris;
   TriangleRings rings;
   std::uint64_t live_triangles = 0;
   const OutputGrid* grid = nullptr;  // set when the output is quantized
 
   Vec3 pos(VertexIndex v) const { return load(positions + 3 * std::size_t(v)); }
-  const VertexIndex* corners(TriIndex t) const { return tris.data() + 3 * std::size_t(t); }
+  const VertexIndex* corners(TriIndex t) const { return tris.data() + kSlotWords * std::size_t(t); }
+  VertexIndex* corners(TriIndex t) { return tris.data() + kSlotWords * std::size_t(t); }
+  std::uint32_t& head(TriIndex t) { return tris[kSlotWords * std::size_t(t) + 3]; }
+  std::uint32_t head(TriIndex t) const { return tris[kSlotWords * std::size_t(t) + 3]; }
+  std::size_t slots() const { return tris.size() / kSlotWords; }
+
+  // The caller's triangles (three indices each) in slots, every list empty.
+  void load_triangles(std::span<const VertexIndex> t, std::uint32_t empty_head) {
+    tris.resize(t.size() / 3 * kSlotWords);
+    for (std::size_t s = 0; s < t.size() / 3; ++s) {
+      VertexIndex* c = tris.data() + kSlotWords * s;
+      c[0] = t[3 * s];
+      c[1] = t[3 * s + 1];
+      c[2] = t[3 * s + 2];
+      c[3] = empty_head;
+    }
+  }
 
   static bool has(const VertexIndex* c, VertexIndex v) { return c[0] == v || c[1] == v || c[2] == v; }
 
@@ -67,7 +88,7 @@ struct MeshState {
   static std::uint32_t bit_of(VertexIndex v) { return std::uint32_t(1) << ((v * 0x9E3779B1u) >> 27); }
   void start_neighbour_bits(std::size_t vertex_count) {
     neighbour_bits.assign(vertex_count, 0);
-    for (std::size_t t = 0; t < tris.size(); t += 3) {
+    for (std::size_t t = 0; t < tris.size(); t += kSlotWords) {
       const VertexIndex* c = tris.data() + t;
       const std::uint32_t all = bit_of(c[0]) | bit_of(c[1]) | bit_of(c[2]);
       for (int j = 0; j < 3; ++j) neighbour_bits[c[j]] |= all;

@@ -891,13 +891,14 @@ double Decimator::new_edge_distance2(double budget) {
 // edge), and the samples' squared distances to the fan the triangles replace,
 // summed; a centroid counts twice, for the triangle's inside.
 // note: against the attached points alone, these samples cut the mean
-// distance by 8-30% at 3.5:1 and 1-8% at 8.5:1 on three MRI surfaces, and the
-// normal deviation by 0.5-1.1 degrees at both. The points miss the new
+// distance by 5-30% at 3.5:1 and 0.5-8% at 8.5:1 on four MRI surfaces, and
+// the normal deviation by 0.5-1.5 degrees at both. The points miss the new
 // triangles that cut across the old surface's folds and voxel steps: they
 // lie off the old surface between the vertices, where no point was. A
 // centroid's weight of 1 gave 1-5% more mean distance on two of them, 0.5
-// more still; choosing each fill by the samples too was 30-60% slower and
-// no better.
+// more still, weights in proportion to the triangles' areas 2% more on the
+// scalp; choosing each fill by the samples too was 30-60% slower and no
+// better, and the samples in the edge swaps' sums cost 1-1.6% at 8.5:1.
 double Decimator::new_surface_error2() {
   const auto& nt = retri_.triangles();
   const std::size_t n = fan_.tris.size();

@@ -39,6 +39,9 @@
 //    still bounds every point. Keyed by 3/4 of the largest plus 1/4 of the
 //    points' mean distance instead, a cortex and the scalp came out with 3%
 //    and 6% more mean distance than the largest alone.
+//  - The other direction joins the sum: the new triangles are sampled at
+//    their centroids and new edges' midpoints, and each sample's squared
+//    distance to the fan they replace is added (new_surface_error2).
 //  - Besides the split planes' fill, a fan from each loop vertex may fill
 //    the hole; its cost is weighed by how far its triangles turn from the
 //    ones they replace (kFanTurnShare). That is target mode's normal
@@ -573,18 +576,17 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
     e = std::max(d, std::sqrt(d2)) + carried;
   }
   // note: the new triangles can also leave the old surface between the
-  // vertices, across a fold the fan covered; the midpoints of the new edges
-  // (the split lines, and a boundary's closing edge) are where they leave it
-  // most, so their distance to the old fan counts too.
-  // note: in target mode the whole distance is the key of a vertex kept by
-  // it: a key without the new edges' part, or with only the part that
-  // passed the level, brought the vertex back to be kept again.
-  // note: in target mode the new surface is sampled and its distance to the
-  // old one joins the attached points' sum (new_surface_error2): the points
-  // measure the old surface against the new, the samples the new against
-  // the old, as the two-sided meter does.
-  // note: a hinted fill is the one measured last time on the same fan, so its
-  // samples' sum is too.
+  // vertices, across a fold the fan covered. In fixed-threshold mode the
+  // midpoints of the new edges (the split lines, and a boundary's closing
+  // edge), where they leave it most, count by their largest distance to the
+  // old fan. In target mode the new surface is sampled and the samples' sum
+  // joins the attached points' (new_surface_error2): the points measure the
+  // old surface against the new, the samples the new against the old, as
+  // the two-sided meter does. A hinted fill is the one measured last time on
+  // the same fan, so its samples' sum is too.
+  // note: in target mode the whole cost is the key of a vertex kept by it: a
+  // key without the new edges' part, or with only the part that passed the
+  // level, brought the vertex back to be kept again.
   double samples = 0;
   if (target_mode_) {
     samples = hinted ? double(vs_[v].samples) : new_surface_error2();
@@ -833,9 +835,6 @@ void Decimator::pop_and_evaluate(double cap) {
   heap_.update(v, key);
 }
 
-// The largest squared distance from the midpoint of a new edge to the fan the
-// new triangles replace; once it passes budget^2 the exact value no longer
-// matters and the search stops.
 // The loop position of each new triangle's corners, and the fan's triangles
 // prepared for distance queries.
 void Decimator::prepare_fan_measure() {
@@ -863,6 +862,9 @@ bool Decimator::new_edge_once(std::size_t ia, std::size_t ib) const {
   return !old_edge && (ia < ib || closing);
 }
 
+// The largest squared distance from the midpoint of a new edge to the fan the
+// new triangles replace; once it passes budget^2 the exact value no longer
+// matters and the search stops.
 double Decimator::new_edge_distance2(double budget) {
   const auto& nt = retri_.triangles();
   const std::size_t n = fan_.tris.size();

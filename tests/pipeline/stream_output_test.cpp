@@ -122,7 +122,10 @@ TEST_P(StreamOutput, ChunksAreWrittenAsTheSeamPassFinishesThemAndWeldToTheDracoO
   EXPECT_EQ(ta.non_manifold_edges, 0u);
   EXPECT_EQ(ta.boundary_edges, 0u);
   const double step = double(table->header.grid.range) / double((1u << table->header.grid.bits) - 1);
-  // Half a step, plus the float rounding of origin + q x step (a few ulps).
+  // note: both meshes are decoded from the same grid, so a vertex of one
+  // lies on the other's grid point; the weld is caught if it mixes vertices
+  // up. The bound of the quantization itself (half a step, plus the float
+  // rounding of origin + q x step) is tests/io/draco_test.cpp's.
   double worst = 0;
   for (std::size_t i = 0; i < welded->positions.size(); ++i) {
     const double d = std::abs(double(welded->positions[i]) - double(one->positions[i]));

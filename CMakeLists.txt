@@ -23,6 +23,19 @@ option(PARE_STRICT "Treat warnings as errors" OFF)
 option(PARE_PCH "Precompiled headers for the heavy third-party headers" ON)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# note: the same input gives the same bytes on every machine only if no build
+# fuses a multiply and an add that another build rounds twice. GCC fuses by
+# default in C++ wherever the target has FMA (aarch64, or x86-64 with
+# -march=native: every output changed), clang within an expression. Off,
+# each operation rounds as written on every target.
+add_compile_options(-ffp-contract=off)
+# Code for this machine's processor. With the line above the output bytes are
+# the same as a portable build's; on the 2-core x86-64 machine of bench/ the
+# engine took 0.95 of the time.
+option(PARE_NATIVE "Compile for this machine's processor (-march=native)" OFF)
+if(PARE_NATIVE)
+  add_compile_options(-march=native)
+endif()
 if(PARE_STRICT)
   add_compile_options(-Werror)
 endif()

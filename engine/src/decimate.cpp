@@ -683,6 +683,8 @@ double Decimator::best_fill(double d, double e) {
   if (e < std::numeric_limits<double>::infinity()) keep_assignment();
   const bool crease = fan_.cls == VertexClass::InteriorEdge;
   for (std::size_t j = 0; j < k; ++j) {
+    // A fan costs at least d: once the best is there, no fan can win.
+    if (!(d < best)) break;
     // note: on a crease only a fan from one end of the feature edges keeps
     // the crease as an edge (the line between its two ends).
     if (crease && int(j) != fan_.feature[0] && int(j) != fan_.feature[1]) continue;

@@ -42,11 +42,12 @@
 //  - The other direction joins the sum: the new triangles are sampled at
 //    their centroids and new edges' midpoints, and each sample's squared
 //    distance to the fan they replace is added (new_surface_error2).
-//  - Besides the split planes' fill, a fan from each loop vertex may fill
-//    the hole; its cost is weighed by how far its triangles turn from the
-//    ones they replace (kFanTurnShare). That is target mode's normal
-//    criterion: it measures what a removal does to the normals, where
-//    Keeve's test looks at the vertex normals around it.
+//  - A fan from each loop vertex may fill the hole, and is tried first; its
+//    cost is weighed by how far its triangles turn from the ones they
+//    replace (kFanTurnShare). That is target mode's normal criterion: it
+//    measures what a removal does to the normals, where Keeve's test looks
+//    at the vertex normals around it. The split planes' fill (3.5) is
+//    measured where no fan fits or the best fan turns (target_fill).
 //  - After each level, an edge whose other diagonal lies nearer the attached
 //    points is swapped (Parameters::flip_edges): vertices stay where they
 //    are and the topology stays as it is.
@@ -171,10 +172,11 @@ class Decimator {
   double attached_error2(double give_up2 = std::numeric_limits<double>::infinity());
   void keep_assignment();
   void restore_assignment();
-  double best_fill(double d, double e);
+  double best_fill(double d);
   bool fan_fill(std::size_t j, std::vector<VertexIndex>& out, double& turn) const;
   bool fan_edges_free(std::size_t j) const;
   double hinted_fill(VertexIndex v, double d, double min_ratio);
+  Verdict target_fill(VertexIndex v, double level, double d, double min_ratio, double& e);
   void relink_points();
   void rekey(VertexIndex u);
   double plane_distance(VertexIndex v) const;
@@ -267,6 +269,7 @@ class Decimator {
   Scratch<PreparedTriangle> fan_prep_;  // the fan's triangles, for new_edge_distance2
   Scratch<std::uint32_t> corner_slot_;  // loop position of each new triangle's corners
   int winner_ = -1;                     // best_fill's winner: -1 the split fill, else the fan's loop position
+  double winner_turn_ = 1.0;            // the winning fan's turn factor (fan_fill)
   std::vector<VertexIndex> best_tris_, fan_tris_;
   std::vector<std::uint32_t> best_nearest_;  // the winning fill's nearest triangle of each attached point
   Scratch<MeshState::GridPoint> loop_q_;     // the loop vertices on the output grid, when there is one
@@ -536,30 +539,15 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   }
   if (target_mode_) vs_[v].hint = kNoHint;
   if (!(e < std::numeric_limits<double>::infinity())) {
-    const Retri r = retri_.run(m_, fan_, min_ratio_ / relaxed);
-    // note: in target mode a fan may fill a hole that no split plane can (the
-    // split planes fail on loops with near-coincident vertices, and 70% of the
-    // vertices left on a scalp at 8.5:1 were held so).
-    const bool fans_only = target_mode_ && r != Retri::Ok && r != Retri::Blocked;
-    if (fans_only) {
-      retri_.mutable_triangles().clear();
-      e = best_fill(d, e);
-      if (!(e < std::numeric_limits<double>::infinity())) {
+    if (target_mode_) {
+      const Verdict r = target_fill(v, level, d, min_ratio_ / relaxed, e);
+      if (r != Verdict::Candidate) return r;
+    } else {
+      const Retri r = retri_.run(m_, fan_, min_ratio_ / relaxed);
+      if (r != Retri::Ok) {
         vs_[v].cost = kNever;
-        if (r == Retri::Topology) return Verdict::Topology;
-        // The level whose aspect ratio admits the best split fill there is.
-        if (min_ratio_ > 0 && retri_.run(m_, fan_, 0.0) == Retri::Ok && retri_.worst_ratio() > 0)
-          vs_[v].cost = float(std::max(level, angle_ref_ * min_ratio_ / retri_.worst_ratio()) * (1.0 + 1e-6));
-        return Verdict::NoSplit;
+        return r == Retri::Topology || r == Retri::Blocked ? Verdict::Topology : Verdict::NoSplit;
       }
-    } else if (r == Retri::Topology || r == Retri::Blocked) {
-      vs_[v].cost = kNever;
-      return Verdict::Topology;
-    } else if (r != Retri::Ok) {
-      vs_[v].cost = kNever;
-      return Verdict::NoSplit;
-    } else if (target_mode_) {
-      e = best_fill(d, std::max(d, std::sqrt(attached_error2())));
     }
   }
 
@@ -662,25 +650,81 @@ double Decimator::attached_error2(double give_up2) {
   return sum;
 }
 
-// Target mode: besides the split-plane fill (3.5), each fan from one loop
-// vertex fills the polygon (the fill a half-edge collapse onto that vertex
-// makes); the fill with the smallest attached error wins. The split planes
-// choose by shape, which on a curved surface can cut across it where a fan
-// follows it: on a cortex at 8.5:1 this cut the mean distance by 12%. A fan
-// is refused on the same grounds as a split: a new edge that already exists
-// (or joins two seam vertices) or a triangle facing against the average
-// plane (for a crease, its side's plane). `d` is the distance criterion's
-// value, `e` the split fill's error;
-// returns the winner's, with retri_ and attached_ holding its fill.
-double Decimator::best_fill(double d, double e) {
+// Target mode's fill of v's hole, with its error in `e`: the fans first
+// (best_fill), then the split planes' fill (3.5) where it may do better: where
+// no fan fits, or where the best fan turns from the triangles it replaces
+// and pays for it (fan_fill's factor). The split fill wins only below the
+// fan; its measure stops there. Returns Candidate, or the verdict that keeps v.
+// note: the split fill measured first, for every hole, won by more than 5%
+// in 9% of the evaluations on the scalp at 8.5:1 (and tied a fan in 30%),
+// and its planes and measure were a fifth of the engine's time. Fans alone
+// were 19% faster but cost 1-4% of mean distance (cortex A 8.5:1 0.0679
+// against 0.0672, the scalp 3.5:1 0.00342 against 0.00328); trying the split
+// fill also after a fan that turns keeps what it was for, where fans cut
+// across a curved surface. Against the split fill measured first: 0.93 of the
+// engine's time on the scalp at 8.5:1, the mean distance within -0.5% and
+// +1.5% on four MRI surfaces at 2 to 20:1, 9-15% lower on a model with sharp
+// edges (Wuson).
+Verdict Decimator::target_fill(VertexIndex v, double level, double d, double min_ratio, double& e) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  if (Retriangulator::blocked(m_, fan_)) {
+    vs_[v].cost = kNever;
+    return Verdict::Topology;
+  }
+  e = best_fill(d);
+  if (e < kInf) {
+    if (!(winner_turn_ > 1.0) || !(d < e)) return Verdict::Candidate;
+    const int fan_winner = winner_;
+    best_tris_.assign(retri_.triangles().begin(), retri_.triangles().end());
+    if (retri_.run(m_, fan_, min_ratio) == Retri::Ok) {
+      const double split = std::max(d, std::sqrt(attached_error2(e * e)));
+      if (split < e) {
+        winner_ = -1;
+        e = split;
+        return Verdict::Candidate;
+      }
+    }
+    // The fan stays: its triangles and its points' nearest triangles.
+    winner_ = fan_winner;
+    retri_.mutable_triangles().assign(best_tris_.begin(), best_tris_.end());
+    restore_assignment();
+    return Verdict::Candidate;
+  }
+  // note: no fan fits (each would fold or make an existing edge); the split
+  // planes may still fill the hole.
+  const Retri r = retri_.run(m_, fan_, min_ratio);
+  if (r == Retri::Ok) {
+    e = std::max(d, std::sqrt(attached_error2()));
+    return Verdict::Candidate;
+  }
+  vs_[v].cost = kNever;
+  if (r == Retri::Topology || r == Retri::Blocked) return Verdict::Topology;
+  // The level whose aspect ratio admits the best split fill there is.
+  if (min_ratio_ > 0 && retri_.run(m_, fan_, 0.0) == Retri::Ok && retri_.worst_ratio() > 0)
+    vs_[v].cost = float(std::max(level, angle_ref_ * min_ratio_ / retri_.worst_ratio()) * (1.0 + 1e-6));
+  return Verdict::NoSplit;
+}
+
+// Target mode: each fan from one loop vertex fills the polygon (the fill a
+// half-edge collapse onto that vertex makes); the fan with the smallest
+// attached error wins. The split planes (3.5) choose by shape, which on a
+// curved surface can cut across it where a fan follows it: on a cortex at
+// 8.5:1 fans cut the mean distance by 12%. A fan is refused on the same
+// grounds as a split: a new edge that already exists (or joins two seam
+// vertices) or a triangle facing against the average plane (for a crease,
+// its side's plane). `d` is the distance criterion's value; returns the
+// winner's error, or infinity with no fan, with retri_ and attached_
+// holding the winner's fill.
+double Decimator::best_fill(double d) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
   winner_ = -1;
-  const std::size_t k = fan_.loop.size();
-  if (k < 4) return e;  // a triangle has one fill
+  winner_turn_ = 1.0;
   auto& out = retri_.mutable_triangles();
-  best_tris_.assign(out.begin(), out.end());
-  double best = e;
-  // The split fill, when it was measured, holds the assignment so far.
-  if (e < std::numeric_limits<double>::infinity()) keep_assignment();
+  out.clear();
+  const std::size_t k = fan_.loop.size();
+  if (k < 4) return kInf;  // a triangle has one fill: the split planes'
+  best_tris_.clear();
+  double best = kInf;
   const bool crease = fan_.cls == VertexClass::InteriorEdge;
   for (std::size_t j = 0; j < k; ++j) {
     // A fan costs at least d: once the best is there, no fan can win.
@@ -699,13 +743,14 @@ double Decimator::best_fill(double d, double e) {
     // win; those reads were a quarter of the engine's time.
     if (fe < best && fan_edges_free(j)) {
       winner_ = int(j);
+      winner_turn_ = w;
       best = fe;
       best_tris_.swap(fan_tris_);
       keep_assignment();
     }
   }
   out.assign(best_tris_.begin(), best_tris_.end());
-  if (best < std::numeric_limits<double>::infinity()) restore_assignment();
+  if (best < kInf) restore_assignment();
   return best;
 }
 
@@ -751,6 +796,11 @@ bool Decimator::fan_fill(std::size_t j, std::vector<VertexIndex>& out, double& t
 // No new edge of the fan from loop position j exists already or joins two seam vertices.
 bool Decimator::fan_edges_free(std::size_t j) const {
   const std::size_t k = fan_.loop.size();
+  // note: a boundary fan's triangles close the hole's edge too; if another
+  // removal has made that edge since the fan was measured (a hint outlives
+  // such an edit: it changes the loop vertices' fans, not this one), the fan
+  // would collapse a hole (3.6).
+  if (!fan_.closed && Retriangulator::blocked(m_, fan_)) return false;
   for (std::size_t i = 2; i + 1 < k; ++i) {
     const VertexIndex b = fan_.loop[(j + i) % k];
     if (m_.edge_exists(fan_.loop[j], b) || m_.seam_edge(fan_.loop[j], b)) return false;

@@ -15,6 +15,27 @@
 
 namespace pare::engine {
 
+bool Retriangulator::blocked(const MeshState& m, const Fan& fan) {
+  const std::size_t n = fan.tris.size();
+  switch (fan.cls) {
+    case VertexClass::Simple:
+      // A tetrahedron, here or possibly across a chunk seam.
+      return n == 3 && (m.triangle_exists(fan.loop[0], fan.loop[1], fan.loop[2]) ||
+                        (m.seam_edge(fan.loop[0], fan.loop[1]) && m.seam_edge(fan.loop[1], fan.loop[2])));
+    case VertexClass::Boundary:
+      // note: the new boundary edge closes the polygon; if it exists already the
+      // removal would collapse a hole (3.6).
+      return m.edge_exists(fan.loop.back(), fan.loop.front()) || m.seam_edge(fan.loop.back(), fan.loop.front());
+    case VertexClass::InteriorEdge: {
+      const int f0 = fan.feature[0], f1 = fan.feature[1];
+      if (f1 - f0 < 2 || int(n) - (f1 - f0) < 2) return false;  // the line is a loop edge: no split, no block
+      const VertexIndex a = fan.loop[std::size_t(f0)], b = fan.loop[std::size_t(f1)];
+      return m.edge_exists(a, b) || m.seam_edge(a, b);
+    }
+    default: return false;
+  }
+}
+
 Retri Retriangulator::run(const MeshState& m, const Fan& fan, double min_ratio) {
   min_ratio_ = min_ratio;
   out_.clear();
@@ -23,29 +44,16 @@ Retri Retriangulator::run(const MeshState& m, const Fan& fan, double min_ratio) 
   flat_left_ = -1;
   worst_ratio_ = std::numeric_limits<double>::infinity();
   const std::size_t n = fan.tris.size();
+  if (blocked(m, fan)) return Retri::Blocked;
 
-  if (fan.cls == VertexClass::Simple) {
-    if (n == 3 && (m.triangle_exists(fan.loop[0], fan.loop[1], fan.loop[2]) ||
-                   (m.seam_edge(fan.loop[0], fan.loop[1]) && m.seam_edge(fan.loop[1], fan.loop[2]))))
-      return Retri::Blocked;  // a tetrahedron, here or possibly across a chunk seam
-    return fill(m, fan.loop.data(), fan.pts.data(), n, fan.normal);
-  }
-
-  if (fan.cls == VertexClass::Boundary) {
-    // note: the new boundary edge closes the polygon; if it exists already the
-    // removal would collapse a hole (3.6).
-    if (m.edge_exists(fan.loop.back(), fan.loop.front()) || m.seam_edge(fan.loop.back(), fan.loop.front()))
-      return Retri::Blocked;
-    return fill(m, fan.loop.data(), fan.pts.data(), fan.loop.size(), fan.normal);
-  }
+  if (fan.cls == VertexClass::Simple) return fill(m, fan.loop.data(), fan.pts.data(), n, fan.normal);
+  if (fan.cls == VertexClass::Boundary) return fill(m, fan.loop.data(), fan.pts.data(), fan.loop.size(), fan.normal);
 
   if (fan.cls == VertexClass::InteriorEdge) {
     // Split along the feature edge first: two polygons, one each side of the
     // crease, each with the average plane of its own side's triangles.
     const int f0 = fan.feature[0], f1 = fan.feature[1];
     if (f1 - f0 < 2 || int(n) - (f1 - f0) < 2) return Retri::NoSplit;  // one side is a single triangle
-    const VertexIndex a = fan.loop[std::size_t(f0)], b = fan.loop[std::size_t(f1)];
-    if (m.edge_exists(a, b) || m.seam_edge(a, b)) return Retri::Blocked;
     for (int side = 0; side < 2; ++side) {
       half_.clear();
       half_pts_.clear();

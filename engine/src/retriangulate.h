@@ -24,6 +24,10 @@ class Retriangulator {
   // On Ok, triangles() holds the new triangles as vertex triples, oriented as
   // the fan was. min_ratio = 1 / TRIANGLE ASPECT RATIO.
   Retri run(const MeshState& m, const Fan& fan, double min_ratio);
+  // Would every fill of this fan make an edge or triangle that exists already
+  // (run's Blocked): the boundary's closing edge, a crease's line, a
+  // tetrahedron's last triangle? Fills other than run's ask it too.
+  static bool blocked(const MeshState& m, const Fan& fan);
   const std::vector<VertexIndex>& triangles() const { return out_; }
   std::vector<VertexIndex>& mutable_triangles() { return out_; }
   // On Ok, the smallest ratio (distance / split length) among the splits

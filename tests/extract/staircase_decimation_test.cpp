@@ -66,7 +66,10 @@ TEST(StaircaseDecimation, TheStepsKeepTheirOrientationAtATarget) {
   // 2,306 triangles): 11.35 degrees and 0.0402 with the weight, 11.41 and
   // 0.0393 without. The samples took most of what the weight did here: under
   // the attached points alone it was 12.35 degrees and 0.0427 with, 13.27 and
-  // 0.0444 without.
+  // 0.0444 without. Since the fans are tried first and the split planes' fill
+  // only after a fan that turns: 11.43 and 0.0408 with, 11.44 and 0.0393
+  // without. On MRI surfaces the weight still counts (the scalp at 3.5:1,
+  // mean 0.0033 and normal 1.94 degrees with it, 0.0041 and 2.55 without).
   EXPECT_LT(normal_deg[1], 11.8);
   EXPECT_LT(mean[1], 0.0420);
   EXPECT_GT(normal_deg[0], normal_deg[1]) << "--no-normal-criterion no longer drops the weight";

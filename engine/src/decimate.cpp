@@ -674,8 +674,7 @@ Verdict Decimator::target_fill(VertexIndex v, double level, double d, double min
   e = best_fill(d);
   if (e < kInf) {
     if (!(winner_turn_ > 1.0) || !(d < e)) return Verdict::Candidate;
-    const int fan_winner = winner_;
-    best_tris_.assign(retri_.triangles().begin(), retri_.triangles().end());
+    const int fan_winner = winner_;  // best_fill left its triangles in best_tris_ too
     if (retri_.run(m_, fan_, min_ratio) == Retri::Ok) {
       const double split = std::max(d, std::sqrt(attached_error2(e * e)));
       if (split < e) {
@@ -713,8 +712,8 @@ Verdict Decimator::target_fill(VertexIndex v, double level, double d, double min
 // grounds as a split: a new edge that already exists (or joins two seam
 // vertices) or a triangle facing against the average plane (for a crease,
 // its side's plane). `d` is the distance criterion's value; returns the
-// winner's error, or infinity with no fan, with retri_ and attached_
-// holding the winner's fill.
+// winner's error, or infinity with no fan, with retri_ (and best_tris_) and
+// attached_ holding the winner's fill.
 double Decimator::best_fill(double d) {
   constexpr double kInf = std::numeric_limits<double>::infinity();
   winner_ = -1;

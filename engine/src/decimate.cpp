@@ -169,7 +169,7 @@ class Decimator {
   void build();
   void classify_all(double level);
   Verdict screen(VertexIndex v, double level, double& d, double& carried);
-  double attached_error2(double give_up2 = std::numeric_limits<double>::infinity());
+  double attached_error2();
   void keep_assignment();
   void restore_assignment();
   double best_fill(double d);
@@ -262,14 +262,21 @@ class Decimator {
     std::uint32_t tri;  // index of the nearest new triangle
   };
   Scratch<Attached> attached_;
-  Scratch<Vec3> attached_pts_;
+  Scratch<double> attached_xyz_;    // their positions: all x, then all y, then all z
+  Scratch<double> best2_;           // each point's squared distance to its nearest new triangle
+  Scratch<std::uint64_t> nearest_;  // and that triangle
+  struct Sample {
+    Vec3 at;
+    double weight;
+  };
+  Scratch<Sample> samples_;                    // new_surface_error2's points on the new triangles
+  Scratch<double> sample_xyz_;                 // their positions, in columns as attached_xyz_
   VertexIndex attached_for_ = kInvalidVertex;  // the fan attached_ was gathered for
-  std::size_t worst_at_ = 0;
-  Scratch<PreparedTriangle> tri_pts_;   // the new triangles
-  Scratch<PreparedTriangle> fan_prep_;  // the fan's triangles, for new_edge_distance2
-  Scratch<std::uint32_t> corner_slot_;  // loop position of each new triangle's corners
-  int winner_ = -1;                     // best_fill's winner: -1 the split fill, else the fan's loop position
-  double winner_turn_ = 1.0;            // the winning fan's turn factor (fan_fill)
+  Scratch<PreparedTriangle> tri_pts_;          // the new triangles
+  Scratch<PreparedTriangle> fan_prep_;         // the fan's triangles, for new_edge_distance2
+  Scratch<std::uint32_t> corner_slot_;         // loop position of each new triangle's corners
+  int winner_ = -1;                            // best_fill's winner: -1 the split fill, else the fan's loop position
+  double winner_turn_ = 1.0;                   // the winning fan's turn factor (fan_fill)
   std::vector<VertexIndex> best_tris_, fan_tris_;
   std::vector<std::uint32_t> best_nearest_;  // the winning fill's nearest triangle of each attached point
   Scratch<MeshState::GridPoint> loop_q_;     // the loop vertices on the output grid, when there is one
@@ -593,59 +600,59 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   return Verdict::Removed;
 }
 
+// The points' columns are padded to a multiple of this (copies of the first
+// point, measured and ignored): a loop of fewer points than a vector holds
+// runs without the vector instructions. 4 and 8 took the same time here.
+constexpr std::size_t kPointBlock = 4;
+std::size_t padded(std::size_t n) { return (n + kPointBlock - 1) / kPointBlock * kPointBlock; }
+
 // Klein et al.'s points: the vertex and every original vertex attached to the
 // fan go to their nearest new triangle; returns the sum of their squared
-// distances, or, once the sum reaches give_up2, the sum so far. Each point's
-// nearest triangle is kept in attached_: a fill that wins was measured to
-// the end, so relink_points() needs no measure of its own.
-double Decimator::attached_error2(double give_up2) {
+// distances. Each point's nearest triangle is kept in attached_, so
+// relink_points() needs no measure of its own.
+// note: every point is measured against every new triangle, in blocks the
+// compiler vectorises (PreparedTriangle::closer), and no measure stops
+// early: on the scalp at 8.5:1 this took 0.93 of the engine's time of the
+// point-by-point search it replaced (the last point's nearest triangle
+// first, planes no nearer passed over, a losing fill given up once its sum
+// passed the best), and giving up after the worst point of the last fill,
+// measured alone, made it 2% slower.
+
+double Decimator::attached_error2() {
   const auto& nt = retri_.triangles();
   const std::size_t k = nt.size() / 3;
   tri_pts_.resize(k);
   for (std::size_t i = 0; i < k; ++i)
     tri_pts_[i] = PreparedTriangle(m_.pos(nt[3 * i]), m_.pos(nt[3 * i + 1]), m_.pos(nt[3 * i + 2]));
-  // note: the fills of one fan share their points; they are gathered once.
+  // note: the fills of one fan share their points; they are gathered once,
+  // as columns of coordinates for PreparedTriangle::closer.
   if (attached_for_ != fan_.centre) {
     attached_.clear();
-    attached_pts_.clear();
     attached_.push_back({fan_.centre, 0});
     for (TriIndex t : fan_.tris)
       for (std::uint32_t q = m_.head(t); q != kNoPoint; q = pt_next_[q]) attached_.push_back({q, 0});
-    for (const Attached& a : attached_) attached_pts_.push_back(m_.pos(a.v));
+    const std::size_t n = attached_.size(), m = padded(n);
+    attached_xyz_.resize(3 * m);
+    for (std::size_t j = 0; j < m; ++j) {
+      const Vec3 q = m_.pos(attached_[j < n ? j : 0].v);
+      attached_xyz_[j] = q.x;
+      attached_xyz_[m + j] = q.y;
+      attached_xyz_[2 * m + j] = q.z;
+    }
     attached_for_ = fan_.centre;
-    worst_at_ = 0;
   }
-  double sum = 0, worst = 0;
-  const std::size_t n = attached_.size();
-  // The point farthest from the last fill tried goes first: the likeliest to
-  // end a losing fill's measure at once.
-  const std::size_t first = worst_at_;
   if (k == 0) return std::numeric_limits<double>::infinity();  // no fill: nothing may go
-  std::uint32_t last = 0;
-  for (std::size_t s = 0; s < n; ++s) {
-    const std::size_t idx = s == 0 ? first : (s <= first ? s - 1 : s);
-    const Vec3 q = attached_pts_[idx];
-    // note: points on one old triangle lie together, so the last point's
-    // nearest triangle is tried first, and a triangle whose plane is no
-    // nearer than the best so far is passed over.
-    std::uint32_t nearest = last;
-    double best = tri_pts_[last].distance2(q);
-    for (std::size_t i = 0; i < k; ++i) {
-      if (i == last || !(tri_pts_[i].plane2(q) < best)) continue;
-      const double d2 = tri_pts_[i].distance2(q);
-      if (d2 < best) {
-        best = d2;
-        nearest = std::uint32_t(i);
-      }
-    }
-    last = nearest;
-    attached_[idx].tri = nearest;
-    sum += best;
-    if (best > worst) {
-      worst = best;
-      worst_at_ = idx;
-    }
-    if (sum >= give_up2) return sum;
+  const std::size_t n = attached_.size(), m = padded(n);
+  const double* xs = attached_xyz_.data();
+  const double *ys = xs + m, *zs = ys + m;
+  best2_.resize(m);
+  nearest_.resize(m);
+  std::fill(best2_.begin(), best2_.end(), std::numeric_limits<double>::infinity());
+  for (std::size_t i = 0; i < k; ++i) tri_pts_[i].closer(i, xs, ys, zs, m, best2_.data(), nearest_.data());
+  double sum = 0;
+  for (std::size_t j = 0; j < n; ++j) {
+    attached_[j].tri = std::uint32_t(nearest_[j]);
+    sum += best2_[j];
   }
   return sum;
 }
@@ -654,7 +661,7 @@ double Decimator::attached_error2(double give_up2) {
 // (best_fill), then the split planes' fill (3.5) where it may do better: where
 // no fan fits, or where the best fan turns from the triangles it replaces
 // and pays for it (fan_fill's factor). The split fill wins only below the
-// fan; its measure stops there. Returns Candidate, or the verdict that keeps v.
+// fan. Returns Candidate, or the verdict that keeps v.
 // note: the split fill measured first, for every hole, won by more than 5%
 // in 9% of the evaluations on the scalp at 8.5:1 (and tied a fan in 30%),
 // and its planes and measure were a fifth of the engine's time. Fans alone
@@ -676,7 +683,7 @@ Verdict Decimator::target_fill(VertexIndex v, double level, double d, double min
     if (!(winner_turn_ > 1.0) || !(d < e)) return Verdict::Candidate;
     const int fan_winner = winner_;  // best_fill left its triangles in best_tris_ too
     if (retri_.run(m_, fan_, min_ratio) == Retri::Ok) {
-      const double split = std::max(d, std::sqrt(attached_error2(e * e)));
+      const double split = std::max(d, std::sqrt(attached_error2()));
       if (split < e) {
         winner_ = -1;
         e = split;
@@ -735,9 +742,7 @@ double Decimator::best_fill(double d) {
     if (!fan_fill(j, fan_tris_, w)) continue;
     if (!(d * w < best)) continue;
     out.assign(fan_tris_.begin(), fan_tris_.end());
-    // A fan wins only below the best error so far: past it, stop measuring.
-    const double lim = best / w;
-    const double fe = w * std::max(d, std::sqrt(attached_error2(lim * lim)));
+    const double fe = w * std::max(d, std::sqrt(attached_error2()));
     // note: the mesh is read for existing edges only for a fan that would
     // win; those reads were a quarter of the engine's time.
     if (fe < best && fan_edges_free(j)) {
@@ -957,22 +962,30 @@ double Decimator::new_surface_error2() {
   const std::size_t n = fan_.tris.size();
   if (n == 0) return 0.0;
   prepare_fan_measure();
-  const auto nearest2 = [&](Vec3 q, std::size_t first) {
-    double best = fan_prep_[first].distance2(q);
-    for (std::size_t i = 0; i < n; ++i)
-      if (i != first && fan_prep_[i].plane2(q) < best) best = std::min(best, fan_prep_[i].distance2(q));
-    return best;
-  };
-  double sum = 0;
+  samples_.clear();
   for (std::size_t t = 0; t < nt.size(); t += 3) {
     const std::size_t s0 = corner_slot_[t], s1 = corner_slot_[t + 1], s2 = corner_slot_[t + 2];
-    sum += kCentroidWeight * nearest2((fan_.pts[s0] + fan_.pts[s1] + fan_.pts[s2]) * (1.0 / 3.0), s0 < n ? s0 : n - 1);
+    samples_.push_back({(fan_.pts[s0] + fan_.pts[s1] + fan_.pts[s2]) * (1.0 / 3.0), kCentroidWeight});
     for (std::size_t j = 0; j < 3; ++j) {
       const std::size_t ia = corner_slot_[t + j], ib = corner_slot_[t + (j + 1) % 3];
-      if (!new_edge_once(ia, ib)) continue;
-      sum += nearest2((fan_.pts[ia] + fan_.pts[ib]) * 0.5, ia < n ? ia : n - 1);
+      if (new_edge_once(ia, ib)) samples_.push_back({(fan_.pts[ia] + fan_.pts[ib]) * 0.5, 1.0});
     }
   }
+  const std::size_t count = samples_.size(), m = padded(count);
+  sample_xyz_.resize(3 * m);
+  for (std::size_t j = 0; j < m; ++j) {
+    const Vec3 q = samples_[j < count ? j : 0].at;
+    sample_xyz_[j] = q.x;
+    sample_xyz_[m + j] = q.y;
+    sample_xyz_[2 * m + j] = q.z;
+  }
+  const double* xs = sample_xyz_.data();
+  best2_.resize(m);
+  nearest_.resize(m);
+  std::fill(best2_.begin(), best2_.end(), std::numeric_limits<double>::infinity());
+  for (std::size_t i = 0; i < n; ++i) fan_prep_[i].closer(i, xs, xs + m, xs + 2 * m, m, best2_.data(), nearest_.data());
+  double sum = 0;
+  for (std::size_t j = 0; j < count; ++j) sum += samples_[j].weight * best2_[j];
   return sum;
 }
 

@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
+#include <cstdint>
 
 namespace pare::engine {
 
@@ -40,10 +42,28 @@ inline double distance_to_line(Vec3 p, Vec3 a, Vec3 b) {
   return length(cross(p - a, d)) / std::sqrt(l2);
 }
 
+// Squared distance from p to the segment ab.
+inline double distance2_to_segment(Vec3 p, Vec3 a, Vec3 b) {
+  const Vec3 ab = b - a, ap = p - a;
+  const double l2 = length2(ab);
+  const double t = l2 > 0 ? std::clamp(dot(ap, ab) / l2, 0.0, 1.0) : 0.0;
+  return length2(ap - ab * t);
+}
+
+// A sliver: a triangle whose normal is rounding (its area against its sides'
+// lengths), including one of zero area.
+inline bool is_sliver(double nn, double d00, double d11) { return !(nn > 1e-12 * d00 * d11); }
+
 // Squared distance from p to triangle abc: closest-point by Voronoi regions
-// (Ericson, Real-Time Collision Detection, 5.1.5).
+// (Ericson, Real-Time Collision Detection, 5.1.5); a sliver by its edges.
+// note: Ericson's regions assume a triangle with an area: for one whose
+// corners are in a line (Marching Cubes makes them) they gave up to 1.5x
+// the true squared distance for a point off the line (a test against a
+// point search, 1 in 11 of such triangles at random).
 inline double distance2_to_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {
   const Vec3 ab = b - a, ac = c - a, ap = p - a;
+  if (is_sliver(length2(cross(ab, ac)), length2(ab), length2(ac)))
+    return std::min({distance2_to_segment(p, a, b), distance2_to_segment(p, a, c), distance2_to_segment(p, b, c)});
   const double d1 = dot(ab, ap), d2 = dot(ac, ap);
   if (d1 <= 0 && d2 <= 0) return length2(ap);
   const Vec3 bp = p - b;
@@ -77,11 +97,12 @@ inline double distance2_to_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {
 // inside the triangle (the usual case for its nearest one) needs nothing
 // more; the rest take distance2_to_triangle's regions.
 struct PreparedTriangle {
-  Vec3 a, b, c, e0, e1, n;
+  Vec3 a, b, c, e0, e1, e2, n;
   double d00 = 0, d01 = 0, d11 = 0, det = 0, inv_nn = 0;
+  double inv_l0 = 0, inv_l1 = 0, inv_l2 = 0;  // 1 / squared length of ab, ac, bc (0 for none)
 
   PreparedTriangle() = default;
-  PreparedTriangle(Vec3 pa, Vec3 pb, Vec3 pc) : a(pa), b(pb), c(pc), e0(pb - pa), e1(pc - pa) {
+  PreparedTriangle(Vec3 pa, Vec3 pb, Vec3 pc) : a(pa), b(pb), c(pc), e0(pb - pa), e1(pc - pa), e2(pc - pb) {
     n = cross(e0, e1);
     d00 = dot(e0, e0);
     d01 = dot(e0, e1);
@@ -89,8 +110,23 @@ struct PreparedTriangle {
     det = d00 * d11 - d01 * d01;
     const double nn = length2(n);
     // note: a sliver's plane is no bound (its normal is rounding), so it bounds nothing.
-    inv_nn = nn > 1e-12 * d00 * d11 && det > 0 ? 1.0 / nn : 0.0;
+    inv_nn = !is_sliver(nn, d00, d11) && det > 0 ? 1.0 / nn : 0.0;
+    const double d22 = dot(e2, e2);
+    inv_l0 = d00 > 0 ? 1.0 / d00 : 0.0;
+    inv_l1 = d11 > 0 ? 1.0 / d11 : 0.0;
+    inv_l2 = d22 > 0 ? 1.0 / d22 : 0.0;
   }
+  // For each of `count` points (coordinates xs, ys, zs): if the point is
+  // nearer to this triangle than best[j], best[j] becomes its squared
+  // distance and nearest[j] `index`. The distance is the least of the
+  // plane's, where the point projects inside, and the three edges' (each a
+  // clamped segment): nothing in the loop branches on the point's region,
+  // so it vectorises, where distance2() takes Ericson's regions one point
+  // at a time.
+  // note: a sliver (inv_nn 0) is measured by its edges alone, which is
+  // exact for a zero-area triangle.
+  void closer(std::uint64_t index, const double* xs, const double* ys, const double* zs, std::size_t count,
+              double* best, std::uint64_t* nearest) const;
   // The squared distance to the plane, or 0 for a sliver: never above distance2().
   double plane2(Vec3 q) const {
     const double h = dot(q - a, n);

@@ -43,36 +43,46 @@ TEST(StaircaseDecimation, TheStepsKeepTheirOrientationAtATarget) {
   auto extracted = extract::extract_mesh(binary_ellipsoid(64), o);
   ASSERT_TRUE(extracted) << extracted.status().message();
   const Mesh& in = extracted.value();
-  double normal_deg[2] = {0, 0}, mean[2] = {0, 0};
-  for (int criterion = 0; criterion < 2; ++criterion) {
-    SCOPED_TRACE(criterion ? "normal criterion" : "no normal criterion");
+  struct Measured {
+    double normal_deg = 0, mean = 0;
+  };
+  const auto decimate_at = [&](double ratio, bool criterion) {
+    SCOPED_TRACE(testing::Message() << ratio << ":1, " << (criterion ? "normal criterion" : "no normal criterion"));
     engine::ParameterSpec spec;
-    spec.ratio = 8.5;
-    spec.normal_criterion = criterion == 1;
+    spec.ratio = ratio;
+    spec.normal_criterion = criterion;
     const engine::Parameters p = engine::resolve(spec, compute_bounds(in.positions).diagonal(), in.triangle_count());
     const engine::Output out = engine::decimate(test::input_of(in), p);
-    ASSERT_TRUE(out.stats.target_met);
+    EXPECT_TRUE(out.stats.target_met);
     const Mesh dec = test::mesh_of(out);
     auto cmp = metrics::compare_meshes(in, dec);
-    ASSERT_TRUE(cmp) << cmp.status().message();
+    EXPECT_TRUE(cmp) << cmp.status().message();
+    if (!cmp) return Measured{};
     EXPECT_EQ(cmp->b.euler, cmp->a.euler);
     EXPECT_EQ(cmp->b.non_manifold_edges, 0u);
-    normal_deg[criterion] = cmp->normal_deviation_mean_deg.symmetric;
-    mean[criterion] = cmp->mean_distance.symmetric;
-  }
-  std::printf("normal deviation %.2f / %.2f degrees, mean %.4f / %.4f (with / without the criterion)\n", normal_deg[1],
-              normal_deg[0], mean[1], mean[0]);
+    return Measured{cmp->normal_deviation_mean_deg.symmetric, cmp->mean_distance.symmetric};
+  };
+  const Measured at8 = decimate_at(8.5, true), with20 = decimate_at(20, true), without20 = decimate_at(20, false);
+  std::printf(
+      "8.5:1: normal deviation %.2f degrees, mean %.4f; 20:1: %.2f / %.2f degrees, mean %.4f / %.4f (with / "
+      "without the criterion)\n",
+      at8.normal_deg, at8.mean, with20.normal_deg, without20.normal_deg, with20.mean, without20.mean);
   // Measured when the new surface's samples joined the cost (19,612 ->
   // 2,306 triangles): 11.35 degrees and 0.0402 with the weight, 11.41 and
   // 0.0393 without. The samples took most of what the weight did here: under
   // the attached points alone it was 12.35 degrees and 0.0427 with, 13.27 and
   // 0.0444 without. Since the fans are tried first and the split planes' fill
   // only after a fan that turns: 11.43 and 0.0408 with, 11.44 and 0.0393
-  // without. On MRI surfaces the weight still counts (the scalp at 3.5:1,
-  // mean 0.0033 and normal 1.94 degrees with it, 0.0041 and 2.55 without).
-  EXPECT_LT(normal_deg[1], 11.8);
-  EXPECT_LT(mean[1], 0.0420);
-  EXPECT_GT(normal_deg[0], normal_deg[1]) << "--no-normal-criterion no longer drops the weight";
+  // without; since the distances are measured in vectors (other ties, and
+  // triangles in a line measured right), 11.43 and 0.0405 with, 11.49 and
+  // 0.0398 without. At 8.5:1 the weight is within rounding here, so it is
+  // checked at 20:1 (980 triangles), where it was 16.85 against 17.41
+  // degrees and is 16.82 against 17.33. On MRI surfaces the weight still
+  // counts (the scalp at 3.5:1, mean 0.0033 and normal 1.94 degrees with it,
+  // 0.0041 and 2.55 without).
+  EXPECT_LT(at8.normal_deg, 11.8);
+  EXPECT_LT(at8.mean, 0.0420);
+  EXPECT_GT(without20.normal_deg, with20.normal_deg + 0.2) << "--no-normal-criterion no longer drops the weight";
 }
 
 }  // namespace

@@ -16,9 +16,9 @@
 #include <optional>
 #include <thread>
 
+#include "pare/core/release.h"
 #include "pare/metrics/compare.h"
 #include "stages.h"
-#include "pare/core/release.h"
 
 namespace pare::pipeline {
 
@@ -39,22 +39,28 @@ double process_cpu_seconds() {
 }
 
 // Chunk size: an explicit --chunk-triangles wins (0: one chunk). Otherwise a
-// mesh under a million triangles is one chunk and a larger one gets about
-// eight, 250k to 2M triangles each; a memory budget caps the chunk so that a
-// few chunks in flight (~100 engine bytes per triangle) take a quarter of it.
+// mesh under a million triangles is one chunk and a larger one is cut at
+// kAutoChunk; a memory budget caps the chunk so that a few chunks in flight
+// (~100 engine bytes per triangle) take a quarter of it.
 // note: never from the thread count: the plan decides the output bytes, and
 // they must not change with --threads.
+// note: the engine's time per triangle grows with its mesh, whose arrays
+// (~90 bytes a triangle) outgrow the processor's caches: on the 2.1M MRI
+// scalp at 8.5:1 with one thread, an eighth of it (a slab of 263k
+// triangles) went at 0.246M triangles/s, half of it and the whole at 0.174
+// and 0.172. Cut at 250k (64 chunks of about 130k triangles and their
+// seams), the 8.3M scalp at 8.5:1 with two threads took 0.77 and 0.79 of
+// the time of the eight chunks of 1.3M it had before (19.8 and 21.3 s
+// against 25.8 and 27.8 s), at the same distances (mean 0.01075 against
+// 0.01074 mm, Hausdorff 0.130 against 0.144, normals 9.81 against 9.80
+// degrees); cut at 400k, 0.82.
 std::uint64_t chunk_size(const DecimateJob& job, std::uint64_t triangles) {
   if (job.chunk_triangles >= 0) return std::uint64_t(job.chunk_triangles);
   constexpr std::uint64_t kOneChunkBelow = 1'000'000;
+  constexpr std::uint64_t kAutoChunk = 250'000;
   constexpr std::uint64_t kInFlight = 4;
   std::uint64_t size = 0;
-  // note: a quarter over an eighth, because the plan splits a leaf that holds
-  // one vertex more than half the chunk size: an exact eighth of a surface
-  // with a few more vertices than half its triangles made sixteen chunks
-  // (fourteen on the 2.1M MRI scalp), twice the seams.
-  if (triangles >= kOneChunkBelow)
-    size = std::clamp<std::uint64_t>(triangles / 8 + triangles / 32, 250'000, 2'000'000);
+  if (triangles >= kOneChunkBelow) size = kAutoChunk;
   if (job.memory_bytes > 0) {
     const std::uint64_t cap = std::max<std::uint64_t>(50'000, job.memory_bytes / 4 / kInFlight / 100);
     if (size == 0 || size > cap) size = triangles > cap ? cap : 0;
@@ -74,8 +80,8 @@ std::string temp_dir(const DecimateJob& job) {
 // per input triangle) comes off the budget first; the engine takes about
 // 100 bytes per triangle. With the vertices spilled only the locks stay.
 // No budget: all chunks in one wave.
-std::uint64_t wave_size(const DecimateJob& job, const Mesh& vertices, std::uint64_t triangles,
-                        std::uint64_t chunk_tris, bool vertices_spilled) {
+std::uint64_t wave_size(const DecimateJob& job, const Mesh& vertices, std::uint64_t triangles, std::uint64_t chunk_tris,
+                        bool vertices_spilled) {
   if (job.memory_bytes == 0 || chunk_tris == 0) return 0;
   std::uint64_t per_vertex = 1, per_triangle = 4;
   if (!vertices_spilled) {
@@ -282,8 +288,9 @@ Status seam_pass(JobRun& run, FirstPass& first, StreamOutput& stream) {
     pass.target_triangles = target;
     if (!first.attached.triangle.empty()) pass.attached_in = &first.attached;
     const std::uint64_t points_in = first.attached.triangle.size();
-    pass.wave_triangles = job.wave_triangles >= 0 ? std::uint64_t(job.wave_triangles)
-                                                  : wave_size(job, mesh, mesh.triangle_count(), first.chunk_triangles, false);
+    pass.wave_triangles = job.wave_triangles >= 0
+                              ? std::uint64_t(job.wave_triangles)
+                              : wave_size(job, mesh, mesh.triangle_count(), first.chunk_triangles, false);
     if (run.counts)
       pass.on_counts = [&](std::uint64_t done, std::uint64_t now) {
         run.counts({2, done, plan.chunk_count, r.input_triangles, now});

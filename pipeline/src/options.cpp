@@ -81,8 +81,8 @@ constexpr std::array kOptions = {
                "Memory budget, e.g. 1G or 512M: caps the chunk size", true,
                [](DecimateJob& j, const V& v) { j.memory_bytes = v.bytes; }},
     OptionInfo{"chunk-triangles", OptionType::Integer, "triangles", "-1", -1, 1e18, false,
-               "Triangles per spatial chunk (-1 = automatic: one chunk under 1M triangles, else about eight "
-               "chunks of 250k-2M, capped by --memory, never from --threads; 0 = one chunk)",
+               "Triangles per spatial chunk (-1 = automatic: one chunk under 1M triangles, else chunks of "
+               "250k, capped by --memory, never from --threads; 0 = one chunk)",
                true, [](DecimateJob& j, const V& v) { j.chunk_triangles = v.integer; }},
     OptionInfo{"iso", OptionType::Isovalue, "", "none", -kNoLimit, kNoLimit, false,
                "Volume inputs (.nii, .nii.gz, .nrrd, .nhdr, a DICOM folder or DICOMDIR): the isovalue of the "

@@ -281,6 +281,9 @@ class Decimator {
   std::vector<std::uint32_t> best_nearest_;  // the winning fill's nearest triangle of each attached point
   Scratch<MeshState::GridPoint> loop_q_;     // the loop vertices on the output grid, when there is one
   Scratch<std::uint32_t> flip_pts_;          // the points attached to the two triangles of a flip
+  Scratch<double> flip_xyz_;                 // their positions, in columns
+  Scratch<double> flip_old_, flip_new_;      // their squared distances before and after the flip
+  Scratch<std::uint64_t> flip_near_;         // and which new triangle is nearer
   // Per slot: its triangle changed since the last swap pass (or waits in
   // the pass's queue), so its edges are worth another look.
   LargeVector<std::uint8_t> flip_mark_;
@@ -1172,17 +1175,41 @@ bool Decimator::try_flip(TriIndex t, int j, bool before_target) {
     if (after > 0 && after >= before) return false;
   }
 
+  // The points of t, then u's, in columns (PreparedTriangle::closer): each
+  // to its own triangle now, and to the nearer of the two new ones.
   flip_pts_.clear();
-  double old_sum = 0, new_sum = 0, new_max = 0;
   for (const TriIndex s : {t, u})
-    for (std::uint32_t q = m_.head(s); q != kNoPoint; q = pt_next_[q]) {
-      const Vec3 p = m_.pos(q);
-      old_sum += s == t ? distance2_to_triangle(p, A, B, C) : distance2_to_triangle(p, B, A, D);
-      const double e = std::min(distance2_to_triangle(p, A, D, C), distance2_to_triangle(p, D, B, C));
-      new_sum += e;
-      new_max = std::max(new_max, e);
-      flip_pts_.push_back(q);
-    }
+    for (std::uint32_t q = m_.head(s); q != kNoPoint; q = pt_next_[q]) flip_pts_.push_back(q);
+  std::size_t on_t = 0;
+  for (std::uint32_t q = m_.head(t); q != kNoPoint; q = pt_next_[q]) ++on_t;
+  const std::size_t count = flip_pts_.size(), m = padded(count);
+  flip_xyz_.resize(3 * m);
+  for (std::size_t i = 0; i < m; ++i) {
+    const Vec3 p = m_.pos(flip_pts_[i < count ? i : 0]);
+    flip_xyz_[i] = p.x;
+    flip_xyz_[m + i] = p.y;
+    flip_xyz_[2 * m + i] = p.z;
+  }
+  const double* xs = flip_xyz_.data();
+  flip_old_.resize(m);
+  flip_new_.resize(m);
+  flip_near_.resize(m);
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  std::fill(flip_old_.begin(), flip_old_.end(), kInf);
+  std::fill(flip_new_.begin(), flip_new_.end(), kInf);
+  // note: closer's nearest is a scratch here for the old triangles; for the
+  // new ones it says which of the two takes each point (a tie: t's (a, d, c)).
+  PreparedTriangle(A, B, C).closer(0, xs, xs + m, xs + 2 * m, on_t, flip_old_.data(), flip_near_.data());
+  PreparedTriangle(B, A, D).closer(1, xs + on_t, xs + m + on_t, xs + 2 * m + on_t, count - on_t,
+                                   flip_old_.data() + on_t, flip_near_.data() + on_t);
+  PreparedTriangle(A, D, C).closer(0, xs, xs + m, xs + 2 * m, m, flip_new_.data(), flip_near_.data());
+  PreparedTriangle(D, B, C).closer(1, xs, xs + m, xs + 2 * m, m, flip_new_.data(), flip_near_.data());
+  double old_sum = 0, new_sum = 0, new_max = 0;
+  for (std::size_t i = 0; i < count; ++i) {
+    old_sum += flip_old_[i];
+    new_sum += flip_new_[i];
+    new_max = std::max(new_max, flip_new_[i]);
+  }
   // note: points on a flat quad lie at rounding-noise distances that depend
   // on the corners' order; without a floor such a pair swaps back and forth.
   const double floor2 = 1e-12 * std::max(length2(A - B), length2(C - D)) * double(flip_pts_.size());
@@ -1219,9 +1246,9 @@ bool Decimator::try_flip(TriIndex t, int j, bool before_target) {
   add_plane(wu, 1.0);
   for (VertexIndex w : {a, b, c, d}) m_.refresh_neighbour_bits(w);
   m_.head(t) = m_.head(u) = kNoPoint;
-  for (std::uint32_t q : flip_pts_) {
-    const Vec3 p = m_.pos(q);
-    const TriIndex s = distance2_to_triangle(p, A, D, C) <= distance2_to_triangle(p, D, B, C) ? t : u;
+  for (std::size_t i = 0; i < count; ++i) {
+    const std::uint32_t q = flip_pts_[i];
+    const TriIndex s = flip_near_[i] == 0 ? t : u;
     pt_next_[q] = m_.head(s);
     m_.head(s) = q;
   }

@@ -609,6 +609,22 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
 constexpr std::size_t kPointBlock = 4;
 std::size_t padded(std::size_t n) { return (n + kPointBlock - 1) / kPointBlock * kPointBlock; }
 
+// Points in columns for PreparedTriangle::closer: all x, then all y, then
+// all z, each padded (padded()) with the first point; at(j) is point j.
+// Returns the padded count.
+template <class At>
+std::size_t fill_columns(Scratch<double>& xyz, std::size_t count, At at) {
+  const std::size_t m = padded(count);
+  xyz.resize(3 * m);
+  for (std::size_t j = 0; j < m; ++j) {
+    const Vec3 q = at(j < count ? j : 0);
+    xyz[j] = q.x;
+    xyz[m + j] = q.y;
+    xyz[2 * m + j] = q.z;
+  }
+  return m;
+}
+
 // Klein et al.'s points: the vertex and every original vertex attached to the
 // fan go to their nearest new triangle; returns the sum of their squared
 // distances. Each point's nearest triangle is kept in attached_, so
@@ -634,14 +650,7 @@ double Decimator::attached_error2() {
     attached_.push_back({fan_.centre, 0});
     for (TriIndex t : fan_.tris)
       for (std::uint32_t q = m_.head(t); q != kNoPoint; q = pt_next_[q]) attached_.push_back({q, 0});
-    const std::size_t n = attached_.size(), m = padded(n);
-    attached_xyz_.resize(3 * m);
-    for (std::size_t j = 0; j < m; ++j) {
-      const Vec3 q = m_.pos(attached_[j < n ? j : 0].v);
-      attached_xyz_[j] = q.x;
-      attached_xyz_[m + j] = q.y;
-      attached_xyz_[2 * m + j] = q.z;
-    }
+    fill_columns(attached_xyz_, attached_.size(), [&](std::size_t j) { return m_.pos(attached_[j].v); });
     attached_for_ = fan_.centre;
   }
   if (k == 0) return std::numeric_limits<double>::infinity();  // no fill: nothing may go
@@ -974,14 +983,8 @@ double Decimator::new_surface_error2() {
       if (new_edge_once(ia, ib)) samples_.push_back({(fan_.pts[ia] + fan_.pts[ib]) * 0.5, 1.0});
     }
   }
-  const std::size_t count = samples_.size(), m = padded(count);
-  sample_xyz_.resize(3 * m);
-  for (std::size_t j = 0; j < m; ++j) {
-    const Vec3 q = samples_[j < count ? j : 0].at;
-    sample_xyz_[j] = q.x;
-    sample_xyz_[m + j] = q.y;
-    sample_xyz_[2 * m + j] = q.z;
-  }
+  const std::size_t count = samples_.size();
+  const std::size_t m = fill_columns(sample_xyz_, count, [&](std::size_t j) { return samples_[j].at; });
   const double* xs = sample_xyz_.data();
   best2_.resize(m);
   nearest_.resize(m);
@@ -1182,14 +1185,8 @@ bool Decimator::try_flip(TriIndex t, int j, bool before_target) {
     for (std::uint32_t q = m_.head(s); q != kNoPoint; q = pt_next_[q]) flip_pts_.push_back(q);
   std::size_t on_t = 0;
   for (std::uint32_t q = m_.head(t); q != kNoPoint; q = pt_next_[q]) ++on_t;
-  const std::size_t count = flip_pts_.size(), m = padded(count);
-  flip_xyz_.resize(3 * m);
-  for (std::size_t i = 0; i < m; ++i) {
-    const Vec3 p = m_.pos(flip_pts_[i < count ? i : 0]);
-    flip_xyz_[i] = p.x;
-    flip_xyz_[m + i] = p.y;
-    flip_xyz_[2 * m + i] = p.z;
-  }
+  const std::size_t count = flip_pts_.size();
+  const std::size_t m = fill_columns(flip_xyz_, count, [&](std::size_t j) { return m_.pos(flip_pts_[j]); });
   const double* xs = flip_xyz_.data();
   flip_old_.resize(m);
   flip_new_.resize(m);

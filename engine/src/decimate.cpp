@@ -273,7 +273,7 @@ class Decimator {
   Scratch<double> sample_xyz_;                 // their positions, in columns as attached_xyz_
   VertexIndex attached_for_ = kInvalidVertex;  // the fan attached_ was gathered for
   Scratch<PreparedTriangle> tri_pts_;          // the new triangles
-  Scratch<PreparedTriangle> fan_prep_;         // the fan's triangles, for new_edge_distance2
+  Scratch<PreparedTriangle> fan_prep_;         // the fan's triangles, for the new surface's samples
   Scratch<std::uint32_t> corner_slot_;         // loop position of each new triangle's corners
   int winner_ = -1;                            // best_fill's winner: -1 the split fill, else the fan's loop position
   double winner_turn_ = 1.0;                   // the winning fan's turn factor (fan_fill)
@@ -634,9 +634,9 @@ std::size_t fill_columns(Scratch<double>& xyz, std::size_t count, At at) {
 // early: on the scalp at 8.5:1 this took 0.93 of the engine's time of the
 // point-by-point search it replaced (the last point's nearest triangle
 // first, planes no nearer passed over, a losing fill given up once its sum
-// passed the best), and giving up after the worst point of the last fill,
-// measured alone, made it 2% slower.
-
+// passed the best), and 0.82 with new_surface_error2's samples measured the
+// same way; giving up after the worst point of the last fill, measured
+// alone, made it 2% slower.
 double Decimator::attached_error2() {
   const auto& nt = retri_.triangles();
   const std::size_t k = nt.size() / 3;
@@ -1181,10 +1181,11 @@ bool Decimator::try_flip(TriIndex t, int j, bool before_target) {
   // The points of t, then u's, in columns (PreparedTriangle::closer): each
   // to its own triangle now, and to the nearer of the two new ones.
   flip_pts_.clear();
-  for (const TriIndex s : {t, u})
-    for (std::uint32_t q = m_.head(s); q != kNoPoint; q = pt_next_[q]) flip_pts_.push_back(q);
   std::size_t on_t = 0;
-  for (std::uint32_t q = m_.head(t); q != kNoPoint; q = pt_next_[q]) ++on_t;
+  for (const TriIndex s : {t, u}) {
+    for (std::uint32_t q = m_.head(s); q != kNoPoint; q = pt_next_[q]) flip_pts_.push_back(q);
+    if (s == t) on_t = flip_pts_.size();
+  }
   const std::size_t count = flip_pts_.size();
   const std::size_t m = fill_columns(flip_xyz_, count, [&](std::size_t j) { return m_.pos(flip_pts_[j]); });
   const double* xs = flip_xyz_.data();

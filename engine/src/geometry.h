@@ -56,10 +56,11 @@ inline bool is_sliver(double nn, double d00, double d11) { return !(nn > 1e-12 *
 
 // Squared distance from p to triangle abc: closest-point by Voronoi regions
 // (Ericson, Real-Time Collision Detection, 5.1.5); a sliver by its edges.
-// note: Ericson's regions assume a triangle with an area: for one whose
-// corners are in a line (Marching Cubes makes them) they gave up to 1.5x
-// the true squared distance for a point off the line (a test against a
-// point search, 1 in 11 of such triangles at random).
+// note: Ericson's regions assume a triangle with an area: for three
+// distinct corners in a line (Marching Cubes makes such triangles) they
+// gave too large a distance for 13% of random triangles (8 random points
+// each), up to 240 times the true squared distance; two coincident corners
+// came out right.
 inline double distance2_to_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {
   const Vec3 ab = b - a, ac = c - a, ap = p - a;
   if (is_sliver(length2(cross(ab, ac)), length2(ab), length2(ac)))

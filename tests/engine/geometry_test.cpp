@@ -57,7 +57,8 @@ double grid_distance2(Vec3 q, Vec3 a, Vec3 b, Vec3 c, int steps) {
 }
 
 // Marching Cubes makes triangles whose corners are in a line; Ericson's
-// regions alone gave such a triangle a distance up to 1.5x too large.
+// regions alone gave one in eight of them too large a distance for some
+// point (up to 240 times the squared distance).
 TEST(DistanceToTriangle, IsTheNearestPointOfTheTriangleAlsoInALine) {
   std::mt19937 rng(13);
   std::uniform_real_distribution<double> u(-1.0, 1.0);

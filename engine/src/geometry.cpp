@@ -10,7 +10,17 @@ namespace {
 // the same operations in the same order, with no fused multiply-add
 // (-ffp-contract=off) and no sum across the vector, so every copy gives the
 // same bits.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(PARE_ONE_COPY)
+// note: not under ThreadSanitizer: the copy is chosen by a resolver that
+// runs while the program is relocated, before TSan's runtime is up, and a
+// TSan build crashed there before main (ASan and UBSan are fine).
+#if defined(__SANITIZE_THREAD__)
+#define PARE_TSAN 1
+#elif defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+#define PARE_TSAN 1
+#endif
+#endif
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(PARE_ONE_COPY) && !defined(PARE_TSAN)
 #define PARE_CLONES __attribute__((target_clones("avx512f", "avx2", "default")))
 #else
 #define PARE_CLONES

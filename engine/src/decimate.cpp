@@ -181,6 +181,8 @@ class Decimator {
   void rekey(VertexIndex u);
   double plane_distance(VertexIndex v) const;
   void pop_and_evaluate(double cap);
+  void prefetch_next(int stage);
+  void prefetch_loop(int stage) const;
   void record(VertexIndex v, Verdict r);
   void add_plane(const VertexIndex* corners, double sign);
   void refresh_normal(VertexIndex v);
@@ -293,6 +295,7 @@ class Decimator {
   ClassifyScratch scratch_;
   Retriangulator retri_;
   std::uint64_t removed_in_sweep_ = 0;
+  int pf_stage_ = 0;  // the last prefetch_next stage of this evaluation
   std::size_t peak_bytes_ = 0;
   std::uint64_t input_tris_ = 0;
 };
@@ -530,7 +533,9 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   double d = 0, carried = 0;
   const VertexClass class_before = vs_[v].cls;
   const Verdict screened = screen(v, level, d, carried);
+  if (target_mode_) prefetch_next(1);
   if (screened != Verdict::Candidate) return screened;
+  if (target_mode_) prefetch_loop(0);
   if (m_.grid) {
     loop_q_.clear();
     for (VertexIndex u : fan_.loop) loop_q_.push_back(m_.snapped(u));
@@ -587,6 +592,8 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   // level, brought the vertex back to be kept again.
   double samples = 0;
   if (target_mode_) {
+    prefetch_next(2);
+    prefetch_loop(1);
     samples = hinted ? double(vs_[v].samples) : new_surface_error2();
     e = std::sqrt(e * e + samples);
   } else if (e <= limit)
@@ -885,12 +892,14 @@ void Decimator::rekey(VertexIndex u) {
 // is known), and either goes or returns to the heap with its new cost.
 void Decimator::pop_and_evaluate(double cap) {
   const VertexIndex v = heap_.pop();
+  prefetch_next(0);
   float& key = vs_[v].cost;
   double level = std::max(double(key), watermark_);
   if (!heap_.empty()) level = std::max(level, double(heap_.top_key()));
   level = std::min(level, cap);
   watermark_ = std::max(watermark_, std::min(double(key), cap));
   const Verdict r = evaluate(v, level);
+  prefetch_next(pf_stage_ < 2 ? 2 : 3);
   record(v, r);
   if (r == Verdict::Removed || !(key < kNever)) return;
   // note: the new key must lie above the level just tried, or the vertex
@@ -901,6 +910,60 @@ void Decimator::pop_and_evaluate(double cap) {
     key = above;
   }
   heap_.update(v, key);
+}
+
+// The vertex that comes up next is most likely the heap's top, and its
+// evaluation starts with a chain of dependent reads (where its ring lies, the
+// ring, its triangles, their corners' positions), each a cache miss on a big
+// mesh. Each stage asks for one link, the next stage later in this
+// evaluation reads it. On the 2.1M scalp at 8.5:1 the engine took 0.85 of
+// its time without them (classify's reads alone had been a fifth of it);
+// the same bytes come out, as the hints change no decision.
+void Decimator::prefetch_next(int stage) {
+  pf_stage_ = stage;
+  if (heap_.empty()) return;
+  const VertexIndex u = heap_.top();
+  switch (stage) {
+    case 0:
+      m_.rings.prefetch_index(u);
+      __builtin_prefetch(&vs_[u]);
+      __builtin_prefetch(&plane_[u]);
+      __builtin_prefetch(m_.positions + 3 * std::size_t(u));
+      break;
+    case 1: m_.rings.prefetch_ring(u); break;
+    case 2:
+      for (TriIndex t : m_.rings.ring(u)) __builtin_prefetch(m_.corners(t));
+      break;
+    default:
+      for (TriIndex t : m_.rings.ring(u)) {
+        const VertexIndex* c = m_.corners(t);
+        for (int j = 0; j < 3; ++j) {
+          __builtin_prefetch(m_.positions + 3 * std::size_t(c[j]));
+          __builtin_prefetch(m_.neighbour_bits.data() + c[j]);
+          m_.rings.prefetch_index(c[j]);
+        }
+        if (!pt_next_.empty() && c[3] != kNoPoint) {
+          __builtin_prefetch(pt_next_.data() + c[3]);
+          __builtin_prefetch(m_.positions + 3 * std::size_t(c[3]));
+        }
+      }
+  }
+}
+
+// What a removal reads of its loop vertices: their edge filters (the fills'
+// edge tests), state, planes and heap slots, then their rings.
+void Decimator::prefetch_loop(int stage) const {
+  for (VertexIndex u : fan_.loop) {
+    if (stage == 0) {
+      __builtin_prefetch(m_.neighbour_bits.data() + u);
+      m_.rings.prefetch_index(u);
+      __builtin_prefetch(&vs_[u]);
+      __builtin_prefetch(&plane_[u]);
+      heap_.prefetch(u);
+    } else {
+      m_.rings.prefetch_ring(u);
+    }
+  }
 }
 
 // The loop position of each new triangle's corners, and the fan's triangles

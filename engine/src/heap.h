@@ -32,6 +32,7 @@ class VertexHeap {
   std::size_t size() const { return heap_.size(); }
   VertexIndex top() const { return heap_[0].v; }
   bool contains(VertexIndex v) const { return pos_[v] != kAbsent; }
+  void prefetch(VertexIndex v) const { __builtin_prefetch(pos_.data() + v); }
 
   float top_key() const { return heap_[0].key; }
 

@@ -61,6 +61,12 @@ class TriangleRings {
   bool truncated(VertexIndex v, std::uint32_t valence) const { return valence > cap_[v]; }
 
   std::span<const TriIndex> ring(VertexIndex v) const { return {pool_.data() + offset_[v], count_[v]}; }
+  // Hints for a vertex about to be visited: where its ring lies, then the ring.
+  void prefetch_index(VertexIndex v) const {
+    __builtin_prefetch(offset_.data() + v);
+    __builtin_prefetch(count_.data() + v);
+  }
+  void prefetch_ring(VertexIndex v) const { __builtin_prefetch(pool_.data() + offset_[v]); }
   std::uint32_t size(VertexIndex v) const { return count_[v]; }
 
   void remove(VertexIndex v, TriIndex t) {

@@ -28,16 +28,14 @@ class TriangleRings {
   // (65535); the caller treats such vertices as untouchable.
   void build(std::span<const VertexIndex> triangles, std::size_t vertex_count) {
     const std::size_t nt = triangles.size() / 3;
-    count_.assign(vertex_count, 0);
     LargeVector<std::uint32_t> valence(vertex_count, 0);
     for (std::size_t i = 0; i < nt * 3; ++i) ++valence[triangles[i]];
-    offset_.resize(vertex_count);
-    cap_.resize(vertex_count);
+    at_.assign(vertex_count, Where{});
     std::uint64_t total = 0;
     for (std::size_t v = 0; v < vertex_count; ++v) {
-      offset_[v] = std::uint32_t(total);
+      at_[v].offset = std::uint32_t(total);
       const std::uint32_t cap = valence[v] == 0 ? 0 : std::min<std::uint32_t>(valence[v] + kSlack, kMaxRing);
-      cap_[v] = std::uint16_t(cap);
+      at_[v].cap = std::uint16_t(cap);
       total += cap;
     }
     // note: a quarter of headroom absorbs ring moves without reallocating the pool.
@@ -47,55 +45,52 @@ class TriangleRings {
     for (std::size_t t = 0; t < nt; ++t)
       for (int k = 0; k < 3; ++k) {
         const VertexIndex v = triangles[3 * t + k];
-        if (count_[v] >= cap_[v]) {
+        Where& w = at_[v];
+        if (w.count >= w.cap) {
           overfull_ = true;
           continue;
         }
-        pool_[offset_[v] + count_[v]++] = TriIndex(t);
+        pool_[w.offset + w.count++] = TriIndex(t);
       }
   }
 
   // True when some vertex had more triangles than a ring holds; such vertices
   // have truncated rings and must be marked untouchable by the caller.
   bool overfull() const { return overfull_; }
-  bool truncated(VertexIndex v, std::uint32_t valence) const { return valence > cap_[v]; }
+  bool truncated(VertexIndex v, std::uint32_t valence) const { return valence > at_[v].cap; }
 
-  std::span<const TriIndex> ring(VertexIndex v) const { return {pool_.data() + offset_[v], count_[v]}; }
+  std::span<const TriIndex> ring(VertexIndex v) const { return {pool_.data() + at_[v].offset, at_[v].count}; }
   // Hints for a vertex about to be visited: where its ring lies, then the ring.
-  void prefetch_index(VertexIndex v) const {
-    __builtin_prefetch(offset_.data() + v);
-    __builtin_prefetch(count_.data() + v);
-  }
-  void prefetch_ring(VertexIndex v) const { __builtin_prefetch(pool_.data() + offset_[v]); }
-  std::uint32_t size(VertexIndex v) const { return count_[v]; }
+  void prefetch_index(VertexIndex v) const { __builtin_prefetch(at_.data() + v); }
+  void prefetch_ring(VertexIndex v) const { __builtin_prefetch(pool_.data() + at_[v].offset); }
+  std::uint32_t size(VertexIndex v) const { return at_[v].count; }
 
   void remove(VertexIndex v, TriIndex t) {
-    TriIndex* r = pool_.data() + offset_[v];
-    const std::uint32_t n = count_[v];
+    TriIndex* r = pool_.data() + at_[v].offset;
+    const std::uint32_t n = at_[v].count;
     for (std::uint32_t i = 0; i < n; ++i)
       if (r[i] == t) {
         // note: keep the order of the rest so a vertex's ring order, and with it
         // every later decision, depends only on the sequence of edits.
         for (std::uint32_t j = i + 1; j < n; ++j) r[j - 1] = r[j];
-        count_[v] = std::uint16_t(n - 1);
+        at_[v].count = std::uint16_t(n - 1);
         return;
       }
     assert(false && "triangle not in ring");
   }
 
   // Returns false if the ring would exceed kMaxRing.
-  bool can_add(VertexIndex v, std::uint32_t extra) const { return count_[v] + extra <= kMaxRing; }
+  bool can_add(VertexIndex v, std::uint32_t extra) const { return at_[v].count + extra <= kMaxRing; }
 
   void add(VertexIndex v, TriIndex t) {
-    if (count_[v] == cap_[v]) grow(v);
-    pool_[offset_[v] + count_[v]++] = t;
+    if (at_[v].count == at_[v].cap) grow(v);
+    Where& w = at_[v];
+    pool_[w.offset + w.count++] = t;
   }
 
-  void release(VertexIndex v) { count_[v] = 0; }
+  void release(VertexIndex v) { at_[v].count = 0; }
 
-  std::size_t bytes() const {
-    return pool_.capacity() * sizeof(TriIndex) + offset_.capacity() * 4 + count_.capacity() * 2 + cap_.capacity() * 2;
-  }
+  std::size_t bytes() const { return pool_.capacity() * sizeof(TriIndex) + at_.capacity() * sizeof(Where); }
 
   static constexpr std::uint32_t kMaxRing = 65535;
 
@@ -103,19 +98,23 @@ class TriangleRings {
   static constexpr std::uint32_t kSlack = 2;
 
   void grow(VertexIndex v) {
-    const std::uint32_t old_cap = cap_[v];
-    const std::uint32_t new_cap = std::min<std::uint32_t>(std::max<std::uint32_t>(old_cap * 2, 4), kMaxRing);
+    Where& w = at_[v];
+    const std::uint32_t new_cap = std::min<std::uint32_t>(std::max<std::uint32_t>(w.cap * 2u, 4), kMaxRing);
     const std::size_t at = pool_.size();
     pool_.resize(at + new_cap);
-    for (std::uint32_t i = 0; i < count_[v]; ++i) pool_[at + i] = pool_[offset_[v] + i];
-    offset_[v] = std::uint32_t(at);
-    cap_[v] = std::uint16_t(new_cap);
+    for (std::uint32_t i = 0; i < w.count; ++i) pool_[at + i] = pool_[w.offset + i];
+    w.offset = std::uint32_t(at);
+    w.cap = std::uint16_t(new_cap);
   }
 
+  // note: where a ring lies, its length and its room side by side: read
+  // together at every visit, as three arrays they were three cache misses.
+  struct Where {
+    std::uint32_t offset = 0;
+    std::uint16_t count = 0, cap = 0;
+  };
   LargeVector<TriIndex> pool_;
-  LargeVector<std::uint32_t> offset_;
-  LargeVector<std::uint16_t> count_;
-  LargeVector<std::uint16_t> cap_;
+  LargeVector<Where> at_;
   bool overfull_ = false;
 };
 

@@ -29,36 +29,35 @@ namespace {
 PARE_CLONES void closer(const PreparedTriangle& tri, std::uint64_t index, const double* __restrict xs,
                         const double* __restrict ys, const double* __restrict zs, std::size_t count,
                         double* __restrict best, std::uint64_t* __restrict nearest) {
-  const Vec3 a = tri.a, e0 = tri.e0, e1 = tri.e1, e2 = tri.e2, n = tri.n;
+  const Vec3 a = tri.a, e0 = tri.e0, e1 = tri.e1, n = tri.n;
   const double d00 = tri.d00, d01 = tri.d01, d11 = tri.d11, det = tri.det, inv_nn = tri.inv_nn;
-  const double inv_l0 = tri.inv_l0, inv_l1 = tri.inv_l1, inv_l2 = tri.inv_l2;
+  const double inv_l0 = tri.inv_l0, inv_l1 = tri.inv_l1, inv_l2 = tri.inv_l2, d22 = tri.d22, d02 = tri.d02;
   constexpr double kInf = __builtin_inf();
   for (std::size_t j = 0; j < count; ++j) {
     const double wx = xs[j] - a.x, wy = ys[j] - a.y, wz = zs[j] - a.z;
+    const double ww = wx * wx + wy * wy + wz * wz;
     const double p0 = wx * e0.x + wy * e0.y + wz * e0.z;
     const double p1 = wx * e1.x + wy * e1.y + wz * e1.z;
     const double h = wx * n.x + wy * n.y + wz * n.z;
     const double s = d11 * p0 - d01 * p1, t = d00 * p1 - d01 * p0;
     const bool inside = (s >= 0) & (t >= 0) & (s + t <= det) & (inv_nn > 0);
-    // note: the plane's distance is always computed, the outside's
-    // infinity added: a select of it alone let the compiler sink its
-    // arithmetic into a branch, which (FP ops may trap) stops the
-    // vectoriser.
     const double plane = h * h * inv_nn + (inside ? 0.0 : kInf);
-    double t0 = p0 * inv_l0;
-    t0 = std::min(std::max(t0, 0.0), 1.0);
-    const double r0x = wx - t0 * e0.x, r0y = wy - t0 * e0.y, r0z = wz - t0 * e0.z;
-    const double s0 = r0x * r0x + r0y * r0y + r0z * r0z;
-    double t1 = p1 * inv_l1;
-    t1 = std::min(std::max(t1, 0.0), 1.0);
-    const double r1x = wx - t1 * e1.x, r1y = wy - t1 * e1.y, r1z = wz - t1 * e1.z;
-    const double s1 = r1x * r1x + r1y * r1y + r1z * r1z;
-    const double ux = wx - e0.x, uy = wy - e0.y, uz = wz - e0.z;  // from b
-    double t2 = (ux * e2.x + uy * e2.y + uz * e2.z) * inv_l2;
-    t2 = std::min(std::max(t2, 0.0), 1.0);
-    const double r2x = ux - t2 * e2.x, r2y = uy - t2 * e2.y, r2z = uz - t2 * e2.z;
-    const double s2 = r2x * r2x + r2y * r2y + r2z * r2z;
-    const double d2 = std::min(std::min(plane, s0), std::min(s1, s2));
+    // Each edge's clamped parameter, and the squared distance from its
+    // foot |w - t e|^2 = |w|^2 - t (2 w.e - t |e|^2), from the dot products
+    // already taken; bc's from b: w - ab, whose dot with bc is p1 - p0 - ab.bc.
+    // note: against the feet computed as points, 0.965 of the engine's time
+    // on a 350k cortex at 8.5:1; on 13 surface and ratio cases the means moved
+    // by -0.3% to +0.4% (Wuson's by -6% and +3%), a rounding's worth.
+    const double t0 = std::min(std::max(p0 * inv_l0, 0.0), 1.0);
+    const double s0 = ww - t0 * (2.0 * p0 - t0 * d00);
+    const double t1 = std::min(std::max(p1 * inv_l1, 0.0), 1.0);
+    const double s1 = ww - t1 * (2.0 * p1 - t1 * d11);
+    const double p2 = (p1 - p0) - d02;
+    const double uu = ww - 2.0 * p0 + d00;
+    const double t2 = std::min(std::max(p2 * inv_l2, 0.0), 1.0);
+    const double s2 = uu - t2 * (2.0 * p2 - t2 * d22);
+    // note: the differences may round below 0 for a point on an edge.
+    const double d2 = std::max(std::min(std::min(plane, s0), std::min(s1, s2)), 0.0);
     const bool nearer = d2 < best[j];
     best[j] = nearer ? d2 : best[j];
     nearest[j] = nearer ? index : nearest[j];

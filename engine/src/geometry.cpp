@@ -41,6 +41,10 @@ PARE_CLONES void closer(const PreparedTriangle& tri, std::uint64_t index, const 
     const double h = wx * n.x + wy * n.y + wz * n.z;
     const double s = d11 * p0 - d01 * p1, t = d00 * p1 - d01 * p0;
     const bool inside = (s >= 0) & (t >= 0) & (s + t <= det) & (inv_nn > 0);
+    // note: the plane's distance is always computed, the outside's
+    // infinity added: a select of it alone let the compiler sink its
+    // arithmetic into a branch, which (FP ops may trap) stops the
+    // vectoriser.
     const double plane = h * h * inv_nn + (inside ? 0.0 : kInf);
     // Each edge's clamped parameter, and the squared distance from its
     // foot |w - t e|^2 = |w|^2 - t (2 w.e - t |e|^2), from the dot products

@@ -916,9 +916,9 @@ void Decimator::pop_and_evaluate(double cap) {
 // evaluation starts with a chain of dependent reads (where its ring lies, the
 // ring, its triangles, their corners' positions), each a cache miss on a big
 // mesh. Each stage asks for one link, the next stage later in this
-// evaluation reads it. On the 2.1M scalp at 8.5:1 the engine took 0.85 of
-// its time without them (classify's reads alone had been a fifth of it);
-// the same bytes come out, as the hints change no decision.
+// evaluation reads it. On the 2.1M scalp at 8.5:1 the engine takes 0.85 of
+// the time it took without them (classify's reads alone had been a fifth of
+// it); the same bytes come out, as the hints change no decision.
 void Decimator::prefetch_next(int stage) {
   pf_stage_ = stage;
   if (heap_.empty()) return;

@@ -51,7 +51,7 @@ PARE_CLONES void closer(const PreparedTriangle& tri, std::uint64_t index, const 
     // already taken; bc's from b: w - ab, whose dot with bc is p1 - p0 - ab.bc.
     // note: against the feet computed as points, 0.965 of the engine's time
     // on a 350k cortex at 8.5:1; on 13 surface and ratio cases the means moved
-    // by -0.3% to +0.4% (Wuson's by -6% and +3%), a rounding's worth.
+    // by -0.3% to +0.5% (Wuson's by -6% and +3%), a rounding's worth.
     const double t0 = std::min(std::max(p0 * inv_l0, 0.0), 1.0);
     const double s0 = ww - t0 * (2.0 * p0 - t0 * d00);
     const double t1 = std::min(std::max(p1 * inv_l1, 0.0), 1.0);

@@ -98,13 +98,13 @@ inline double distance2_to_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {
 // inside the triangle (the usual case for its nearest one) needs nothing
 // more; the rest take distance2_to_triangle's regions.
 struct PreparedTriangle {
-  Vec3 a, b, c, e0, e1, e2, n;
+  Vec3 a, b, c, e0, e1, n;
   double d00 = 0, d01 = 0, d11 = 0, det = 0, inv_nn = 0;
   double inv_l0 = 0, inv_l1 = 0, inv_l2 = 0;  // 1 / squared length of ab, ac, bc (0 for none)
   double d22 = 0, d02 = 0;                    // bc.bc and ab.bc
 
   PreparedTriangle() = default;
-  PreparedTriangle(Vec3 pa, Vec3 pb, Vec3 pc) : a(pa), b(pb), c(pc), e0(pb - pa), e1(pc - pa), e2(pc - pb) {
+  PreparedTriangle(Vec3 pa, Vec3 pb, Vec3 pc) : a(pa), b(pb), c(pc), e0(pb - pa), e1(pc - pa) {
     n = cross(e0, e1);
     d00 = dot(e0, e0);
     d01 = dot(e0, e1);
@@ -113,6 +113,7 @@ struct PreparedTriangle {
     const double nn = length2(n);
     // note: a sliver's plane is no bound (its normal is rounding), so it bounds nothing.
     inv_nn = !is_sliver(nn, d00, d11) && det > 0 ? 1.0 / nn : 0.0;
+    const Vec3 e2 = pc - pb;
     d22 = dot(e2, e2);
     d02 = dot(e0, e2);
     inv_l0 = d00 > 0 ? 1.0 / d00 : 0.0;

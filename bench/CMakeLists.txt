@@ -68,3 +68,15 @@ if(PARE_OPENMESH_TARGETS)
 else()
   message(STATUS "bench: OpenMesh not found, openmesh_baseline skipped (apt install libopenmesh-dev)")
 endif()
+
+# CGAL baseline (edge collapse, Lindstrom-Turk cost and placement), only when
+# CGAL is installed (Debian: libcgal-dev, header-only, with CGALConfig.cmake).
+# It is not in the test packages: one translation unit of CGAL takes minutes.
+find_package(CGAL CONFIG QUIET)
+if(TARGET CGAL::CGAL)
+  add_executable(cgal_baseline baselines/cgal_baseline.cpp)
+  target_link_libraries(cgal_baseline PRIVATE pare_io CGAL::CGAL)
+  message(STATUS "bench: cgal_baseline enabled (CGAL ${CGAL_VERSION})")
+else()
+  message(STATUS "bench: CGAL not found, cgal_baseline skipped (apt install libcgal-dev)")
+endif()

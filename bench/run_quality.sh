@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # Output quality of pare (normal criterion on/off) against vtkDecimatePro
-# (PreserveTopology on), vtkQuadricDecimation, meshoptimizer and OpenMesh's
-# quadric decimater at equal output triangle counts: Hausdorff, mean and RMS
+# (PreserveTopology on), vtkQuadricDecimation, meshoptimizer, OpenMesh's
+# quadric decimater and CGAL's Lindstrom-Turk edge collapse at equal output triangle counts: Hausdorff, mean and RMS
 # distance, normal deviation, topology, pare's target_met, decimation seconds;
 # one markdown table (columns explained in scripts/quality_table.py).
 #
 #   bench/run_quality.sh [INPUT] [--ratios 2,3.5,8.5] [--keep DIR]
-#                        [--tools pare,meshopt,vtkpro,vtkquadric,openmesh]
+#                        [--tools pare,meshopt,vtkpro,vtkquadric,openmesh,cgal]
 #                        [--pare-extra "ARGS"] [--json-out FILE]
 #
 # INPUT is skin_1m (default) or skin_2m, or a path to a mesh file.
@@ -23,5 +23,7 @@ ensure_built cli/pare
   echo "note: no meshopt_baseline (apt-get install libmeshoptimizer-dev, then rebuild)" >&2
 [[ -x "$BUILD/bench/openmesh_baseline" ]] || \
   echo "note: no openmesh_baseline (apt-get install libopenmesh-dev, then rebuild)" >&2
+[[ -x "$BUILD/bench/cgal_baseline" ]] || \
+  echo "note: no cgal_baseline (apt-get install libcgal-dev, then rebuild)" >&2
 
 exec "$PYTHON" "$BENCH_DIR/scripts/quality_table.py" --build "$BUILD" --input "$path" "$@"

@@ -24,9 +24,6 @@
 
 #include <malloc.h>
 #include <meshoptimizer.h>
-#include <sys/resource.h>
-#include <time.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cfloat>
@@ -34,43 +31,20 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "pare/core/mesh.h"
 #include "pare/io/mesh_io.h"
+#include "process_meter.h"
 
 namespace {
 
-double cpu_seconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-
-double current_rss_mb() {
-  std::ifstream f("/proc/self/statm");
-  long pages_total = 0, pages_resident = 0;
-  if (!(f >> pages_total >> pages_resident)) return 0;
-  return static_cast<double>(pages_resident) * static_cast<double>(sysconf(_SC_PAGESIZE)) / (1024.0 * 1024.0);
-}
-
-double peak_rss_mb() {
-  rusage ru{};
-  getrusage(RUSAGE_SELF, &ru);
-  return static_cast<double>(ru.ru_maxrss) / 1024.0;  // KiB on Linux
-}
-
-// Resets the kernel's RSS high-water mark (Linux >= 4.0) so the next
-// getrusage() sees only what follows.
-bool reset_peak_rss() {
-  std::ofstream f("/proc/self/clear_refs");
-  f << "5";
-  f.flush();
-  return static_cast<bool>(f);
-}
+using pare::bench::cpu_seconds;
+using pare::bench::current_rss_mb;
+using pare::bench::peak_rss_mb;
+using pare::bench::reset_peak_rss;
 
 [[noreturn]] void usage(const char* msg) {
   if (msg) std::fprintf(stderr, "meshopt_baseline: %s\n", msg);

@@ -3,7 +3,7 @@
 
 Usage (normally through bench/run_quality.sh):
     quality_table.py --build BUILD_DIR --input IN.ply [--ratios 2,3.5,8.5] [--keep DIR]
-                     [--tools pare,meshopt,vtkpro,vtkquadric,openmesh] [--pare-extra "ARGS"]
+                     [--tools pare,meshopt,vtkpro,vtkquadric,openmesh,cgal] [--pare-extra "ARGS"]
                      [--json-out FILE]
 
 Per ratio R the rows are, at the same output triangle count N where the tool can:
@@ -17,6 +17,9 @@ Per ratio R the rows are, at the same output triangle count N where the tool can
     OpenMesh        `openmesh_baseline --target-triangles N`: DecimaterT with ModQuadricT
                     alone (halfedge collapses, link condition checked), which may end a
                     triangle or two off N (on a closed mesh a collapse removes two)
+    CGAL            `cgal_baseline --target-triangles N`: Surface_mesh_simplification's
+                    edge_collapse with Lindstrom-Turk cost and placement (link condition
+                    checked; the vertices move), which may end a triangle off N
 N is settled first: meshoptimizer runs at R (it may stop a few triangles short of
 round(tris_in/R)), vtkDecimatePro at meshoptimizer's count, and the two alternate
 until they agree (at most 4 rounds). Without meshoptimizer (--tools) N is
@@ -37,7 +40,8 @@ Each tool runs once per case; every output is measured against the input with
     dec_s            seconds of the decimation alone: pare's report seconds_decimate,
                      the timed Update() for VTK, the timed meshopt_simplify call, the
                      timed decimater (initialize, decimate_to_faces, garbage_collection)
-                     for OpenMesh (wall; the machine may be shared, so secondary here)
+                     for OpenMesh, edge_collapse and collect_garbage for CGAL
+                     (wall; the machine may be shared, so secondary here)
 --json-out FILE writes every row (full precision, failures included) as JSON.
 """
 
@@ -79,7 +83,7 @@ def ratio_for(tris_in, n):
     return repr(r)
 
 
-TOOLS = ("pare", "meshopt", "vtkpro", "vtkquadric", "openmesh")
+TOOLS = ("pare", "meshopt", "vtkpro", "vtkquadric", "openmesh", "cgal")
 ERRORS = (RuntimeError, OSError, KeyError, ValueError)
 
 
@@ -92,12 +96,14 @@ class Tools:
         self.pare = os.path.join(build, "cli", "pare")
         self.meshopt = os.path.join(build, "bench", "meshopt_baseline")
         self.openmesh = os.path.join(build, "bench", "openmesh_baseline")
+        self.cgal = os.path.join(build, "bench", "cgal_baseline")
         self.vtk = os.path.join(BENCH, "baselines", "vtk_decimate.py")
         self.inp, self.tmp = inp, tmp
         self.pare_extra = pare_extra
         self.use = set(selected)
         for key, prog, pkg in (("meshopt", self.meshopt, "libmeshoptimizer-dev"),
-                               ("openmesh", self.openmesh, "libopenmesh-dev")):
+                               ("openmesh", self.openmesh, "libopenmesh-dev"),
+                               ("cgal", self.cgal, "libcgal-dev")):
             if key in self.use and not os.access(prog, os.X_OK):
                 print(f"note: {prog} not built ({pkg} missing?); skipping it", file=sys.stderr)
                 self.use.discard(key)
@@ -124,8 +130,8 @@ class Tools:
         kv = kv_line(run([PYTHON, self.vtk, self.vtk_input(), "--ratio", ratio] + mode + ["-o", out]))
         return result(int(kv["tris_out"]), float(kv["median_s"]), out)
 
-    def run_openmesh(self, n, out):
-        kv = kv_line(run([self.openmesh, self.inp, "--target-triangles", str(n), "-o", out]))
+    def run_openmesh(self, n, out, prog=None):
+        kv = kv_line(run([prog or self.openmesh, self.inp, "--target-triangles", str(n), "-o", out]))
         rejected = int(kv.get("faces_rejected", "0"))
         note = f"{rejected} input faces rejected" if rejected else ""
         return result(int(kv["tris_out"]), float(kv["median_s"]), out, note)
@@ -219,6 +225,10 @@ def case_rows(tools, tris_in, ratio, tag):
         rows.append(("meshoptimizer", "simplify,err=max", base.get("meshopt")))
     if "openmesh" in tools.use:
         rows.append(("OpenMesh", "quadric", attempt(tools.run_openmesh, n, tools.out(f"{tag}_openmesh"))))
+    if "cgal" in tools.use:
+        # cgal_baseline prints the same line as openmesh_baseline's.
+        rows.append(("CGAL", "lindstrom_turk",
+                     attempt(tools.run_openmesh, n, tools.out(f"{tag}_cgal"), tools.cgal)))
     return n, rows
 
 

@@ -61,8 +61,18 @@ TOPOLOGY = ("euler", "boundary_loops", "components", "non_manifold_edges")
 SHORT = {"euler": "euler", "boundary_loops": "loops", "components": "comps", "non_manifold_edges": "nm_e"}
 
 
-def run(cmd):
-    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+# note: CGAL's link-condition test walks the neighbourhoods of both ends of
+# every candidate edge, and on a cortex where collapses pile valence onto a
+# few vertices (ch2bet at iso 60, 563k triangles) one run at 8.5:1 did not end
+# in 20 minutes, where 350k triangles take 4 s: a peer gets this long.
+PEER_TIMEOUT_S = 600
+
+
+def run(cmd, timeout=None):
+    try:
+        p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        raise RuntimeError(f"{os.path.basename(cmd[0])} did not finish in {timeout} s")
     if p.returncode != 0:
         raise RuntimeError(f"{os.path.basename(cmd[0])} failed ({p.returncode}): {p.stderr.strip()[-500:]}")
     return p.stdout
@@ -131,7 +141,8 @@ class Tools:
         return result(int(kv["tris_out"]), float(kv["median_s"]), out)
 
     def run_openmesh(self, n, out, prog=None):
-        kv = kv_line(run([prog or self.openmesh, self.inp, "--target-triangles", str(n), "-o", out]))
+        kv = kv_line(run([prog or self.openmesh, self.inp, "--target-triangles", str(n), "-o", out],
+                         timeout=PEER_TIMEOUT_S))
         rejected = int(kv.get("faces_rejected", "0"))
         note = f"{rejected} input faces rejected" if rejected else ""
         return result(int(kv["tris_out"]), float(kv["median_s"]), out, note)

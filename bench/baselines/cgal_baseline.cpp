@@ -17,7 +17,10 @@
 // collapse is left that CGAL allows.
 //
 // Input faces Surface_mesh refuses (a non-manifold edge or vertex) are dropped
-// and counted as faces_rejected; 0 means the mesh went in whole.
+// and counted as faces_rejected; 0 means the mesh went in whole. A vertex
+// where several fans still meet is split into one per fan
+// (Polygon_mesh_processing::duplicate_non_manifold_vertices, untimed), counted
+// as vertices_split: the simplification assumes a manifold.
 //
 // Timed per run (wall and process CPU, cpu_s): edge_collapse() and
 // collect_garbage(). Building the Surface_mesh from pare's arrays is not
@@ -30,8 +33,9 @@
 // `pare info --json OUT.ply` can check its topology. One line to stdout:
 //   tool=cgal setting=... tris_in=... tris_out=... target_tris=... ratio=... median_s=...
 //   min_s=... max_s=... cpu_s=... mtris_per_s=... collapses=... faces_rejected=... build_s=...
-//   rss_before_mb=... peak_rss_mb=... call_peak_rss_mb=...
+//   rss_before_mb=... peak_rss_mb=... call_peak_rss_mb=... vertices_split=...
 
+#include <CGAL/Polygon_mesh_processing/manifoldness.h>
 #include <CGAL/Simple_cartesian.h>
 #include <CGAL/Surface_mesh.h>
 #include <CGAL/Surface_mesh_simplification/Policies/Edge_collapse/LindstromTurk_cost.h>
@@ -104,7 +108,7 @@ int main(int argc, char** argv) {
   const std::size_t tris_in = mesh.triangle_count();
   const std::size_t target = args.target_for(tris_in);
 
-  std::size_t rejected = 0;
+  std::size_t rejected = 0, split = 0;
   std::size_t collapses = 0;
   std::unique_ptr<CgMesh> held;
   pare::bench::Timed timed = pare::bench::time_runs(
@@ -113,6 +117,12 @@ int main(int argc, char** argv) {
         held.reset();
         held = std::make_unique<CgMesh>();
         rejected = build(mesh, *held);
+        // note: Surface_mesh takes a vertex where two fans meet (it refuses
+        // only a face that would make an edge non-manifold), and the
+        // simplification's walk around such a vertex never ends: on Wuson
+        // at 20:1 it ran for 10 minutes on 3,732 triangles. Each fan gets a
+        // vertex of its own, as CGAL's manual asks.
+        split = CGAL::Polygon_mesh_processing::duplicate_non_manifold_vertices(*held);
       },
       [&] {
         CgMesh& cg = *held;
@@ -147,6 +157,6 @@ int main(int argc, char** argv) {
   }
 
   pare::bench::print_count_line("cgal", "lindstrom_turk,edge_collapse", tris_in, tris_out, target, timed, collapses,
-                                rejected);
+                                rejected, " vertices_split=" + std::to_string(split));
   return 0;
 }

@@ -137,9 +137,11 @@ Timed time_runs(int runs, Prepare prepare, Work work) {
   return t;
 }
 
-// The one line a count baseline prints (the format bench/scripts read).
+// The one line a count baseline prints (the format bench/scripts read);
+// `extra` (" key=value ...") goes at its end.
 inline void print_count_line(const char* tool, const char* setting, std::size_t tris_in, std::size_t tris_out,
-                             std::size_t target, Timed& t, std::size_t collapses, std::size_t rejected) {
+                             std::size_t target, Timed& t, std::size_t collapses, std::size_t rejected,
+                             const std::string& extra = "") {
   const double median = median_of(t.seconds), cpu_median = median_of(t.cpu);
   const double peak_mb = std::max({t.process_peak_before_mb, t.call_peak_mb, peak_rss_mb()});
   char call_peak_text[32] = "nan";
@@ -147,11 +149,11 @@ inline void print_count_line(const char* tool, const char* setting, std::size_t 
   std::printf(
       "tool=%s setting=%s tris_in=%zu tris_out=%zu target_tris=%zu ratio=%.3f "
       "median_s=%.4f min_s=%.4f max_s=%.4f cpu_s=%.4f mtris_per_s=%.3f collapses=%zu faces_rejected=%zu "
-      "build_s=%.4f rss_before_mb=%.1f peak_rss_mb=%.1f call_peak_rss_mb=%s\n",
+      "build_s=%.4f rss_before_mb=%.1f peak_rss_mb=%.1f call_peak_rss_mb=%s%s\n",
       tool, setting, tris_in, tris_out, target,
       tris_out ? static_cast<double>(tris_in) / static_cast<double>(tris_out) : 0.0, median, t.seconds.front(),
       t.seconds.back(), cpu_median, static_cast<double>(tris_in) / median / 1e6, collapses, rejected, t.build_s,
-      t.rss_before_mb, peak_mb, call_peak_text);
+      t.rss_before_mb, peak_mb, call_peak_text, extra.c_str());
 }
 
 }  // namespace pare::bench

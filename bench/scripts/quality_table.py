@@ -144,7 +144,9 @@ class Tools:
         kv = kv_line(run([prog or self.openmesh, self.inp, "--target-triangles", str(n), "-o", out],
                          timeout=PEER_TIMEOUT_S))
         rejected = int(kv.get("faces_rejected", "0"))
-        note = f"{rejected} input faces rejected" if rejected else ""
+        split = int(kv.get("vertices_split", "0"))
+        note = "; ".join(([f"{rejected} input faces rejected"] if rejected else [])
+                         + ([f"{split} non-manifold vertices split"] if split else []))
         return result(int(kv["tris_out"]), float(kv["median_s"]), out, note)
 
     def run_pare(self, n, normal, out):

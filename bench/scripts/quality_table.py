@@ -61,10 +61,10 @@ TOPOLOGY = ("euler", "boundary_loops", "components", "non_manifold_edges")
 SHORT = {"euler": "euler", "boundary_loops": "loops", "components": "comps", "non_manifold_edges": "nm_e"}
 
 
-# note: CGAL's link-condition test walks the neighbourhoods of both ends of
-# every candidate edge, and on a cortex where collapses pile valence onto a
-# few vertices (ch2bet at iso 60, 563k triangles) one run at 8.5:1 did not end
-# in 20 minutes, where 350k triangles take 4 s: a peer gets this long.
+# note: a peer that hangs must not hold up the table: CGAL's simplification
+# walked forever around a vertex where two fans meet (Wuson at 20:1, a 563k
+# cortex at 8.5:1) until cgal_baseline split such vertices; a run past this
+# fails its row.
 PEER_TIMEOUT_S = 600
 
 

@@ -19,7 +19,8 @@ Per ratio R the rows are, at the same output triangle count N where the tool can
                     triangle or two off N (on a closed mesh a collapse removes two)
     CGAL            `cgal_baseline --target-triangles N`: Surface_mesh_simplification's
                     edge_collapse with Lindstrom-Turk cost and placement (link condition
-                    checked; the vertices move), which may end a triangle off N
+                    checked; the vertices move; vertices where several fans meet are split
+                    first), which may end a triangle off N
 N is settled first: meshoptimizer runs at R (it may stop a few triangles short of
 round(tris_in/R)), vtkDecimatePro at meshoptimizer's count, and the two alternate
 until they agree (at most 4 rounds). Without meshoptimizer (--tools) N is
@@ -140,8 +141,9 @@ class Tools:
         kv = kv_line(run([PYTHON, self.vtk, self.vtk_input(), "--ratio", ratio] + mode + ["-o", out]))
         return result(int(kv["tris_out"]), float(kv["median_s"]), out)
 
-    def run_openmesh(self, n, out, prog=None):
-        kv = kv_line(run([prog or self.openmesh, self.inp, "--target-triangles", str(n), "-o", out],
+    def run_count_peer(self, prog, n, out):
+        """openmesh_baseline or cgal_baseline (the same command line and output line) at n triangles."""
+        kv = kv_line(run([prog, self.inp, "--target-triangles", str(n), "-o", out],
                          timeout=PEER_TIMEOUT_S))
         rejected = int(kv.get("faces_rejected", "0"))
         split = int(kv.get("vertices_split", "0"))
@@ -237,11 +239,11 @@ def case_rows(tools, tris_in, ratio, tag):
     if "meshopt" in tools.use:
         rows.append(("meshoptimizer", "simplify,err=max", base.get("meshopt")))
     if "openmesh" in tools.use:
-        rows.append(("OpenMesh", "quadric", attempt(tools.run_openmesh, n, tools.out(f"{tag}_openmesh"))))
+        rows.append(("OpenMesh", "quadric",
+                     attempt(tools.run_count_peer, tools.openmesh, n, tools.out(f"{tag}_openmesh"))))
     if "cgal" in tools.use:
-        # cgal_baseline prints the same line as openmesh_baseline's.
         rows.append(("CGAL", "lindstrom_turk",
-                     attempt(tools.run_openmesh, n, tools.out(f"{tag}_cgal"), tools.cgal)))
+                     attempt(tools.run_count_peer, tools.cgal, n, tools.out(f"{tag}_cgal"))))
     return n, rows
 
 

@@ -71,7 +71,7 @@ endif()
 
 # CGAL baseline (edge collapse, Lindstrom-Turk cost and placement), only when
 # CGAL is installed (Debian: libcgal-dev, header-only, with CGALConfig.cmake).
-# It is not in the test packages: one translation unit of CGAL takes minutes.
+# It is not in the test packages: the tests need nothing of it.
 find_package(CGAL CONFIG QUIET)
 if(TARGET CGAL::CGAL)
   add_executable(cgal_baseline baselines/cgal_baseline.cpp)

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Output quality of pare (normal criterion on/off) against vtkDecimatePro
 # (PreserveTopology on), vtkQuadricDecimation, meshoptimizer, OpenMesh's
-# quadric decimater and CGAL's Lindstrom-Turk edge collapse at equal output triangle counts: Hausdorff, mean and RMS
-# distance, normal deviation, topology, pare's target_met, decimation seconds;
+# quadric decimater and CGAL's Lindstrom-Turk edge collapse at equal output
+# triangle counts: Hausdorff, mean and RMS distance, normal deviation,
+# topology, pare's target_met, decimation seconds;
 # one markdown table (columns explained in scripts/quality_table.py).
 #
 #   bench/run_quality.sh [INPUT] [--ratios 2,3.5,8.5] [--keep DIR]

@@ -76,13 +76,6 @@ inline CountArgs parse_count_args(int argc, char** argv, const char* tool) {
   return a;
 }
 
-// The median of the values (sorted in place).
-inline double median_of(std::vector<double>& v) {
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
 // A mesh of `triangles` over the library's `vertex_count` vertices, with the
 // unreferenced ones dropped and the rest kept in order; position(v, xyz)
 // writes vertex v's coordinates.

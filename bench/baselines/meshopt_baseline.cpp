@@ -135,11 +135,8 @@ int main(int argc, char** argv) {
     cpu.push_back(cpu_seconds() - c0);
     seconds.push_back(std::chrono::duration<double>(t1 - t0).count());
   }
-  std::sort(seconds.begin(), seconds.end());
-  std::sort(cpu.begin(), cpu.end());
-  const std::size_t n = seconds.size();
-  const double median = n % 2 ? seconds[n / 2] : 0.5 * (seconds[n / 2 - 1] + seconds[n / 2]);
-  const double cpu_median = n % 2 ? cpu[n / 2] : 0.5 * (cpu[n / 2 - 1] + cpu[n / 2]);
+  const double median = pare::bench::median_of(seconds);
+  const double cpu_median = pare::bench::median_of(cpu);
   const float scale = meshopt_simplifyScale(mesh.positions.data(), vertex_count, 3 * sizeof(float));
 
   const double call_peak_mb = peak_rss_mb();

@@ -35,25 +35,19 @@
 //   min_s=... max_s=... cpu_s=... mtris_per_s=... collapses=... faces_rejected=... build_s=...
 //   rss_before_mb=... peak_rss_mb=... call_peak_rss_mb=...
 
-#include <malloc.h>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 #include <OpenMesh/Tools/Decimater/DecimaterT.hh>
 #include <OpenMesh/Tools/Decimater/ModQuadricT.hh>
 
-#include <algorithm>
-#include <chrono>
-#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
 #include <string>
-#include <string_view>
 #include <vector>
 
 #include "count_baseline.h"
 #include "pare/core/mesh.h"
 #include "pare/io/mesh_io.h"
-#include "process_meter.h"
 
 namespace {
 

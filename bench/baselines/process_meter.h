@@ -1,13 +1,15 @@
 // What the baselines measure of their own process: CPU seconds, the resident
-// set now and at its peak, and a reset of the peak so a timed call can be
-// measured alone. Linux only (/proc, getrusage's KiB).
+// set now and at its peak, a reset of the peak so a timed call can be
+// measured alone, and the median of the runs. Linux only (/proc, getrusage's KiB).
 #pragma once
 
 #include <sys/resource.h>
 #include <time.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <fstream>
+#include <vector>
 
 namespace pare::bench {
 
@@ -37,6 +39,14 @@ inline bool reset_peak_rss() {
   f << "5";
   f.flush();
   return static_cast<bool>(f);
+}
+
+// The median of the values (sorted in place, so front() and back() are the
+// least and the largest).
+inline double median_of(std::vector<double>& v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
 }  // namespace pare::bench

@@ -14,6 +14,7 @@
 #include <limits>
 #include <memory>
 #include <mutex>
+#include <span>
 
 #include "pare/core/kd_split.h"
 #include "pare/core/release.h"
@@ -380,12 +381,59 @@ void add_stats(engine::Stats& into, const engine::Stats& s) {
 
 namespace {
 
+// A set of vertex ids as bits over the range they span, with the count of
+// ids below each word: an id's rank among them (its index in the ascending
+// list) in two reads.
+// note: a chunk's triangles were sorted to find their distinct vertices and
+// each corner's local index was a binary search: 5.6% of the CPU of an 8.2M
+// scalp's run at 8.5:1 on 2 threads, more than the read.
+class IdSet {
+ public:
+  // The ids of `ids` (any order, repeats allowed).
+  void build(std::span<const VertexIndex> ids) {
+    if (ids.empty()) return reset(0, 0);
+    const auto [lo, hi] = std::minmax_element(ids.begin(), ids.end());
+    reset(*lo, *hi);
+    for (VertexIndex g : ids) bits_[(g - lo_) >> 6] |= std::uint64_t{1} << ((g - lo_) & 63);
+    count();
+  }
+  // The ids, ascending.
+  std::vector<VertexIndex> list() const {
+    std::vector<VertexIndex> out;
+    out.reserve(before_.back());
+    for (std::size_t w = 0; w < bits_.size(); ++w)
+      for (std::uint64_t b = bits_[w]; b != 0; b &= b - 1)
+        out.push_back(lo_ + VertexIndex(64 * w) + VertexIndex(std::countr_zero(b)));
+    return out;
+  }
+  // How many ids lie below g: for a member, its index in list() (for any id,
+  // what std::lower_bound on list() returns).
+  VertexIndex rank(VertexIndex g) const {
+    if (g < lo_) return 0;
+    const std::size_t d = g - lo_, w = d >> 6;
+    if (w >= bits_.size()) return before_.back();
+    return before_[w] + VertexIndex(std::popcount(bits_[w] & ((std::uint64_t{1} << (d & 63)) - 1)));
+  }
+
+ private:
+  void reset(VertexIndex lo, VertexIndex hi) {
+    lo_ = lo;
+    bits_.assign(hi >= lo ? (std::size_t(hi - lo) >> 6) + 1 : 0, 0);
+  }
+  void count() {
+    before_.assign(bits_.size() + 1, 0);
+    for (std::size_t w = 0; w < bits_.size(); ++w) before_[w + 1] = before_[w] + VertexIndex(std::popcount(bits_[w]));
+  }
+  VertexIndex lo_ = 0;
+  std::vector<std::uint64_t> bits_;
+  std::vector<VertexIndex> before_ = {0};
+};
+
 // The sorted, distinct vertex ids of a chunk's triangles.
-std::vector<VertexIndex> used_vertices(std::vector<VertexIndex> tris) {
-  std::sort(tris.begin(), tris.end());
-  tris.erase(std::unique(tris.begin(), tris.end()), tris.end());
-  tris.shrink_to_fit();
-  return tris;
+std::vector<VertexIndex> used_vertices(std::span<const VertexIndex> tris) {
+  IdSet ids;
+  ids.build(tris);
+  return ids.list();
 }
 
 }  // namespace
@@ -408,14 +456,17 @@ Status make_chunk_input(const TriangleStore& store, ChunkId c, const Mesh& verti
   std::vector<VertexIndex> tris;
   PARE_RETURN_IF_ERROR(store.load(c, tris));
   ci.carries_vertices = store.spilled_vertices() > 0;
+  IdSet ids;
   if (ci.carries_vertices) {
     ChunkVertices v;
     PARE_RETURN_IF_ERROR(store.load_vertices(c, v));
     ci.global = std::move(v.ids);
     ci.pos = std::move(v.positions);
     ci.attributes = std::move(v.attributes);
+    ids.build(ci.global);
   } else {
-    ci.global = used_vertices(tris);
+    ids.build(tris);
+    ci.global = ids.list();
     ci.pos.resize(3 * ci.global.size());
     for (std::size_t l = 0; l < ci.global.size(); ++l)
       for (int k = 0; k < 3; ++k) ci.pos[3 * l + k] = vertices.positions[3 * std::size_t(ci.global[l]) + k];
@@ -427,8 +478,7 @@ Status make_chunk_input(const TriangleStore& store, ChunkId c, const Mesh& verti
     ci.lock[l] = locked[ci.global[l]];
     ci.carried[l] = error.empty() ? 0.0f : error[ci.global[l]];
   }
-  for (VertexIndex& g : tris)
-    g = VertexIndex(std::lower_bound(ci.global.begin(), ci.global.end(), g) - ci.global.begin());
+  for (VertexIndex& g : tris) g = ids.rank(g);
   ci.tris = std::move(tris);
   if (attached) {
     // note: the points measure the error exactly; a carried bound on top
@@ -762,7 +812,7 @@ Status spill_vertices(TriangleStore& store, Mesh& vertices, int threads) {
     status[c] = store.load(ChunkId(c), tris);
     if (!status[c]) return;
     ChunkVertices v;
-    v.ids = used_vertices(std::move(tris));
+    v.ids = used_vertices(tris);
     v.positions.resize(3 * v.ids.size());
     v.attributes.resize(stride * v.ids.size());
     std::byte* to = v.attributes.data();

@@ -2,6 +2,7 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 #include <tbb/task_group.h>
 #include <tbb/task_arena.h>
 
@@ -203,9 +204,62 @@ std::uint32_t build_seam_tree(ChunkTree& tree, std::span<const float> pos, std::
 
 }  // namespace
 
-ChunkTree plan_tree(std::span<const float> positions, std::uint64_t max_vertices, bool shifted) {
+namespace {
+
+// The nodes and leaves of build_tree's subtree over `count` vertices: where
+// it cuts depends on the counts alone, not on the positions.
+std::pair<std::uint32_t, std::uint32_t> tree_size(std::size_t count, std::uint64_t max_vertices, bool shifted) {
+  if (count <= max_vertices || count < 2) return {1, 1};
+  const std::size_t left = shifted ? count / 3 : count / 2;
+  const auto [nl, cl] = tree_size(left, max_vertices, shifted);
+  const auto [nr, cr] = tree_size(count - left, max_vertices, shifted);
+  return {1 + nl + nr, cl + cr};
+}
+
+// build_tree's tree with the two halves of a node built at once: node `id`
+// and its subtree's chunks from `chunk` on get the numbers build_tree gives
+// them (depth first, left before right), so the plan is the same bytes.
+// note: planning an 8.2M-triangle scalp's 64 chunks was 0.24 s of its 0.84 s
+// read, on one core.
+void build_tree_parallel(ChunkTree& tree, std::span<const float> pos, std::vector<VertexIndex>& order,
+                         std::uint32_t id, ChunkId chunk, std::size_t begin, std::size_t end,
+                         std::uint64_t max_vertices, bool shifted) {
+  const std::size_t count = end - begin;
+  if (count <= max_vertices || count < 2) {
+    tree.nodes[id].chunk = chunk;
+    return;
+  }
+  const std::size_t at = begin + (shifted ? count / 3 : count / 2);
+  const int axis = kd_split_longest_axis(order, begin, end, at, pos);
+  const float cut = pos[3 * std::size_t(order[at]) + std::size_t(axis)];
+  const auto [left_nodes, left_chunks] = tree_size(at - begin, max_vertices, shifted);
+  set_cut(tree, id, axis, cut, id + 1, id + 1 + left_nodes);
+  auto left = [&] { build_tree_parallel(tree, pos, order, id + 1, chunk, begin, at, max_vertices, shifted); };
+  auto right = [&] {
+    build_tree_parallel(tree, pos, order, id + 1 + left_nodes, chunk + left_chunks, at, end, max_vertices, shifted);
+  };
+  constexpr std::size_t kParallelVertices = std::size_t{1} << 16;
+  if (count >= kParallelVertices) {
+    tbb::parallel_invoke(left, right);
+  } else {
+    left();
+    right();
+  }
+}
+
+}  // namespace
+
+ChunkTree plan_tree(std::span<const float> positions, std::uint64_t max_vertices, bool shifted, int threads) {
   return plan_with(positions, max_vertices, [&](ChunkTree& tree, std::vector<VertexIndex>& order) {
-    build_tree(tree, positions, order, 0, order.size(), max_vertices, shifted);
+    if (threads <= 1) {
+      build_tree(tree, positions, order, 0, order.size(), max_vertices, shifted);
+      return;
+    }
+    const auto [nodes, chunks] = tree_size(order.size(), max_vertices, shifted);
+    tree.nodes.resize(nodes);
+    tree.chunk_count = chunks;
+    tbb::task_arena(threads).execute(
+        [&] { build_tree_parallel(tree, positions, order, 0, 0, 0, order.size(), max_vertices, shifted); });
   });
 }
 

@@ -87,6 +87,33 @@ TEST(PlanChunks, ShiftedPlanCutsElsewhere) {
   EXPECT_LT(in_both, in_a / 3);
 }
 
+TEST(PlanChunks, TreeIsTheSameForAnyThreadCount) {
+  // Enough points that the halves of the upper nodes are planned at once,
+  // with many ties on one axis (a grid's coordinates) for the cuts to break.
+  std::vector<float> pos;
+  std::uint32_t state = 12345;
+  for (int i = 0; i < 300000; ++i) {
+    state = state * 1664525u + 1013904223u;
+    pos.push_back(float(state >> 8) / float(1 << 24));
+    pos.push_back(float(i % 97));
+    pos.push_back(float((state >> 4) % 1000) * 0.25f);
+  }
+  for (bool shifted : {false, true}) {
+    const ChunkTree one = plan_tree(pos, 7000, shifted, 1);
+    const ChunkTree two = plan_tree(pos, 7000, shifted, 2);
+    ASSERT_GE(one.chunk_count, 32u);
+    ASSERT_EQ(one.chunk_count, two.chunk_count);
+    ASSERT_EQ(one.nodes.size(), two.nodes.size());
+    for (std::size_t n = 0; n < one.nodes.size(); ++n) {
+      EXPECT_EQ(one.nodes[n].axis, two.nodes[n].axis) << n;
+      EXPECT_EQ(std::memcmp(&one.nodes[n].cut, &two.nodes[n].cut, sizeof(float)), 0) << n;
+      EXPECT_EQ(one.nodes[n].left, two.nodes[n].left) << n;
+      EXPECT_EQ(one.nodes[n].right, two.nodes[n].right) << n;
+      EXPECT_EQ(one.nodes[n].chunk, two.nodes[n].chunk) << n;
+    }
+  }
+}
+
 TEST(PlanChunks, SeamPlanCutsBetweenTheFirstPlansSeams) {
   const Mesh m = bumpy_sphere();
   const ChunkTree first = plan_tree(m.positions, 1500, false);

@@ -42,8 +42,8 @@ struct ChunkTree {
   }
 };
 
-// max_vertices == 0 means one chunk.
-ChunkTree plan_tree(std::span<const float> positions, std::uint64_t max_vertices, bool shifted);
+// max_vertices == 0 means one chunk. The same tree for any thread count.
+ChunkTree plan_tree(std::span<const float> positions, std::uint64_t max_vertices, bool shifted, int threads = 1);
 
 // The chunk of the triangle with corners a, b, c.
 ChunkId chunk_of(const ChunkTree& tree, std::span<const float> positions, const VertexIndex* corners);

@@ -354,14 +354,17 @@ Status Partitioner::sort_block(std::span<const VertexIndex> tris) {
                       [&](const tbb::blocked_range<std::size_t>& r) { locate(r.begin(), r.end()); });
   else
     locate(0, nt);
-  // note: one block-sized buffer, the block counting-sorted by chunk, not a
-  // vector per chunk: those kept the capacity of the largest share a block
-  // ever gave them, some 500 MB over 256 chunks of a 33M-triangle input.
+  // note: the block counting-sorted by chunk into one block-sized buffer,
+  // which the store takes as it is (SortedBlock), not a vector per chunk:
+  // those kept the capacity of the largest share a block ever gave them,
+  // some 500 MB over 256 chunks of a 33M-triangle input.
   const std::size_t nc = tree_.chunk_count;
   start_.assign(nc + 1, 0);
   for (std::size_t t = 0; t < nt; ++t) ++start_[block_chunk_[t] + 1];
   for (std::size_t c = 0; c < nc; ++c) start_[c + 1] += start_[c];
-  sorted_.resize(3 * nt);
+  auto block = std::make_shared<SortedBlock>();
+  block->ids.resize(3 * nt);
+  VertexIndex* sorted = block->ids.data();
   for (std::size_t i = 0; i + 2 < tris.size(); i += 3) {
     const ChunkId c = block_chunk_[i / 3];
     for (int j = 0; j < 3; ++j) {
@@ -371,21 +374,15 @@ Status Partitioner::sort_block(std::span<const VertexIndex> tris) {
       else if (owner_[v] != c)
         shared_[v] = 1;
     }
-    std::copy_n(&tris[i], 3, &sorted_[3 * std::size_t(start_[c]++)]);
+    std::copy_n(&tris[i], 3, &sorted[3 * std::size_t(start_[c]++)]);
   }
   triangles_ += tris.size() / 3;
-  std::size_t from = 0;
-  for (std::size_t c = 0; c < nc; ++c) {
-    const std::size_t to = 3 * std::size_t(start_[c]);  // start_[c] is now chunk c's end
-    if (to > from) PARE_RETURN_IF_ERROR(store_.append(ChunkId(c), std::span<const VertexIndex>(&sorted_[from], to - from)));
-    from = to;
-  }
-  return Status::ok();
+  block->end.assign(start_.begin(), start_.begin() + std::ptrdiff_t(nc));  // start_[c] is now chunk c's end
+  return store_.append(std::move(block));
 }
 
 std::vector<std::uint8_t> Partitioner::take_shared() {
   release(owner_);
-  release(sorted_);
   release(start_);
   release(block_chunk_);
   return std::move(shared_);

@@ -33,6 +33,42 @@ std::vector<VertexIndex> triangles_for(ChunkId c, std::size_t n) {
 
 }  // namespace
 
+TEST(TriangleStore, SortedBlocksReadBackAsTheirChunksParts) {
+  const auto dir = scratch("blocks");
+  auto disk = disk_store(4, dir.string());
+  ASSERT_TRUE(disk) << disk.status().message();
+  auto mem = memory_store(4);
+  for (TriangleStore* s : {disk.value().get(), mem.get()}) {
+    std::vector<std::vector<VertexIndex>> want(4);
+    for (int round = 0; round < 3; ++round) {
+      // Chunk 2 has no part in this block; chunk 1 also gets a plain append.
+      auto block = std::make_shared<SortedBlock>();
+      std::uint64_t end = 0;
+      for (ChunkId c = 0; c < 4; ++c) {
+        const std::size_t n = c == 2 ? 0 : 500 + 300 * c + 100 * std::size_t(round);
+        const auto t = triangles_for(c + 10 * ChunkId(round), n);
+        block->ids.insert(block->ids.end(), t.begin(), t.end());
+        want[c].insert(want[c].end(), t.begin(), t.end());
+        end += n;
+        block->end.push_back(end);
+      }
+      ASSERT_TRUE(s->append(std::move(block)));
+      const auto extra = triangles_for(99, 7);
+      ASSERT_TRUE(s->append(1, extra));
+      want[1].insert(want[1].end(), extra.begin(), extra.end());
+    }
+    ASSERT_TRUE(s->seal());
+    // Dropping a chunk leaves the others' parts of the same blocks whole.
+    s->drop(0);
+    for (ChunkId c = 1; c < 4; ++c) {
+      EXPECT_EQ(s->triangles(c), want[c].size() / 3);
+      std::vector<VertexIndex> back;
+      ASSERT_TRUE(s->load(c, back));
+      EXPECT_EQ(back, want[c]) << "chunk " << c;
+    }
+  }
+}
+
 TEST(TriangleStore, DiskAndMemoryStoresGiveBackWhatWasAppended) {
   const auto dir = scratch("roundtrip");
   auto disk = disk_store(5, dir.string());

@@ -97,7 +97,6 @@ class Partitioner {
   int threads_;
   std::vector<ChunkId> owner_;
   std::vector<std::uint8_t> shared_;
-  std::vector<VertexIndex> sorted_;  // the block by chunk
   std::vector<std::uint64_t> start_;
   std::vector<ChunkId> block_chunk_;
   std::uint64_t triangles_ = 0;

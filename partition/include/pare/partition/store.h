@@ -10,12 +10,20 @@
 #include <string>
 #include <vector>
 
+#include "pare/core/large_vector.h"
 #include "pare/core/mesh.h"
 #include "pare/core/status.h"
 
 namespace pare::partition {
 
 using ChunkId = std::uint32_t;
+
+// A block of triangles sorted by chunk: chunk c's ids are
+// ids[3 * end[c - 1], 3 * end[c]) (from 0 for chunk 0).
+struct SortedBlock {
+  LargeVector<VertexIndex> ids;
+  std::vector<std::uint64_t> end;  // per chunk, the triangles up to its part's end
+};
 
 struct ChunkVertices {
   std::vector<VertexIndex> ids;
@@ -28,6 +36,9 @@ class TriangleStore {
   virtual ~TriangleStore() = default;
   // Appends whole triangles (3 ids each) to chunk c. Not thread-safe.
   virtual Status append(ChunkId c, std::span<const VertexIndex> triangles) = 0;
+  // Appends each chunk's part of the block, as append() would; a store in
+  // memory keeps the block itself instead of copying it. Not thread-safe.
+  virtual Status append(std::shared_ptr<const SortedBlock> block);
   // After the last append: flushes what is buffered.
   virtual Status seal() = 0;
   // Chunk c's triangles in the order appended. Thread-safe after seal().

@@ -1070,9 +1070,22 @@ Result<ChunkPassStats> decimate_chunks(Mesh& mesh, std::vector<float>& error, co
   const std::vector<std::uint8_t> locked = shared_vertices(mesh, plan);
   std::unique_ptr<TriangleStore> store = memory_store(plan.chunk_count);
   const std::size_t nt = mesh.triangle_count();
-  for (std::size_t t = 0; t < nt; ++t)
-    (void)store->append(plan.triangle_chunk[t], std::span<const VertexIndex>(&mesh.triangles[3 * t], 3));
-  release(mesh.triangles);
+  {
+    // The triangles counting-sorted by chunk, in their order within each.
+    auto block = std::make_shared<SortedBlock>();
+    block->end.assign(plan.chunk_count, 0);
+    for (std::size_t t = 0; t < nt; ++t) ++block->end[plan.triangle_chunk[t]];
+    std::vector<std::uint64_t> at(plan.chunk_count, 0);
+    for (std::size_t c = 1; c < plan.chunk_count; ++c) {
+      at[c] = block->end[c - 1];
+      block->end[c] += block->end[c - 1];
+    }
+    block->ids.resize(3 * nt);
+    for (std::size_t t = 0; t < nt; ++t)
+      std::copy_n(&mesh.triangles[3 * t], 3, &block->ids[3 * at[plan.triangle_chunk[t]]++]);
+    release(mesh.triangles);
+    PARE_RETURN_IF_ERROR(store->append(std::move(block)));
+  }
   // An earlier pass's points, sorted out by chunk: (the triangle's index in
   // its chunk, the point), points of one triangle in their given order.
   std::vector<std::vector<std::uint32_t>> points;

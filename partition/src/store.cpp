@@ -62,7 +62,8 @@ class MemoryStore final : public TriangleStore {
     out.clear();
     out.reserve(counts_[c]);
     for (const Part& p : parts_[c])
-      out.insert(out.end(), p.block->ids.begin() + std::ptrdiff_t(p.begin), p.block->ids.begin() + std::ptrdiff_t(p.end));
+      out.insert(out.end(), p.block->ids.begin() + std::ptrdiff_t(p.begin),
+                 p.block->ids.begin() + std::ptrdiff_t(p.end));
     return Status::ok();
   }
   std::uint64_t triangles(ChunkId c) const override { return counts_[c] / 3; }

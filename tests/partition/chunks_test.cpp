@@ -87,7 +87,19 @@ TEST(PlanChunks, ShiftedPlanCutsElsewhere) {
   EXPECT_LT(in_both, in_a / 3);
 }
 
-TEST(PlanChunks, TreeIsTheSameForAnyThreadCount) {
+void expect_same_tree(const ChunkTree& one, const ChunkTree& two) {
+  ASSERT_EQ(one.chunk_count, two.chunk_count);
+  ASSERT_EQ(one.nodes.size(), two.nodes.size());
+  for (std::size_t n = 0; n < one.nodes.size(); ++n) {
+    EXPECT_EQ(one.nodes[n].axis, two.nodes[n].axis) << n;
+    EXPECT_EQ(std::memcmp(&one.nodes[n].cut, &two.nodes[n].cut, sizeof(float)), 0) << n;
+    EXPECT_EQ(one.nodes[n].left, two.nodes[n].left) << n;
+    EXPECT_EQ(one.nodes[n].right, two.nodes[n].right) << n;
+    EXPECT_EQ(one.nodes[n].chunk, two.nodes[n].chunk) << n;
+  }
+}
+
+TEST(PlanChunks, TreesAreTheSameForAnyThreadCount) {
   // Enough points that the halves of the upper nodes are planned at once,
   // with many ties on one axis (a grid's coordinates) for the cuts to break.
   std::vector<float> pos;
@@ -100,17 +112,12 @@ TEST(PlanChunks, TreeIsTheSameForAnyThreadCount) {
   }
   for (bool shifted : {false, true}) {
     const ChunkTree one = plan_tree(pos, 7000, shifted, 1);
-    const ChunkTree two = plan_tree(pos, 7000, shifted, 2);
     ASSERT_GE(one.chunk_count, 32u);
-    ASSERT_EQ(one.chunk_count, two.chunk_count);
-    ASSERT_EQ(one.nodes.size(), two.nodes.size());
-    for (std::size_t n = 0; n < one.nodes.size(); ++n) {
-      EXPECT_EQ(one.nodes[n].axis, two.nodes[n].axis) << n;
-      EXPECT_EQ(std::memcmp(&one.nodes[n].cut, &two.nodes[n].cut, sizeof(float)), 0) << n;
-      EXPECT_EQ(one.nodes[n].left, two.nodes[n].left) << n;
-      EXPECT_EQ(one.nodes[n].right, two.nodes[n].right) << n;
-      EXPECT_EQ(one.nodes[n].chunk, two.nodes[n].chunk) << n;
-    }
+    expect_same_tree(one, plan_tree(pos, 7000, shifted, 2));
+    // The seam plan, whose cuts depend on the positions, not only the counts.
+    const ChunkTree seam = plan_seam_tree(pos, 9000, one, 1);
+    ASSERT_GE(seam.chunk_count, 24u);
+    expect_same_tree(seam, plan_seam_tree(pos, 9000, one, 2));
   }
 }
 

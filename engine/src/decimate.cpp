@@ -160,7 +160,8 @@ class Decimator {
 
   Output run(const ProgressFn& progress, const CancelToken* cancel);
   void start(double initial_level);
-  std::uint64_t run_level(double level, std::uint64_t stop_at, const ProgressFn& progress, const CancelToken* cancel);
+  std::uint64_t run_level(double level, std::uint64_t stop_at, const ProgressFn& progress, const CancelToken* cancel,
+                          const Stepper::LiveFn& live = {});
   Output finish();
   std::uint64_t live_triangles() const { return m_.live_triangles; }
   double next_candidate_cost() const;
@@ -1385,7 +1386,7 @@ void Decimator::note_peak() {
 }
 
 std::uint64_t Decimator::run_level(double level, std::uint64_t stop_at, const ProgressFn& progress,
-                                   const CancelToken* cancel) {
+                                   const CancelToken* cancel, const Stepper::LiveFn& live) {
   const auto t0 = std::chrono::steady_clock::now();
   const std::uint64_t before = m_.live_triangles;
   const std::uint64_t target = std::max<std::uint64_t>(stop_at, 1);
@@ -1400,6 +1401,7 @@ std::uint64_t Decimator::run_level(double level, std::uint64_t stop_at, const Pr
         if (progress)
           progress("decimate",
                    input_tris_ > target ? double(input_tris_ - m_.live_triangles) / double(input_tris_ - target) : 1.0);
+        if (live) live(m_.live_triangles);
       }
       pop_and_evaluate(level);
     }
@@ -1508,8 +1510,8 @@ Stepper::~Stepper() = default;
 Stepper::Stepper(Stepper&&) noexcept = default;
 Stepper& Stepper::operator=(Stepper&&) noexcept = default;
 std::uint64_t Stepper::live_triangles() const { return impl_->d.live_triangles(); }
-std::uint64_t Stepper::run_level(double level, std::uint64_t stop_at, const CancelToken* cancel) {
-  return impl_->d.run_level(level, stop_at, {}, cancel);
+std::uint64_t Stepper::run_level(double level, std::uint64_t stop_at, const CancelToken* cancel, const LiveFn& live) {
+  return impl_->d.run_level(level, stop_at, {}, cancel, live);
 }
 double Stepper::next_level() const { return impl_->d.next_candidate_cost(); }
 Output Stepper::finish() { return impl_->d.finish(); }

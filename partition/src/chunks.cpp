@@ -10,6 +10,7 @@
 #include <array>
 #include <atomic>
 #include <bit>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -631,7 +632,7 @@ std::vector<Wave> plan_waves(const TriangleStore& store, std::uint64_t target, s
 
 std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wave& wave,
                                        const engine::Parameters& params, double diagonal, int threads,
-                                       const LevelFn& on_level, const CancelToken* cancel) {
+                                       const LevelFn& on_level, const CancelToken* cancel, const LiveFn& on_live) {
   const std::size_t wn = inputs.size();
   std::vector<ChunkResult> results(wn);
   auto collect = [&](std::size_t i, engine::Output&& out) {
@@ -718,6 +719,27 @@ std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wa
   };
   std::vector<std::uint64_t> stop(wn, 0);
   std::vector<std::uint8_t> dry(wn, 0);
+  // note: one level can hold most of a pass's work (on an 8.2M scalp at
+  // 8.5:1 the first level took 12 of the first pass's 14 s), so its chunks
+  // report as they go: each its own count, summed by whichever thread finds
+  // 0.2 s gone since the last report.
+  std::vector<std::atomic<std::uint64_t>> live_now(wn);
+  for (std::size_t i = 0; i < wn; ++i) live_now[i].store(steppers[i]->live_triangles(), std::memory_order_relaxed);
+  using Clock = std::chrono::steady_clock;
+  std::atomic<std::int64_t> last_live_report{Clock::now().time_since_epoch().count()};
+  auto chunk_live = [&](std::size_t i) -> engine::Stepper::LiveFn {
+    if (!on_live) return {};
+    return [&, i](std::uint64_t n) {
+      live_now[i].store(n, std::memory_order_relaxed);
+      const std::int64_t t = Clock::now().time_since_epoch().count();
+      std::int64_t last = last_live_report.load(std::memory_order_relaxed);
+      const auto gap = std::chrono::duration_cast<Clock::duration>(std::chrono::milliseconds(200)).count();
+      if (t - last < gap || !last_live_report.compare_exchange_strong(last, t)) return;
+      std::uint64_t sum = 0;
+      for (const auto& x : live_now) sum += x.load(std::memory_order_relaxed);
+      on_live(sum);
+    };
+  };
   double level = sch.initial;
   std::uint64_t now = live();
   while (now > target && !(cancel && cancel->cancelled())) {
@@ -743,7 +765,8 @@ std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wa
         stop[i] = lc > share ? lc - share : 0;
       }
       for_each(wet, [&](std::size_t i) {
-        steppers[i]->run_level(level, stop[i], cancel);
+        steppers[i]->run_level(level, stop[i], cancel, chunk_live(i));
+        live_now[i].store(steppers[i]->live_triangles(), std::memory_order_relaxed);
         if (steppers[i]->live_triangles() > stop[i]) dry[i] = 1;  // ran out of candidates at this level
       });
       const std::uint64_t after = live();
@@ -1081,7 +1104,8 @@ Result<ChunkPassStats> decimate_stored_with(Mesh& mesh, std::vector<float>& erro
         }
         report(now);
       };
-      std::vector<ChunkResult> r = decimate_wave(inputs, w, params, diagonal, threads, on_level, cancel);
+      auto on_live = [&](std::uint64_t wave_now) { report(nt - base - (w.triangles - wave_now)); };
+      std::vector<ChunkResult> r = decimate_wave(inputs, w, params, diagonal, threads, on_level, cancel, on_live);
       release(inputs);
       std::uint64_t out = 0;
       for (const ChunkResult& x : r) out += x.triangles.size() / 3;

@@ -278,3 +278,33 @@ TEST(TargetMode, EdgeSwapsBringTheSurfaceNearerTheRemovedVertices) {
     EXPECT_EQ(b.degenerate_triangles, 0u) << folded;
   }
 }
+
+// A level can hold most of the work, so a Stepper tells its live triangles
+// as it goes: every few thousand vertices tried, falling, never below the
+// stop, and the output is the same bytes with or without the listener.
+TEST(TargetMode, AStepperReportsItsTrianglesWithinALevel) {
+  const Mesh in = test::icosphere(6);  // 81,920 triangles
+  engine::Parameters p = at_ratio(in, 4.0);
+  const engine::Schedule sch = engine::target_schedule(p, compute_bounds(in.positions).diagonal());
+  engine::Stepper quiet(test::input_of(in), p, sch.initial), told(test::input_of(in), p, sch.initial);
+  const std::uint64_t stop = p.target_triangles;
+  std::vector<std::uint64_t> heard;
+  double level = sch.initial;
+  while (told.live_triangles() > stop && level < sch.max) {
+    quiet.run_level(level, stop);
+    told.run_level(level, stop, nullptr, [&](std::uint64_t n) { heard.push_back(n); });
+    level += sch.step;
+  }
+  ASSERT_GE(heard.size(), 4u) << "one report per few thousand vertices tried";
+  for (std::size_t i = 0; i < heard.size(); ++i) {
+    EXPECT_GE(heard[i], stop);
+    EXPECT_LE(heard[i], in.triangle_count());
+    if (i > 0) {
+      EXPECT_LE(heard[i], heard[i - 1]);
+    }
+  }
+  EXPECT_GE(heard.back(), told.live_triangles());
+  const engine::Output a = quiet.finish(), b = told.finish();
+  EXPECT_EQ(a.triangles, b.triangles);
+  EXPECT_EQ(a.vertex_map, b.vertex_map);
+}

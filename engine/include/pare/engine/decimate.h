@@ -9,6 +9,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <span>
 #include <string>
@@ -216,10 +217,13 @@ class Stepper {
   Stepper& operator=(Stepper&&) noexcept;
 
   std::uint64_t live_triangles() const;
+  // Told the triangles left, every few thousand vertices tried.
+  using LiveFn = std::function<void(std::uint64_t live_triangles)>;
   // Removes, cheapest first, every vertex whose cost is at most `level`,
   // stopping as soon as no more than `stop_at` triangles are left. Returns
   // triangles removed.
-  std::uint64_t run_level(double level, std::uint64_t stop_at, const CancelToken* cancel = nullptr);
+  std::uint64_t run_level(double level, std::uint64_t stop_at, const CancelToken* cancel = nullptr,
+                          const LiveFn& live = {});
   // The smallest level at which some vertex could still go: 0 when a vertex
   // awaits a fresh verdict, infinity when every vertex stays for good.
   double next_level() const;

@@ -244,12 +244,16 @@ std::vector<Wave> plan_waves(const TriangleStore& store, std::uint64_t target, s
 // their input; live triangles only fall, so the count only grows).
 using LevelFn = std::function<void(double level, std::uint64_t live, std::uint32_t chunks_done)>;
 
+// While a level runs: the wave's live triangles, at most every 0.2 s, from
+// whichever thread is decimating.
+using LiveFn = std::function<void(std::uint64_t live)>;
+
 // Decimates one wave's chunks (inputs[i] is chunk wave.chunks[i]), at most
-// `threads` at once; `on_level` hears each threshold level. The result
-// depends on the wave alone, never on threads.
+// `threads` at once; `on_level` hears each threshold level, `on_live` the
+// progress within one. The result depends on the wave alone, never on threads.
 std::vector<ChunkResult> decimate_wave(std::vector<ChunkInput>& inputs, const Wave& wave,
                                        const engine::Parameters& params, double diagonal, int threads,
-                                       const LevelFn& on_level, const CancelToken* cancel);
+                                       const LevelFn& on_level, const CancelToken* cancel, const LiveFn& on_live = {});
 
 // Joins chunk results by global id into `mesh` (whose positions and
 // attributes are the pass's input vertices) and `error`, adding their

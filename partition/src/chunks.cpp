@@ -276,7 +276,10 @@ void build_tree_parallel(ChunkTree& tree, std::span<const float> pos, std::vecto
   const std::size_t at = begin + (shifted ? count / 3 : count / 2);
   const int axis = kd_split_longest_axis(order, begin, end, at, pos);
   const float cut = pos[3 * std::size_t(order[at]) + std::size_t(axis)];
-  const auto [left_nodes, left_chunks] = tree_size(at - begin, max_vertices, shifted);
+  // note: named copies, not a structured binding: the lambdas below capture
+  // them, which clang accepts only from C++20's later revisions.
+  const std::pair<std::uint32_t, std::uint32_t> left_size = tree_size(at - begin, max_vertices, shifted);
+  const std::uint32_t left_nodes = left_size.first, left_chunks = left_size.second;
   set_cut(tree, id, axis, cut, id + 1, id + 1 + left_nodes);
   auto left = [&] { build_tree_parallel(tree, pos, order, id + 1, chunk, begin, at, max_vertices, shifted); };
   auto right = [&] {

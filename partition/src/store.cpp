@@ -14,7 +14,7 @@
 
 namespace pare::partition {
 
-Status TriangleStore::append(std::shared_ptr<const SortedBlock> block) {
+Status TriangleStore::append(const std::shared_ptr<const SortedBlock>& block) {
   std::uint64_t from = 0;
   for (std::size_t c = 0; c < block->end.size(); ++c) {
     const std::uint64_t to = block->end[c];
@@ -45,7 +45,7 @@ class MemoryStore final : public TriangleStore {
     counts_[c] += t.size();
     return Status::ok();
   }
-  Status append(std::shared_ptr<const SortedBlock> block) override {
+  Status append(const std::shared_ptr<const SortedBlock>& block) override {
     std::uint64_t from = 0;
     for (std::size_t c = 0; c < block->end.size() && c < parts_.size(); ++c) {
       const std::uint64_t to = block->end[c];

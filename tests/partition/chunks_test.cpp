@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <functional>
@@ -92,7 +93,7 @@ void expect_same_tree(const ChunkTree& one, const ChunkTree& two) {
   ASSERT_EQ(one.nodes.size(), two.nodes.size());
   for (std::size_t n = 0; n < one.nodes.size(); ++n) {
     EXPECT_EQ(one.nodes[n].axis, two.nodes[n].axis) << n;
-    EXPECT_EQ(std::memcmp(&one.nodes[n].cut, &two.nodes[n].cut, sizeof(float)), 0) << n;
+    EXPECT_EQ(std::bit_cast<std::uint32_t>(one.nodes[n].cut), std::bit_cast<std::uint32_t>(two.nodes[n].cut)) << n;
     EXPECT_EQ(one.nodes[n].left, two.nodes[n].left) << n;
     EXPECT_EQ(one.nodes[n].right, two.nodes[n].right) << n;
     EXPECT_EQ(one.nodes[n].chunk, two.nodes[n].chunk) << n;

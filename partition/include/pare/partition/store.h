@@ -38,7 +38,7 @@ class TriangleStore {
   virtual Status append(ChunkId c, std::span<const VertexIndex> triangles) = 0;
   // Appends each chunk's part of the block, as append() would; a store in
   // memory keeps the block itself instead of copying it. Not thread-safe.
-  virtual Status append(std::shared_ptr<const SortedBlock> block);
+  virtual Status append(const std::shared_ptr<const SortedBlock>& block);
   // After the last append: flushes what is buffered.
   virtual Status seal() = 0;
   // Chunk c's triangles in the order appended. Thread-safe after seal().

@@ -105,20 +105,20 @@ TEST(PlanChunks, TreesAreTheSameForAnyThreadCount) {
   // with many ties on one axis (a grid's coordinates) for the cuts to break.
   std::vector<float> pos;
   std::uint32_t state = 12345;
-  for (int i = 0; i < 300000; ++i) {
+  for (int i = 0; i < 140000; ++i) {
     state = state * 1664525u + 1013904223u;
     pos.push_back(float(state >> 8) / float(1 << 24));
     pos.push_back(float(i % 97));
     pos.push_back(float((state >> 4) % 1000) * 0.25f);
   }
   for (bool shifted : {false, true}) {
-    const ChunkTree one = plan_tree(pos, 7000, shifted, 1);
+    const ChunkTree one = plan_tree(pos, 3000, shifted, 1);
     ASSERT_GE(one.chunk_count, 32u);
-    expect_same_tree(one, plan_tree(pos, 7000, shifted, 2));
+    expect_same_tree(one, plan_tree(pos, 3000, shifted, 2));
     // The seam plan, whose cuts depend on the positions, not only the counts.
-    const ChunkTree seam = plan_seam_tree(pos, 9000, one, 1);
+    const ChunkTree seam = plan_seam_tree(pos, 4000, one, 1);
     ASSERT_GE(seam.chunk_count, 24u);
-    expect_same_tree(seam, plan_seam_tree(pos, 9000, one, 2));
+    expect_same_tree(seam, plan_seam_tree(pos, 4000, one, 2));
   }
 }
 

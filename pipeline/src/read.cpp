@@ -27,7 +27,11 @@ Result<Partitioned> read_and_partition(const DecimateJob& job, bool spill, const
     const std::uint64_t estimate = 2 * std::uint64_t(p.vertices.vertex_count());
     p.chunk_triangles = chunk_size(job, estimate);
     const int threads = job.threads > 0 ? job.threads : int(std::max(1u, std::thread::hardware_concurrency()));
-    p.tree = first_pass_tree(p.vertices, estimate <= p.chunk_triangles ? 0 : p.chunk_triangles, threads);
+    // note: planned on one thread. With two (plan_tree's threads), the read
+    // took 0.74 s instead of 0.84 on an 8.2M scalp, but under ThreadSanitizer,
+    // which cannot see oneTBB's hand-overs, a pipeline test went from 15 s to
+    // over 600; the parallel plan waits until that is understood.
+    p.tree = first_pass_tree(p.vertices, estimate <= p.chunk_triangles ? 0 : p.chunk_triangles, 1);
     if (p.tree.chunk_count <= 1) p.chunk_triangles = 0;
     if (spill && p.tree.chunk_count > 1) {
       PARE_ASSIGN_OR_RETURN(p.store, partition::disk_store(p.tree.chunk_count, temp_dir(job)));

@@ -2,7 +2,6 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
-#include <tbb/parallel_invoke.h>
 #include <tbb/task_arena.h>
 #include <tbb/task_group.h>
 
@@ -68,7 +67,7 @@ ChunkTree plan_with(std::span<const float> positions, std::uint64_t max_vertices
 
 // A mesh's triangles sorted into the chunks of a tree made for them.
 template <typename Plan>
-ChunkPlan plan_mesh(const Mesh& mesh, std::uint64_t max_triangles, Plan&& plan_tree_for, int threads = 1) {
+ChunkPlan plan_mesh(const Mesh& mesh, std::uint64_t max_triangles, Plan&& plan_tree_for) {
   const std::size_t nt = mesh.triangle_count();
   ChunkPlan plan;
   plan.triangle_chunk.assign(nt, 0);
@@ -77,17 +76,7 @@ ChunkPlan plan_mesh(const Mesh& mesh, std::uint64_t max_triangles, Plan&& plan_t
       max_triangles == 0 || nt <= max_triangles ? 0 : std::max<std::uint64_t>(1, max_triangles / 2);
   const ChunkTree tree = plan_tree_for(max_vertices);
   plan.chunk_count = tree.chunk_count;
-  auto locate = [&](std::size_t t0, std::size_t t1) {
-    for (std::size_t t = t0; t < t1; ++t)
-      plan.triangle_chunk[t] = chunk_of(tree, mesh.positions, &mesh.triangles[3 * t]);
-  };
-  if (threads > 1 && tree.chunk_count > 1)
-    tbb::task_arena(threads).execute([&] {
-      tbb::parallel_for(tbb::blocked_range<std::size_t>(0, nt, 16384),
-                        [&](const tbb::blocked_range<std::size_t>& r) { locate(r.begin(), r.end()); });
-    });
-  else
-    locate(0, nt);
+  for (std::size_t t = 0; t < nt; ++t) plan.triangle_chunk[t] = chunk_of(tree, mesh.positions, &mesh.triangles[3 * t]);
   return plan;
 }
 
@@ -134,43 +123,19 @@ void collect_seams(const ChunkTree& t, std::uint32_t n, const Box& box, std::vec
   collect_seams(t, node.right, right, out);
 }
 
-// A node with this many vertices or more has its halves planned at once.
-constexpr std::size_t kParallelVertices = std::size_t{1} << 16;
-
 // note: a cut at most 1:3 keeps the tree (and so the chunk count) close to
 // balanced while leaving room to dodge the first plan's planes.
 constexpr double kSeamCutLow = 0.25, kSeamCutHigh = 0.75;
 
-// Appends `sub` (a subtree with its root at 0 and its chunks from 0) to
-// `into`, after what is there: its nodes and chunks numbered on from those.
-void append_subtree(ChunkTree& into, const ChunkTree& sub) {
-  const auto offset = std::uint32_t(into.nodes.size());
-  for (ChunkTree::Node n : sub.nodes) {
-    if (n.axis >= 0) {
-      n.left += offset;
-      n.right += offset;
-    } else {
-      n.chunk += into.chunk_count;
-    }
-    into.nodes.push_back(n);
-  }
-  into.chunk_count += sub.chunk_count;
-}
-
-// The seam plan's subtree over order[begin, end): its root at 0, its nodes
-// depth first (left before right) and its chunks from 0, as one recursion
-// numbers them; with `parallel`, a large node's two halves are planned at once.
-// note: planning the seam pass of an 8.2M-triangle scalp took 0.16 s on one
-// core, between the two passes.
-ChunkTree seam_subtree(std::span<const float> pos, std::vector<VertexIndex>& order, std::size_t begin, std::size_t end,
-                       std::uint64_t max_vertices, const std::vector<Seam>& seams, bool parallel) {
-  ChunkTree tree;
+std::uint32_t build_seam_tree(ChunkTree& tree, std::span<const float> pos, std::vector<VertexIndex>& order,
+                              std::size_t begin, std::size_t end, std::uint64_t max_vertices,
+                              const std::vector<Seam>& seams) {
+  const auto id = std::uint32_t(tree.nodes.size());
   tree.nodes.emplace_back();
-  tree.chunk_count = 0;
   const std::size_t count = end - begin;
   auto leaf = [&] {
-    tree.chunk_count = 1;
-    return tree;
+    tree.nodes[id].chunk = tree.chunk_count++;
+    return id;
   };
   if (count <= max_vertices || count < 2) return leaf();
   Box b;
@@ -232,80 +197,16 @@ ChunkTree seam_subtree(std::span<const float> pos, std::vector<VertexIndex>& ord
   std::partition(order.begin() + std::ptrdiff_t(begin), order.begin() + std::ptrdiff_t(end),
                  [&](VertexIndex v) { return pos[3 * std::size_t(v) + a] < best; });
   const std::size_t at = begin + best_rank;
-  ChunkTree left, right;
-  auto plan_left = [&] { left = seam_subtree(pos, order, begin, at, max_vertices, seams, parallel); };
-  auto plan_right = [&] { right = seam_subtree(pos, order, at, end, max_vertices, seams, parallel); };
-  if (parallel && count >= kParallelVertices) {
-    tbb::parallel_invoke(plan_left, plan_right);
-  } else {
-    plan_left();
-    plan_right();
-  }
-  append_subtree(tree, left);
-  set_cut(tree, 0, axis, best, 1, std::uint32_t(tree.nodes.size()));
-  append_subtree(tree, right);
-  return tree;
+  const std::uint32_t left = build_seam_tree(tree, pos, order, begin, at, max_vertices, seams);
+  const std::uint32_t right = build_seam_tree(tree, pos, order, at, end, max_vertices, seams);
+  return set_cut(tree, id, axis, best, left, right);
 }
 
 }  // namespace
 
-namespace {
-
-// The nodes and leaves of build_tree's subtree over `count` vertices: where
-// it cuts depends on the counts alone, not on the positions.
-std::pair<std::uint32_t, std::uint32_t> tree_size(std::size_t count, std::uint64_t max_vertices, bool shifted) {
-  if (count <= max_vertices || count < 2) return {1, 1};
-  const std::size_t left = shifted ? count / 3 : count / 2;
-  const auto [nl, cl] = tree_size(left, max_vertices, shifted);
-  const auto [nr, cr] = tree_size(count - left, max_vertices, shifted);
-  return {1 + nl + nr, cl + cr};
-}
-
-// build_tree's tree with the two halves of a node built at once: node `id`
-// and its subtree's chunks from `chunk` on get the numbers build_tree gives
-// them (depth first, left before right), so the plan is the same bytes.
-// note: planning an 8.2M-triangle scalp's 64 chunks was 0.24 s of its 0.84 s
-// read, on one core.
-void build_tree_parallel(ChunkTree& tree, std::span<const float> pos, std::vector<VertexIndex>& order, std::uint32_t id,
-                         ChunkId chunk, std::size_t begin, std::size_t end, std::uint64_t max_vertices, bool shifted) {
-  const std::size_t count = end - begin;
-  if (count <= max_vertices || count < 2) {
-    tree.nodes[id].chunk = chunk;
-    return;
-  }
-  const std::size_t at = begin + (shifted ? count / 3 : count / 2);
-  const int axis = kd_split_longest_axis(order, begin, end, at, pos);
-  const float cut = pos[3 * std::size_t(order[at]) + std::size_t(axis)];
-  // note: named copies, not a structured binding: the lambdas below capture
-  // them, which clang accepts only from C++20's later revisions.
-  const std::pair<std::uint32_t, std::uint32_t> left_size = tree_size(at - begin, max_vertices, shifted);
-  const std::uint32_t left_nodes = left_size.first, left_chunks = left_size.second;
-  set_cut(tree, id, axis, cut, id + 1, id + 1 + left_nodes);
-  auto left = [&] { build_tree_parallel(tree, pos, order, id + 1, chunk, begin, at, max_vertices, shifted); };
-  auto right = [&] {
-    build_tree_parallel(tree, pos, order, id + 1 + left_nodes, chunk + left_chunks, at, end, max_vertices, shifted);
-  };
-  if (count >= kParallelVertices) {
-    tbb::parallel_invoke(left, right);
-  } else {
-    left();
-    right();
-  }
-}
-
-}  // namespace
-
-ChunkTree plan_tree(std::span<const float> positions, std::uint64_t max_vertices, bool shifted, int threads) {
+ChunkTree plan_tree(std::span<const float> positions, std::uint64_t max_vertices, bool shifted) {
   return plan_with(positions, max_vertices, [&](ChunkTree& tree, std::vector<VertexIndex>& order) {
-    if (threads <= 1) {
-      build_tree(tree, positions, order, 0, order.size(), max_vertices, shifted);
-      return;
-    }
-    const auto [nodes, chunks] = tree_size(order.size(), max_vertices, shifted);
-    tree.nodes.resize(nodes);
-    tree.chunk_count = chunks;
-    tbb::task_arena(threads).execute(
-        [&] { build_tree_parallel(tree, positions, order, 0, 0, 0, order.size(), max_vertices, shifted); });
+    build_tree(tree, positions, order, 0, order.size(), max_vertices, shifted);
   });
 }
 
@@ -326,25 +227,19 @@ ChunkPlan plan_chunks(const Mesh& mesh, std::uint64_t max_triangles, bool shifte
   });
 }
 
-ChunkTree plan_seam_tree(std::span<const float> positions, std::uint64_t max_vertices, const ChunkTree& first,
-                         int threads) {
+ChunkTree plan_seam_tree(std::span<const float> positions, std::uint64_t max_vertices, const ChunkTree& first) {
   return plan_with(positions, max_vertices, [&](ChunkTree& tree, std::vector<VertexIndex>& order) {
     std::vector<Seam> seams;
     constexpr float kInf = std::numeric_limits<float>::infinity();
     if (!first.nodes.empty()) collect_seams(first, 0, Box{{-kInf, -kInf, -kInf}, {kInf, kInf, kInf}}, seams);
-    auto plan = [&] { tree = seam_subtree(positions, order, 0, order.size(), max_vertices, seams, threads > 1); };
-    if (threads > 1)
-      tbb::task_arena(threads).execute(plan);
-    else
-      plan();
+    build_seam_tree(tree, positions, order, 0, order.size(), max_vertices, seams);
   });
 }
 
-ChunkPlan plan_seam_chunks(const Mesh& mesh, std::uint64_t max_triangles, const ChunkTree& first, int threads) {
-  return plan_mesh(
-      mesh, max_triangles,
-      [&](std::uint64_t max_vertices) { return plan_seam_tree(mesh.positions, max_vertices, first, threads); },
-      threads);
+ChunkPlan plan_seam_chunks(const Mesh& mesh, std::uint64_t max_triangles, const ChunkTree& first) {
+  return plan_mesh(mesh, max_triangles, [&](std::uint64_t max_vertices) {
+    return plan_seam_tree(mesh.positions, max_vertices, first);
+  });
 }
 
 // The block in flight: its own copy of the triangles, sorted by a task in

@@ -12,10 +12,12 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <exception>
 #include <limits>
 #include <memory>
 #include <mutex>
 #include <span>
+#include <thread>
 
 #include "pare/core/kd_split.h"
 #include "pare/core/release.h"
@@ -123,21 +125,51 @@ void collect_seams(const ChunkTree& t, std::uint32_t n, const Box& box, std::vec
   collect_seams(t, node.right, right, out);
 }
 
+// A node with fewer vertices than this is not worth a thread of its own.
+constexpr std::size_t kParallelVertices = std::size_t{1} << 16;
+
+// Runs here() on this thread and there() on a new one, and returns when both
+// have; an exception from either is rethrown after the join.
+// note: a std::thread, not a oneTBB task, for the plans: a join is a
+// happens-before edge the thread sanitizer sees, oneTBB's hand-overs are not
+// (Debian's libtbb is not instrumented), and with tasks every later read of
+// the tree was a race for it to check: a pipeline test went from 15 s to
+// over 600 under it.
+template <typename Here, typename There>
+void run_both(Here&& here, There&& there) {
+  std::exception_ptr failed;
+  std::thread other([&] {
+    try {
+      there();
+    } catch (...) {
+      failed = std::current_exception();
+    }
+  });
+  try {
+    here();
+  } catch (...) {
+    other.join();
+    throw;
+  }
+  other.join();
+  if (failed) std::rethrow_exception(failed);
+}
+
 // note: a cut at most 1:3 keeps the tree (and so the chunk count) close to
 // balanced while leaving room to dodge the first plan's planes.
 constexpr double kSeamCutLow = 0.25, kSeamCutHigh = 0.75;
 
-std::uint32_t build_seam_tree(ChunkTree& tree, std::span<const float> pos, std::vector<VertexIndex>& order,
-                              std::size_t begin, std::size_t end, std::uint64_t max_vertices,
-                              const std::vector<Seam>& seams) {
-  const auto id = std::uint32_t(tree.nodes.size());
-  tree.nodes.emplace_back();
+// The seam plan's cut of order[begin, end): its axis and coordinate, with
+// the node's vertices partitioned about it and `rank` where the right half
+// starts; false when no cut splits them (all on one coordinate).
+struct SeamCut {
+  int axis = 0;
+  float at = 0;
+  std::size_t rank = 0;
+};
+bool seam_cut(std::span<const float> pos, std::vector<VertexIndex>& order, std::size_t begin, std::size_t end,
+              const std::vector<Seam>& seams, SeamCut& out) {
   const std::size_t count = end - begin;
-  auto leaf = [&] {
-    tree.nodes[id].chunk = tree.chunk_count++;
-    return id;
-  };
-  if (count <= max_vertices || count < 2) return leaf();
   Box b;
   for (int k = 0; k < 3; ++k) b.lo[k] = b.hi[k] = pos[3 * std::size_t(order[begin]) + std::size_t(k)];
   for (std::size_t i = begin; i < end; ++i)
@@ -192,21 +224,130 @@ std::uint32_t build_seam_tree(ChunkTree& tree, std::span<const float> pos, std::
       best_rank = rank;
     }
   }
-  if (best_dist < 0) return leaf();  // all on one coordinate: no cut splits them
+  if (best_dist < 0) return false;
   release(xs);
   std::partition(order.begin() + std::ptrdiff_t(begin), order.begin() + std::ptrdiff_t(end),
                  [&](VertexIndex v) { return pos[3 * std::size_t(v) + a] < best; });
-  const std::size_t at = begin + best_rank;
-  const std::uint32_t left = build_seam_tree(tree, pos, order, begin, at, max_vertices, seams);
-  const std::uint32_t right = build_seam_tree(tree, pos, order, at, end, max_vertices, seams);
-  return set_cut(tree, id, axis, best, left, right);
+  out = SeamCut{axis, best, begin + best_rank};
+  return true;
+}
+
+std::uint32_t build_seam_tree(ChunkTree& tree, std::span<const float> pos, std::vector<VertexIndex>& order,
+                              std::size_t begin, std::size_t end, std::uint64_t max_vertices,
+                              const std::vector<Seam>& seams) {
+  const auto id = std::uint32_t(tree.nodes.size());
+  tree.nodes.emplace_back();
+  SeamCut c;
+  if (end - begin <= max_vertices || end - begin < 2 || !seam_cut(pos, order, begin, end, seams, c)) {
+    tree.nodes[id].chunk = tree.chunk_count++;
+    return id;
+  }
+  const std::uint32_t left = build_seam_tree(tree, pos, order, begin, c.rank, max_vertices, seams);
+  const std::uint32_t right = build_seam_tree(tree, pos, order, c.rank, end, max_vertices, seams);
+  return set_cut(tree, id, c.axis, c.at, left, right);
+}
+
+// Appends `sub` (a subtree with its root at 0 and its chunks from 0) to
+// `into`, after what is there: its nodes and chunks numbered on from those.
+void append_subtree(ChunkTree& into, const ChunkTree& sub) {
+  const auto offset = std::uint32_t(into.nodes.size());
+  for (ChunkTree::Node n : sub.nodes) {
+    if (n.axis >= 0) {
+      n.left += offset;
+      n.right += offset;
+    } else {
+      n.chunk += into.chunk_count;
+    }
+    into.nodes.push_back(n);
+  }
+  into.chunk_count += sub.chunk_count;
+}
+
+// build_seam_tree's tree over order[begin, end) with a node's halves planned
+// at once for `splits` levels, each half a tree of its own appended in the
+// order one recursion numbers them. Its cuts depend on the positions, so a
+// half's size is known only once it is planned.
+// note: the seam plan of an 8.2M-triangle scalp took 0.16 s on one core,
+// between the two passes.
+ChunkTree seam_tree_parallel(std::span<const float> pos, std::vector<VertexIndex>& order, std::size_t begin,
+                             std::size_t end, std::uint64_t max_vertices, const std::vector<Seam>& seams, int splits) {
+  ChunkTree tree;
+  tree.chunk_count = 0;
+  const std::size_t count = end - begin;
+  SeamCut c;
+  if (splits <= 0 || count < kParallelVertices || count <= max_vertices ||
+      !seam_cut(pos, order, begin, end, seams, c)) {
+    build_seam_tree(tree, pos, order, begin, end, max_vertices, seams);
+    return tree;
+  }
+  ChunkTree left, right;
+  run_both([&] { left = seam_tree_parallel(pos, order, begin, c.rank, max_vertices, seams, splits - 1); },
+           [&] { right = seam_tree_parallel(pos, order, c.rank, end, max_vertices, seams, splits - 1); });
+  tree.nodes.emplace_back();
+  append_subtree(tree, left);
+  set_cut(tree, 0, c.axis, c.at, 1, std::uint32_t(tree.nodes.size()));
+  append_subtree(tree, right);
+  return tree;
+}
+
+// The nodes and leaves of build_tree's subtree over `count` vertices: where
+// it cuts depends on the counts alone, not on the positions.
+std::pair<std::uint32_t, std::uint32_t> tree_size(std::size_t count, std::uint64_t max_vertices, bool shifted) {
+  if (count <= max_vertices || count < 2) return {1, 1};
+  const std::size_t left = shifted ? count / 3 : count / 2;
+  const auto [nl, cl] = tree_size(left, max_vertices, shifted);
+  const auto [nr, cr] = tree_size(count - left, max_vertices, shifted);
+  return {1 + nl + nr, cl + cr};
+}
+
+// build_tree's tree with a node's two halves built at once for `splits`
+// levels: node `id` and its subtree's chunks from `chunk` on get the numbers
+// build_tree gives them (depth first, left before right), so the plan is the
+// same bytes.
+// note: planning an 8.2M-triangle scalp's 64 chunks was 0.24 s of its 0.58 s
+// read, on one core while the other waited.
+void build_tree_parallel(ChunkTree& tree, std::span<const float> pos, std::vector<VertexIndex>& order, std::uint32_t id,
+                         ChunkId chunk, std::size_t begin, std::size_t end, std::uint64_t max_vertices, bool shifted,
+                         int splits) {
+  const std::size_t count = end - begin;
+  if (count <= max_vertices || count < 2) {
+    tree.nodes[id].chunk = chunk;
+    return;
+  }
+  const std::size_t at = begin + (shifted ? count / 3 : count / 2);
+  const int axis = kd_split_longest_axis(order, begin, end, at, pos);
+  const float cut = pos[3 * std::size_t(order[at]) + std::size_t(axis)];
+  const std::pair<std::uint32_t, std::uint32_t> left_size = tree_size(at - begin, max_vertices, shifted);
+  const std::uint32_t left_nodes = left_size.first, left_chunks = left_size.second;
+  set_cut(tree, id, axis, cut, id + 1, id + 1 + left_nodes);
+  const int below = count >= kParallelVertices ? splits - 1 : 0;
+  auto left = [&] { build_tree_parallel(tree, pos, order, id + 1, chunk, begin, at, max_vertices, shifted, below); };
+  auto right = [&] {
+    build_tree_parallel(tree, pos, order, id + 1 + left_nodes, chunk + left_chunks, at, end, max_vertices, shifted,
+                        below);
+  };
+  if (splits > 0 && count >= kParallelVertices) {
+    run_both(left, right);
+  } else {
+    left();
+    right();
+  }
 }
 
 }  // namespace
 
-ChunkTree plan_tree(std::span<const float> positions, std::uint64_t max_vertices, bool shifted) {
+ChunkTree plan_tree(std::span<const float> positions, std::uint64_t max_vertices, bool shifted, int threads) {
   return plan_with(positions, max_vertices, [&](ChunkTree& tree, std::vector<VertexIndex>& order) {
-    build_tree(tree, positions, order, 0, order.size(), max_vertices, shifted);
+    if (threads <= 1) {
+      build_tree(tree, positions, order, 0, order.size(), max_vertices, shifted);
+      return;
+    }
+    const std::pair<std::uint32_t, std::uint32_t> size = tree_size(order.size(), max_vertices, shifted);
+    tree.nodes.resize(size.first);
+    tree.chunk_count = size.second;
+    // Levels of splitting that keep `threads` threads busy.
+    const int splits = std::bit_width(unsigned(threads - 1));
+    build_tree_parallel(tree, positions, order, 0, 0, 0, order.size(), max_vertices, shifted, splits);
   });
 }
 
@@ -227,18 +368,24 @@ ChunkPlan plan_chunks(const Mesh& mesh, std::uint64_t max_triangles, bool shifte
   });
 }
 
-ChunkTree plan_seam_tree(std::span<const float> positions, std::uint64_t max_vertices, const ChunkTree& first) {
+ChunkTree plan_seam_tree(std::span<const float> positions, std::uint64_t max_vertices, const ChunkTree& first,
+                         int threads) {
   return plan_with(positions, max_vertices, [&](ChunkTree& tree, std::vector<VertexIndex>& order) {
     std::vector<Seam> seams;
     constexpr float kInf = std::numeric_limits<float>::infinity();
     if (!first.nodes.empty()) collect_seams(first, 0, Box{{-kInf, -kInf, -kInf}, {kInf, kInf, kInf}}, seams);
-    build_seam_tree(tree, positions, order, 0, order.size(), max_vertices, seams);
+    if (threads <= 1) {
+      build_seam_tree(tree, positions, order, 0, order.size(), max_vertices, seams);
+      return;
+    }
+    tree = seam_tree_parallel(positions, order, 0, order.size(), max_vertices, seams,
+                              std::bit_width(unsigned(threads - 1)));
   });
 }
 
-ChunkPlan plan_seam_chunks(const Mesh& mesh, std::uint64_t max_triangles, const ChunkTree& first) {
+ChunkPlan plan_seam_chunks(const Mesh& mesh, std::uint64_t max_triangles, const ChunkTree& first, int threads) {
   return plan_mesh(mesh, max_triangles, [&](std::uint64_t max_vertices) {
-    return plan_seam_tree(mesh.positions, max_vertices, first);
+    return plan_seam_tree(mesh.positions, max_vertices, first, threads);
   });
 }
 

@@ -269,7 +269,7 @@ Status seam_pass(JobRun& run, FirstPass& first, StreamOutput& stream) {
   r.passes.push_back(pass_report(first.stats));
   const std::uint64_t target = r.parameters.target_triangles;
   const ChunkPlan plan =
-      first.chunks > 1 ? partition::plan_seam_chunks(mesh, seam_chunk_size(first), first.tree) : ChunkPlan{};
+      first.chunks > 1 ? partition::plan_seam_chunks(mesh, seam_chunk_size(first), first.tree, r.threads) : ChunkPlan{};
   if (plan.chunk_count > 1 && io::format_from_path(job.output) == io::Format::DracoStream) {
     io::DracoStreamOptions o;
     o.bounds = run.input_bounds;  // decimation only removes vertices

@@ -26,14 +26,14 @@ Result<Partitioned> read_and_partition(const DecimateJob& job, bool spill, const
     // them as a closed surface has them: two per vertex.
     const std::uint64_t estimate = 2 * std::uint64_t(p.vertices.vertex_count());
     p.chunk_triangles = chunk_size(job, estimate);
-    p.tree = first_pass_tree(p.vertices, estimate <= p.chunk_triangles ? 0 : p.chunk_triangles);
+    const int threads = job.threads > 0 ? job.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+    p.tree = first_pass_tree(p.vertices, estimate <= p.chunk_triangles ? 0 : p.chunk_triangles, threads);
     if (p.tree.chunk_count <= 1) p.chunk_triangles = 0;
     if (spill && p.tree.chunk_count > 1) {
       PARE_ASSIGN_OR_RETURN(p.store, partition::disk_store(p.tree.chunk_count, temp_dir(job)));
     } else {
       p.store = partition::memory_store(p.tree.chunk_count);
     }
-    const int threads = job.threads > 0 ? job.threads : int(std::max(1u, std::thread::hardware_concurrency()));
     partitioner.emplace(p.tree, p.vertices.positions, *p.store, threads);
     return Status::ok();
   };
@@ -55,8 +55,8 @@ Result<Partitioned> read_and_partition(const DecimateJob& job, bool spill, const
   return p;
 }
 
-partition::ChunkTree first_pass_tree(const Mesh& vertices, std::uint64_t chunk_triangles) {
-  return partition::plan_tree(vertices.positions, chunk_triangles / 2, false);
+partition::ChunkTree first_pass_tree(const Mesh& vertices, std::uint64_t chunk_triangles, int threads) {
+  return partition::plan_tree(vertices.positions, chunk_triangles / 2, false, threads);
 }
 
 // Pass 1 aims above the target by the seams' share of the surplus (the

@@ -102,8 +102,8 @@ struct FirstPass {
 };
 
 // The first pass's plan over the input's vertices for a chunk size (as the
-// read stage makes it).
-partition::ChunkTree first_pass_tree(const Mesh& vertices, std::uint64_t chunk_triangles);
+// read stage makes it), the same for any thread count.
+partition::ChunkTree first_pass_tree(const Mesh& vertices, std::uint64_t chunk_triangles, int threads = 1);
 // Triangles per seam-pass chunk (0: one chunk).
 std::uint64_t seam_chunk_size(const FirstPass& first);
 

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <functional>
@@ -85,6 +86,41 @@ TEST(PlanChunks, ShiftedPlanCutsElsewhere) {
   ASSERT_GT(in_a, 0u);
   // The seams cross along lines, not along whole seams.
   EXPECT_LT(in_both, in_a / 3);
+}
+
+void expect_same_tree(const ChunkTree& one, const ChunkTree& two) {
+  ASSERT_EQ(one.chunk_count, two.chunk_count);
+  ASSERT_EQ(one.nodes.size(), two.nodes.size());
+  for (std::size_t n = 0; n < one.nodes.size(); ++n) {
+    EXPECT_EQ(one.nodes[n].axis, two.nodes[n].axis) << n;
+    EXPECT_EQ(std::bit_cast<std::uint32_t>(one.nodes[n].cut), std::bit_cast<std::uint32_t>(two.nodes[n].cut)) << n;
+    EXPECT_EQ(one.nodes[n].left, two.nodes[n].left) << n;
+    EXPECT_EQ(one.nodes[n].right, two.nodes[n].right) << n;
+    EXPECT_EQ(one.nodes[n].chunk, two.nodes[n].chunk) << n;
+  }
+}
+
+TEST(PlanChunks, TreesAreTheSameForAnyThreadCount) {
+  // Enough points that the halves of the two upper levels are planned at
+  // once, with many ties on one axis (a grid's coordinates) for the cuts to
+  // break.
+  std::vector<float> pos;
+  std::uint32_t state = 12345;
+  for (int i = 0; i < 140000; ++i) {
+    state = state * 1664525u + 1013904223u;
+    pos.push_back(float(state >> 8) / float(1 << 24));
+    pos.push_back(float(i % 97));
+    pos.push_back(float((state >> 4) % 1000) * 0.25f);
+  }
+  for (bool shifted : {false, true}) {
+    const ChunkTree one = plan_tree(pos, 3000, shifted, 1);
+    ASSERT_GE(one.chunk_count, 32u);
+    for (int threads : {2, 3, 4}) expect_same_tree(one, plan_tree(pos, 3000, shifted, threads));
+    // The seam plan, whose cuts depend on the positions, not only the counts.
+    const ChunkTree seam = plan_seam_tree(pos, 4000, one, 1);
+    ASSERT_GE(seam.chunk_count, 24u);
+    for (int threads : {2, 3, 4}) expect_same_tree(seam, plan_seam_tree(pos, 4000, one, threads));
+  }
 }
 
 TEST(PlanChunks, SeamPlanCutsBetweenTheFirstPlansSeams) {

@@ -42,8 +42,8 @@ struct ChunkTree {
   }
 };
 
-// max_vertices == 0 means one chunk.
-ChunkTree plan_tree(std::span<const float> positions, std::uint64_t max_vertices, bool shifted);
+// max_vertices == 0 means one chunk. The same tree for any thread count.
+ChunkTree plan_tree(std::span<const float> positions, std::uint64_t max_vertices, bool shifted, int threads = 1);
 
 // The chunk of the triangle with corners a, b, c.
 ChunkId chunk_of(const ChunkTree& tree, std::span<const float> positions, const VertexIndex* corners);
@@ -55,7 +55,8 @@ ChunkId chunk_of(const ChunkTree& tree, std::span<const float> positions, const 
 // ties to the median), so the first pass's seams run through the middle of
 // the new chunks and the two sets of cuts meet only crosswise
 // (docs/pipeline.md). max_vertices == 0 means one chunk.
-ChunkTree plan_seam_tree(std::span<const float> positions, std::uint64_t max_vertices, const ChunkTree& first);
+ChunkTree plan_seam_tree(std::span<const float> positions, std::uint64_t max_vertices, const ChunkTree& first,
+                         int threads = 1);
 
 struct ChunkPlan {
   std::vector<ChunkId> triangle_chunk;  // per triangle
@@ -68,7 +69,7 @@ struct ChunkPlan {
 ChunkPlan plan_chunks(const Mesh& mesh, std::uint64_t max_triangles, bool shifted);
 
 // The same cut by plan_seam_tree (max_vertices = max_triangles / 2).
-ChunkPlan plan_seam_chunks(const Mesh& mesh, std::uint64_t max_triangles, const ChunkTree& first);
+ChunkPlan plan_seam_chunks(const Mesh& mesh, std::uint64_t max_triangles, const ChunkTree& first, int threads = 1);
 
 // Sorts streamed triangles into the chunks of `tree`, appending them to
 // `store`, and notes every vertex used by triangles of two or more chunks.

@@ -4,6 +4,8 @@
 Called by bench/run_throughput.sh. Each round runs pare --threads 2, pare
 --threads 1 and meshopt_baseline once each, in that order, under GNU time
 (wall, user + system CPU, peak RSS); pare's --report gives its stage seconds.
+meshopt_baseline runs with GLIBC_TUNABLES=glibc.malloc.hugetlb=1, as pare
+runs itself.
 Prints a line per run, then a markdown table of medians: wall, CPU, CPU/wall,
 input triangles per second, pare's stages, the ratios meshoptimizer / pare
 (2 threads) and pare 1 thread / 2 threads, whether the two pare outputs are
@@ -18,9 +20,9 @@ import sys
 import tempfile
 
 
-def timed(cmd, time_file):
+def timed(cmd, time_file, env=None):
     full = ["/usr/bin/time", "-f", "%e %U %S %M", "-o", time_file] + cmd
-    p = subprocess.run(full, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = subprocess.run(full, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     if p.returncode != 0:
         sys.exit(f"failed ({p.returncode}): {' '.join(cmd)}\n{p.stderr[-2000:]}")
     wall, user, sys_s, rss_kb = open(time_file).read().split()[-4:]
@@ -63,7 +65,14 @@ def main():
                 r["stages"] = {s: j["stages"][s]["seconds"] for s in ("read", "first_pass", "seam_pass", "write")}
                 r["chunks"] = [p["chunks"] for p in j["passes"]]
             else:
-                r = timed([meshopt, a.input, "--ratio", str(a.ratio), "-o", out], tfile)
+                # pare restarts itself with glibc's heaps on transparent huge
+                # pages (cli/main.cpp); the baseline gets the same (it took
+                # 0.89 of its time with them on the 8.2M scalp).
+                env = dict(os.environ)
+                if "glibc.malloc.hugetlb" not in env.get("GLIBC_TUNABLES", ""):
+                    env["GLIBC_TUNABLES"] = ":".join(
+                        x for x in (env.get("GLIBC_TUNABLES", ""), "glibc.malloc.hugetlb=1") if x)
+                r = timed([meshopt, a.input, "--ratio", str(a.ratio), "-o", out], tfile, env)
                 fields = dict(f.split("=", 1) for f in r["stdout"].split() if "=" in f)
                 r["tris_out"] = int(fields.get("tris_out", 0))
                 tris_in = tris_in or int(fields.get("tris_in", 0))

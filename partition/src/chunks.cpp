@@ -1187,6 +1187,10 @@ Result<ChunkPassStats> decimate_chunks(Mesh& mesh, std::vector<float>& error, co
   const std::vector<std::uint8_t> locked = shared_vertices(mesh, plan);
   std::unique_ptr<TriangleStore> store = memory_store(plan.chunk_count);
   const std::size_t nt = mesh.triangle_count();
+  const Attachments* a = pass.attached_in;
+  const bool with_points = a && params.target_triangles > 0 && !a->triangle.empty();
+  std::vector<std::uint32_t> tri_at;   // the chunk-sorted triangles' input indices
+  std::vector<std::uint64_t> chunk_end;
   {
     // The triangles counting-sorted by chunk, in their order within each.
     auto block = std::make_shared<SortedBlock>();
@@ -1198,16 +1202,20 @@ Result<ChunkPassStats> decimate_chunks(Mesh& mesh, std::vector<float>& error, co
       block->end[c] += block->end[c - 1];
     }
     block->ids.resize(3 * nt);
-    for (std::size_t t = 0; t < nt; ++t)
-      std::copy_n(&mesh.triangles[3 * t], 3, &block->ids[3 * at[plan.triangle_chunk[t]]++]);
+    if (with_points) tri_at.resize(nt);
+    for (std::size_t t = 0; t < nt; ++t) {
+      const std::uint64_t k = at[plan.triangle_chunk[t]]++;
+      std::copy_n(&mesh.triangles[3 * t], 3, &block->ids[3 * k]);
+      if (with_points) tri_at[k] = std::uint32_t(t);
+    }
+    chunk_end = block->end;
     release(mesh.triangles);
     PARE_RETURN_IF_ERROR(store->append(std::move(block)));
   }
   // An earlier pass's points, sorted out by chunk: (the triangle's index in
   // its chunk, the point), points of one triangle in their given order.
   std::vector<std::vector<std::uint32_t>> points;
-  const Attachments* a = pass.attached_in;
-  if (a && params.target_triangles > 0 && !a->triangle.empty()) {
+  if (with_points) {
     std::vector<std::uint32_t> start(nt + 1, 0), order(a->triangle.size());
     for (std::uint32_t t : a->triangle)
       if (t < nt) ++start[t + 1];
@@ -1216,12 +1224,26 @@ Result<ChunkPassStats> decimate_chunks(Mesh& mesh, std::vector<float>& error, co
     for (std::size_t i = 0; i < a->triangle.size(); ++i)
       if (a->triangle[i] < nt) order[at[a->triangle[i]]++] = std::uint32_t(i);
     points.resize(plan.chunk_count);
-    std::vector<std::uint32_t> local(plan.chunk_count, 0);
-    for (std::size_t t = 0; t < nt; ++t) {
-      const ChunkId c = plan.triangle_chunk[t];
-      for (std::uint32_t k = start[t]; k < start[t + 1]; ++k) points[c].insert(points[c].end(), {local[c], order[k]});
-      ++local[c];
-    }
+    // note: each chunk's list on its own, the chunks in two halves at once
+    // (run_both): one loop over the 3.6M points of the 8.2M scalp's first
+    // pass was 0.064 s on one core between the passes.
+    auto fill = [&](std::size_t c0, std::size_t c1) {
+      for (std::size_t c = c0; c < c1; ++c) {
+        const std::uint64_t b = c == 0 ? 0 : chunk_end[c - 1], e = chunk_end[c];
+        std::size_t n = 0;
+        for (std::uint64_t k = b; k < e; ++k) n += start[tri_at[k] + 1] - start[tri_at[k]];
+        std::vector<std::uint32_t>& out = points[c];
+        out.reserve(2 * n);
+        for (std::uint64_t k = b; k < e; ++k)
+          for (std::uint32_t j = start[tri_at[k]]; j < start[tri_at[k] + 1]; ++j)
+            out.insert(out.end(), {std::uint32_t(k - b), order[j]});
+      }
+    };
+    const std::size_t nc = plan.chunk_count;
+    if (pass.threads > 1 && nc > 1)
+      run_both([&] { fill(0, nc / 2); }, [&] { fill(nc / 2, nc); });
+    else
+      fill(0, nc);
   }
   return decimate_stored_with(mesh, error, *store, locked, params, diagonal, pass, progress, cancel, locked_out,
                               points.empty() ? nullptr : &points);

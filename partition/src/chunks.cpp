@@ -320,11 +320,12 @@ void build_tree_parallel(ChunkTree& tree, std::span<const float> pos, std::vecto
   const std::pair<std::uint32_t, std::uint32_t> left_size = tree_size(at - begin, max_vertices, shifted);
   const std::uint32_t left_nodes = left_size.first, left_chunks = left_size.second;
   set_cut(tree, id, axis, cut, id + 1, id + 1 + left_nodes);
-  const int below = count >= kParallelVertices ? splits - 1 : 0;
-  auto left = [&] { build_tree_parallel(tree, pos, order, id + 1, chunk, begin, at, max_vertices, shifted, below); };
+  auto left = [&] {
+    build_tree_parallel(tree, pos, order, id + 1, chunk, begin, at, max_vertices, shifted, splits - 1);
+  };
   auto right = [&] {
     build_tree_parallel(tree, pos, order, id + 1 + left_nodes, chunk + left_chunks, at, end, max_vertices, shifted,
-                        below);
+                        splits - 1);
   };
   if (splits > 0 && count >= kParallelVertices) {
     run_both(left, right);
@@ -1208,7 +1209,7 @@ Result<ChunkPassStats> decimate_chunks(Mesh& mesh, std::vector<float>& error, co
       std::copy_n(&mesh.triangles[3 * t], 3, &block->ids[3 * k]);
       if (with_points) tri_at[k] = std::uint32_t(t);
     }
-    chunk_end = block->end;
+    if (with_points) chunk_end = block->end;
     release(mesh.triangles);
     PARE_RETURN_IF_ERROR(store->append(std::move(block)));
   }

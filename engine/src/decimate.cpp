@@ -76,6 +76,7 @@ enum VertexFlag : std::uint8_t {
   kDead = 1,    // removed, or never used by a triangle
   kLocked = 2,  // the caller's lock: never removed
   kDirty = 4,   // neighbourhood changed since the cached cost was computed
+  kTwin = 8,    // an edge joins the vertex to one at the same point (onto_twin)
 };
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
@@ -197,6 +198,7 @@ class Decimator {
   void sweep(double threshold, std::uint64_t target, const ProgressFn& progress, const CancelToken* cancel,
              double progress_base, double progress_span);
   Verdict evaluate(VertexIndex v, double threshold);
+  bool onto_twin(VertexIndex v);
   void apply(VertexIndex v, float cost);
   Output compact();
   void flip_all(bool before_target);
@@ -334,6 +336,20 @@ void Decimator::build() {
     // ring; locking it keeps every decision around it exact.
     if (!valence.empty() && m_.rings.truncated(VertexIndex(v), valence[v])) vs_[v].flags |= kLocked;
   }
+  {
+    const float* xyz = in_.positions.data();
+    auto same = [&](VertexIndex a, VertexIndex b) {
+      return xyz[3 * a] == xyz[3 * b] && xyz[3 * a + 1] == xyz[3 * b + 1] && xyz[3 * a + 2] == xyz[3 * b + 2];
+    };
+    for (std::size_t t = 0; t < m_.slots(); ++t) {
+      const VertexIndex* c = m_.corners(TriIndex(t));
+      for (int j = 0; j < 3; ++j)
+        if (same(c[j], c[(j + 1) % 3])) {
+          vs_[c[j]].flags |= kTwin;
+          vs_[c[(j + 1) % 3]].flags |= kTwin;
+        }
+    }
+  }
   // An earlier pass's removed vertices rejoin the lists of the triangles
   // they were attached to.
   const std::size_t slots = m_.slots();
@@ -367,6 +383,7 @@ void Decimator::classify_all(double level) {
       // note: a candidate's key is its distance criterion, a lower bound of
       // the removal's error; the exact error is measured when it comes up.
       if (r == Verdict::Candidate) vs_[v].cost = key_at_least(std::max(d, carried));
+      if ((vs_[v].flags & kTwin) && fan_.cls != VertexClass::Complex) vs_[v].cost = 0;
       record(VertexIndex(v), r);
       if (vs_[v].cost < kNever) heap_.update(VertexIndex(v), vs_[v].cost);
       continue;
@@ -535,6 +552,7 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   const VertexClass class_before = vs_[v].cls;
   const Verdict screened = screen(v, level, d, carried);
   if (target_mode_) prefetch_next(1);
+  if ((vs_[v].flags & kTwin) && fan_.cls != VertexClass::Complex && onto_twin(v)) return Verdict::Removed;
   if (screened != Verdict::Candidate) return screened;
   if (target_mode_) prefetch_loop(0);
   if (m_.grid) {
@@ -609,6 +627,42 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   }
   apply(v, float(e));
   return Verdict::Removed;
+}
+
+// Target mode: a vertex at the same point as a loop vertex goes onto it,
+// whatever its class and distances, if the fan from there is allowed: that
+// fill is the surface as it was without the zero-area triangles between the
+// two, so it changes nothing a measure sees, and the zero-length edge goes.
+// note: measured like any other removal, a pair whose points had gathered
+// from other removals cost more than the last level, and a few dozen
+// zero-area triangles stayed in a 3.1M-triangle crop of a 0.125 mm scalp at
+// 8.5:1. Twins come up first (key 0), and every sweep of fixed thresholds
+// tries them; the flag is dropped once no loop vertex is a twin, as removals
+// never make a new zero-length edge.
+bool Decimator::onto_twin(VertexIndex v) {
+  const Vec3 p = m_.pos(v);
+  const std::size_t k = fan_.loop.size();
+  bool twin = false;
+  for (std::size_t j = 0; j < k; ++j) {
+    if (!same_point(fan_.pts[j], p)) continue;
+    twin = true;
+    // On a boundary only the fan from an end is the collapse onto it.
+    if (!fan_.closed && j != 0 && j + 1 != k) continue;
+    if (fan_.closed && k == 3 &&
+        (m_.triangle_exists(fan_.loop[0], fan_.loop[1], fan_.loop[2]) ||
+         (m_.seam_edge(fan_.loop[0], fan_.loop[1]) && m_.seam_edge(fan_.loop[1], fan_.loop[2]))))
+      continue;
+    double w = 1.0;
+    if (!fan_fill(j, fan_tris_, w) || !fan_edges_free(j)) continue;
+    retri_.mutable_triangles().assign(fan_tris_.begin(), fan_tris_.end());
+    winner_ = int(j);
+    if (target_mode_) attached_error2();  // each point's nearest new triangle, for relink_points
+    // The vertex's own bound passes to its loop, as a removal's would.
+    apply(v, vs_[v].error);
+    return true;
+  }
+  if (!twin) vs_[v].flags &= std::uint8_t(~kTwin);
+  return false;
 }
 
 // The points' columns are padded to a multiple of this (copies of the first
@@ -800,7 +854,8 @@ bool Decimator::fan_fill(std::size_t j, std::vector<VertexIndex>& out, double& t
   for (std::size_t i = 1; i + 1 < k; ++i) {
     const std::size_t b = (j + i) % k, c = (j + i + 1) % k;
     const Vec3 cr = cross(fan_.pts[b] - fan_.pts[j], fan_.pts[c] - fan_.pts[j]);
-    if (!(dot(cr, fan_.normal) > 0)) return false;
+    if (!(dot(cr, fan_.normal) > 0) && !on_zero_hole_edge(fan_.pts[j], fan_.pts[b], fan_.pts[c], i == 1, i + 2 == k))
+      return false;
     if (m_.grid && MeshState::flat(loop_q_[j], loop_q_[b], loop_q_[c]) && ++flat > flat_allowance(m_, fan_))
       return false;
     // The fan triangle on loop edge (b, c) is the one this triangle replaces
@@ -884,6 +939,7 @@ void Decimator::rekey(VertexIndex u) {
                           : 0.0;
   s.cost = s.cls == VertexClass::Simple ? key_at_least(std::max({plane_distance(u), carried_in(u), kept}))
                                         : key_at_least(std::max(watermark_, kept));
+  if (s.flags & kTwin) s.cost = 0;
   s.hint = kNoHint;
   heap_.update(u, s.cost);
 }
@@ -1125,9 +1181,9 @@ void Decimator::sweep(double level, std::uint64_t target, const ProgressFn& prog
     }
     const std::uint8_t f = vs_[v].flags;
     if (f & (kDead | kLocked)) continue;
-    if (!(f & kDirty) && vs_[v].cost > flevel) continue;
+    if (!(f & (kDirty | kTwin)) && vs_[v].cost > flevel) continue;
     vs_[v].flags = std::uint8_t(f & ~kDirty);
-    if (vs_[v].cls == VertexClass::Simple && plane_too_far(VertexIndex(v), level)) {
+    if (vs_[v].cls == VertexClass::Simple && !(f & kTwin) && plane_too_far(VertexIndex(v), level)) {
       record(VertexIndex(v), Verdict::TooFar);
       continue;
     }

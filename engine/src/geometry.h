@@ -32,6 +32,20 @@ inline Vec3 normalized(Vec3 a) {
   return l > 0 ? a * (1.0 / l) : Vec3{};
 }
 
+inline bool same_point(Vec3 a, Vec3 b) { return a.x == b.x && a.y == b.y && a.z == b.z; }
+
+// A new triangle abc of a hole's fill may have no area where an edge of the
+// hole has length 0 (bc always lies on the hole, ab and ca where the flags
+// say so): every fill has a triangle on that edge, and the fan's triangle it
+// replaces there had no area either.
+// note: without it, three coincident vertices (a voxel equal to the iso
+// value, where Marching Cubes puts up to six) held each other and every
+// vertex around them: a 34M-triangle scalp (a cubic resample to 0.125 mm,
+// 2.0M zero-area triangles) stopped at 6.9:1 of 8.5 with 1.8M of them left.
+inline bool on_zero_hole_edge(Vec3 a, Vec3 b, Vec3 c, bool ab_on_hole, bool ca_on_hole) {
+  return same_point(b, c) || (ab_on_hole && same_point(a, b)) || (ca_on_hole && same_point(c, a));
+}
+
 inline Vec3 load(const float* p) { return {double(p[0]), double(p[1]), double(p[2])}; }
 
 // Distance from p to the infinite line through a and b (a != b).

@@ -91,7 +91,8 @@ Retri Retriangulator::split(const MeshState& m, std::size_t offset, std::size_t 
     // note: strictly positive against the average plane, so no new triangle is
     // degenerate or flipped relative to the surface it replaces; on a
     // quantized output's grid, a fill has fewer flat triangles than the fan.
-    if (!(dot(cr, normal) > 0)) return Retri::Fold;
+    // A split line has a length, so a coincident pair here is a hole edge.
+    if (!(dot(cr, normal) > 0) && !on_zero_hole_edge(c[0].p, c[1].p, c[2].p, true, true)) return Retri::Fold;
     if (m.grid && MeshState::flat(c[0].q, c[1].q, c[2].q)) {
       if (flat_left_ < 0) flat_left_ = flat_allowance(m, *fan_);
       if (flat_left_ == 0) return Retri::Fold;
@@ -130,17 +131,27 @@ Retri Retriangulator::split(const MeshState& m, std::size_t offset, std::size_t 
         const double prune2 = r * r * (sl2 * len2) * (1.0 - 1e-9);
         double mind = std::numeric_limits<double>::infinity();
         std::size_t q = i + 1;
+        // note: an end's neighbour at the same point as the end (a
+        // zero-length hole edge, where Marching Cubes made coincident
+        // vertices) lies on the line, and is not measured: its triangle will
+        // have no area, as the one it replaces had none.
+        const Vec3 b = c[j].p;
         for (; q < j; ++q) {
           const double d = dot(sn, c[q].p - a);
-          if (!(d > 0) || d * d < prune2) break;
+          if (!(d > 0) || d * d < prune2) {
+            if ((q == i + 1 && same_point(c[q].p, a)) || (q + 1 == j && same_point(c[q].p, b))) continue;
+            break;
+          }
           mind = std::min(mind, d);
         }
         if (q < j) continue;
         // The other side, walking on from j so the likeliest nearest come first.
         bool ok = true;
         for (std::size_t k = j + 1; k < count + i; ++k) {
-          const double d = -dot(sn, c[k < count ? k : k - count].p - a);
+          const Vec3 pk = c[k < count ? k : k - count].p;
+          const double d = -dot(sn, pk - a);
           if (!(d > 0) || d * d < prune2) {
+            if ((k == j + 1 && same_point(pk, b)) || (k + 1 == count + i && same_point(pk, a))) continue;
             ok = false;
             break;
           }

@@ -7,6 +7,8 @@
 #include <cstdio>
 #include <limits>
 #include <set>
+#include <string>
+#include <vector>
 
 #include "common/shapes.h"
 #include "engine_fixtures.h"
@@ -46,6 +48,26 @@ Mesh with_coincident_vertices(Mesh m, std::size_t every) {
     for (int k = 0; k < 3; ++k) m.positions[3 * a + k] = m.positions[3 * b + k];
     moved.insert(a);
     moved.insert(b);
+  }
+  return m;
+}
+
+// Moves the corners of every `every`-th triangle onto its first, apart from
+// one another, as Marching Cubes does where a voxel equal to the iso value
+// lies on several cube edges: three coincident vertices, a triangle with no
+// area at all, and a zero-area triangle beside each of its edges.
+Mesh with_collapsed_triangles(Mesh m, std::size_t every) {
+  std::vector<std::set<VertexIndex>> ring(m.vertex_count());
+  for (std::size_t t = 0; t < m.triangle_count(); ++t)
+    for (int j = 0; j < 3; ++j)
+      for (int k = 0; k < 3; ++k) ring[m.triangles[3 * t + j]].insert(m.triangles[3 * t + k]);
+  std::set<VertexIndex> taken;  // moved, or beside a moved vertex
+  for (std::size_t t = 0; t < m.triangle_count(); t += every) {
+    const VertexIndex* c = &m.triangles[3 * t];
+    if (taken.count(c[0]) || taken.count(c[1]) || taken.count(c[2])) continue;
+    for (int j = 1; j < 3; ++j)
+      for (int k = 0; k < 3; ++k) m.positions[3 * c[j] + k] = m.positions[3 * c[0] + k];
+    for (int j = 0; j < 3; ++j) taken.insert(ring[c[j]].begin(), ring[c[j]].end());
   }
   return m;
 }
@@ -129,19 +151,43 @@ TEST(TargetMode, CornersGoWhenTheTargetNeedsThem) {
   EXPECT_EQ(engine::decimate(test::input_of(in), fixed).triangles.size(), in.triangles.size());
 }
 
-TEST(TargetMode, ZeroAreaTrianglesOfTheInputGo) {
-  const Mesh in = with_coincident_vertices(test::icosphere(4), 5);
+// The input's zero-area triangles go at 2:1 and 8.5:1 (and with fixed
+// thresholds too, if `fixed`), with the topology kept.
+void expect_zero_area_triangles_go(const Mesh& in, bool fixed) {
   const auto a = metrics::analyze_topology(in);
   ASSERT_GT(a.degenerate_triangles, 100u);
-  for (double ratio : {2.0, 8.5}) {
-    const engine::Output o = engine::decimate(test::input_of(in), at_ratio(in, ratio));
-    EXPECT_TRUE(o.stats.target_met) << ratio;
-    const auto b = metrics::analyze_topology(test::mesh_of(o));
-    EXPECT_EQ(b.degenerate_triangles, 0u) << ratio;
-    EXPECT_EQ(b.euler, a.euler) << ratio;
-    EXPECT_EQ(b.non_manifold_edges, 0u) << ratio;
-    EXPECT_EQ(b.duplicate_triangles, 0u) << ratio;
+  std::vector<engine::Parameters> runs = {at_ratio(in, 2.0), at_ratio(in, 8.5)};
+  if (fixed) {
+    runs.push_back(at_ratio(in, 2.0));
+    runs.back().target_triangles = 0;
   }
+  for (const engine::Parameters& p : runs) {
+    const engine::Output o = engine::decimate(test::input_of(in), p);
+    const std::string what = p.target_triangles ? std::to_string(p.target_triangles) + " triangles" : "fixed";
+    if (p.target_triangles) {
+      EXPECT_TRUE(o.stats.target_met) << what;
+    }
+    EXPECT_LT(o.triangles.size(), in.triangles.size()) << what;
+    const auto b = metrics::analyze_topology(test::mesh_of(o));
+    EXPECT_EQ(b.degenerate_triangles, 0u) << what;
+    EXPECT_EQ(b.euler, a.euler) << what;
+    EXPECT_EQ(b.non_manifold_edges, 0u) << what;
+    EXPECT_EQ(b.non_manifold_vertices, 0u) << what;
+    EXPECT_EQ(b.duplicate_triangles, 0u) << what;
+  }
+}
+
+TEST(TargetMode, ZeroAreaTrianglesOfTheInputGo) {
+  expect_zero_area_triangles_go(with_coincident_vertices(test::icosphere(4), 5), false);
+}
+
+// Three coincident vertices held one another (every fill of one had a
+// triangle on the zero-length edge between the other two, which was refused
+// for its zero area), and with them every vertex around them. With the
+// paper's fixed thresholds too: a split line may end at a vertex whose twin
+// is beside it, and a twin goes onto its twin whatever its distance.
+TEST(TargetMode, ThreeCoincidentVerticesGoToo) {
+  expect_zero_area_triangles_go(with_collapsed_triangles(test::icosphere(4), 7), true);
 }
 
 TEST(TargetMode, TheReportedErrorBoundsEveryOriginalVertex) {

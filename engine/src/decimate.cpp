@@ -76,7 +76,7 @@ enum VertexFlag : std::uint8_t {
   kDead = 1,    // removed, or never used by a triangle
   kLocked = 2,  // the caller's lock: never removed
   kDirty = 4,   // neighbourhood changed since the cached cost was computed
-  kTwin = 8,    // an edge joins the vertex to one at the same point (onto_twin)
+  kTwin = 8,    // its last classification found a neighbour at the same point (onto_twin)
 };
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
@@ -198,7 +198,16 @@ class Decimator {
   void sweep(double threshold, std::uint64_t target, const ProgressFn& progress, const CancelToken* cancel,
              double progress_base, double progress_span);
   Verdict evaluate(VertexIndex v, double threshold);
-  bool onto_twin(VertexIndex v);
+  // note: not inlined: it is rare, and evaluate() is the hot loop's body.
+  [[gnu::noinline]] bool onto_twin(VertexIndex v);
+  // The fan just classified has a loop vertex at v's point.
+  bool has_twin(VertexIndex v) const {
+    if (fan_.cls == VertexClass::Complex) return false;
+    const Vec3 p = m_.pos(v);
+    for (const Vec3& q : fan_.pts)
+      if (same_point(q, p)) return true;
+    return false;
+  }
   void apply(VertexIndex v, float cost);
   Output compact();
   void flip_all(bool before_target);
@@ -336,20 +345,6 @@ void Decimator::build() {
     // ring; locking it keeps every decision around it exact.
     if (!valence.empty() && m_.rings.truncated(VertexIndex(v), valence[v])) vs_[v].flags |= kLocked;
   }
-  {
-    const float* xyz = in_.positions.data();
-    auto same = [&](VertexIndex a, VertexIndex b) {
-      return xyz[3 * a] == xyz[3 * b] && xyz[3 * a + 1] == xyz[3 * b + 1] && xyz[3 * a + 2] == xyz[3 * b + 2];
-    };
-    for (std::size_t t = 0; t < m_.slots(); ++t) {
-      const VertexIndex* c = m_.corners(TriIndex(t));
-      for (int j = 0; j < 3; ++j)
-        if (same(c[j], c[(j + 1) % 3])) {
-          vs_[c[j]].flags |= kTwin;
-          vs_[c[(j + 1) % 3]].flags |= kTwin;
-        }
-    }
-  }
   // An earlier pass's removed vertices rejoin the lists of the triangles
   // they were attached to.
   const std::size_t slots = m_.slots();
@@ -379,11 +374,12 @@ void Decimator::classify_all(double level) {
     double d = 0, carried = 0;
     const Verdict r = screen(VertexIndex(v), level, d, carried);
     ++stats_.initial_classes[std::size_t(fan_.cls)];
+    if (has_twin(VertexIndex(v))) vs_[v].flags |= kTwin;
     if (target_mode_) {
       // note: a candidate's key is its distance criterion, a lower bound of
       // the removal's error; the exact error is measured when it comes up.
       if (r == Verdict::Candidate) vs_[v].cost = key_at_least(std::max(d, carried));
-      if ((vs_[v].flags & kTwin) && fan_.cls != VertexClass::Complex) vs_[v].cost = 0;
+      if (vs_[v].flags & kTwin) vs_[v].cost = 0;
       record(VertexIndex(v), r);
       if (vs_[v].cost < kNever) heap_.update(VertexIndex(v), vs_[v].cost);
       continue;
@@ -552,7 +548,12 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   const VertexClass class_before = vs_[v].cls;
   const Verdict screened = screen(v, level, d, carried);
   if (target_mode_) prefetch_next(1);
-  if ((vs_[v].flags & kTwin) && fan_.cls != VertexClass::Complex && onto_twin(v)) return Verdict::Removed;
+  if (has_twin(v)) [[unlikely]] {
+    vs_[v].flags |= kTwin;
+    if (onto_twin(v)) return Verdict::Removed;
+  } else {
+    vs_[v].flags &= std::uint8_t(~kTwin);
+  }
   if (screened != Verdict::Candidate) return screened;
   if (target_mode_) prefetch_loop(0);
   if (m_.grid) {
@@ -636,16 +637,13 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
 // note: measured like any other removal, a pair whose points had gathered
 // from other removals cost more than the last level, and a few dozen
 // zero-area triangles stayed in a 3.1M-triangle crop of a 0.125 mm scalp at
-// 8.5:1. Twins come up first (key 0), and every sweep of fixed thresholds
-// tries them; the flag is dropped once no loop vertex is a twin, as removals
-// never make a new zero-length edge.
+// 8.5:1. A vertex found with a twin (kTwin) comes up first after a change
+// (key 0), and every sweep of fixed thresholds tries it.
 bool Decimator::onto_twin(VertexIndex v) {
   const Vec3 p = m_.pos(v);
   const std::size_t k = fan_.loop.size();
-  bool twin = false;
   for (std::size_t j = 0; j < k; ++j) {
     if (!same_point(fan_.pts[j], p)) continue;
-    twin = true;
     // On a boundary only the fan from an end is the collapse onto it.
     if (!fan_.closed && j != 0 && j + 1 != k) continue;
     if (fan_.closed && k == 3 &&
@@ -661,7 +659,6 @@ bool Decimator::onto_twin(VertexIndex v) {
     apply(v, vs_[v].error);
     return true;
   }
-  if (!twin) vs_[v].flags &= std::uint8_t(~kTwin);
   return false;
 }
 

@@ -107,6 +107,9 @@ Retri Retriangulator::split(const MeshState& m, std::size_t offset, std::size_t 
   double best = -1;
   std::size_t bi = 0, bj = 0;
   excluded_.clear();
+  bool twins = false;  // a hole edge of length 0
+  for (std::size_t q = 0; q < count; ++q)
+    twins |= same_point(pool_[offset + q].p, pool_[offset + (q + 1 == count ? 0 : q + 1)].p);
   for (;;) {
     const Corner* c = pool_.data() + offset;
     best = -1;
@@ -139,7 +142,7 @@ Retri Retriangulator::split(const MeshState& m, std::size_t offset, std::size_t 
         for (; q < j; ++q) {
           const double d = dot(sn, c[q].p - a);
           if (!(d > 0) || d * d < prune2) {
-            if ((q == i + 1 && same_point(c[q].p, a)) || (q + 1 == j && same_point(c[q].p, b))) continue;
+            if (twins && ((q == i + 1 && same_point(c[q].p, a)) || (q + 1 == j && same_point(c[q].p, b)))) continue;
             break;
           }
           mind = std::min(mind, d);
@@ -151,7 +154,7 @@ Retri Retriangulator::split(const MeshState& m, std::size_t offset, std::size_t 
           const Vec3 pk = c[k < count ? k : k - count].p;
           const double d = -dot(sn, pk - a);
           if (!(d > 0) || d * d < prune2) {
-            if ((k == j + 1 && same_point(pk, b)) || (k + 1 == count + i && same_point(pk, a))) continue;
+            if (twins && ((k == j + 1 && same_point(pk, b)) || (k + 1 == count + i && same_point(pk, a)))) continue;
             ok = false;
             break;
           }

@@ -642,6 +642,10 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
 bool Decimator::onto_twin(VertexIndex v) {
   const Vec3 p = m_.pos(v);
   const std::size_t k = fan_.loop.size();
+  if (m_.grid) {  // fan_fill's flat triangles on the output grid
+    loop_q_.clear();
+    for (VertexIndex u : fan_.loop) loop_q_.push_back(m_.snapped(u));
+  }
   for (std::size_t j = 0; j < k; ++j) {
     if (!same_point(fan_.pts[j], p)) continue;
     // On a boundary only the fan from an end is the collapse onto it.

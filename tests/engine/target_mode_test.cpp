@@ -156,7 +156,11 @@ TEST(TargetMode, CornersGoWhenTheTargetNeedsThem) {
 void expect_zero_area_triangles_go(const Mesh& in, bool fixed) {
   const auto a = metrics::analyze_topology(in);
   ASSERT_GT(a.degenerate_triangles, 100u);
-  std::vector<engine::Parameters> runs = {at_ratio(in, 2.0), at_ratio(in, 8.5)};
+  std::vector<engine::Parameters> runs = {at_ratio(in, 2.0), at_ratio(in, 8.5), at_ratio(in, 8.5)};
+  // On a quantized output's grid (Draco's), whose fills have a test of their own.
+  const Bounds box = compute_bounds(in.positions);
+  for (int k = 0; k < 3; ++k) runs.back().output_grid.origin[k] = box.min[k];
+  runs.back().output_grid.inverse_step = float(2047.0 / box.diagonal());
   if (fixed) {
     runs.push_back(at_ratio(in, 2.0));
     runs.back().target_triangles = 0;

@@ -3,12 +3,14 @@
 
 Usage:
     make_surface.py VOLUME ISO SPACING_MM OUT.ply [--sigma MM] [--interp linear|cubic]
-                    [--all-regions] [--no-pad] [--voxel-coords] [--stats OUT.json]
+                    [--all-regions] [--no-pad] [--voxel-coords] [--raw] [--stats OUT.json]
     make_surface.py VOLUME --histogram          # intensity histogram, to pick ISO
 
 Examples (volumes from Debian's mricron-data, /usr/share/mricron/templates):
     make_surface.py ch2.nii.gz    25 1.0   skin_1m.ply  --sigma 0.7   # scalp, ~1 M tris
     make_surface.py ch2bet.nii.gz 90 0.5   brain_1m.ply --sigma 0.5   # white-matter surface
+    make_surface.py ch2better.nii.gz 25 0.125 scalp_34m.ply --interp cubic --raw
+        # 34M triangles, 2.0M of them of zero area, as a plain Marching Cubes leaves them
 
 Pipeline (VTK only):
     vtkNIFTIImageReader -> float -> zero pad -> [vtkImageGaussianSmooth]
@@ -143,6 +145,10 @@ def main():
     ap.add_argument("--no-pad", action="store_true",
                     help="do not zero-pad; surfaces touching the field of view then stay open")
     ap.add_argument("--voxel-coords", action="store_true", help="skip the NIfTI world transform")
+    ap.add_argument("--raw", action="store_true",
+                    help="resample in the volume's own type (an 8-bit scan stays 8-bit, so voxels equal "
+                         "to ISO are common) and merge no points: the coincident vertices and zero-area "
+                         "triangles a plain Marching Cubes makes there stay in the mesh")
     ap.add_argument("--stats", help="also write the statistics JSON here")
     ap.add_argument("--vtk-check-max", type=int, default=1_500_000, metavar="TRIS",
                     help="cross-check edge counts with vtkFeatureEdges up to this many triangles")
@@ -161,10 +167,11 @@ def main():
     # Work in float so smoothing and interpolation do not quantise to the
     # input's 8-bit grid (that would put steps back into the surface).
     port = reader.GetOutputPort()
-    cast = vtk.vtkImageCast()
-    cast.SetInputConnection(port)
-    cast.SetOutputScalarTypeToFloat()
-    port = cast.GetOutputPort()
+    if not a.raw:
+        cast = vtk.vtkImageCast()
+        cast.SetInputConnection(port)
+        cast.SetOutputScalarTypeToFloat()
+        port = cast.GetOutputPort()
 
     if not a.no_pad:
         npad = max(3, int(np.ceil(a.close_mm / min(native))) + 2) if a.outer > 0 else 3
@@ -241,18 +248,25 @@ def main():
         cf.SetInputConnection(src)
         cf.SetExtractionModeToLargestRegion()
         src = cf.GetOutputPort()
-    cl = vtk.vtkCleanPolyData()      # merges coincident points, drops unused ones
-    cl.SetInputConnection(src)
-    cl.SetTolerance(0.0)
-    cl.PointMergingOn()
+    if not a.raw:
+        cl = vtk.vtkCleanPolyData()      # merges coincident points, drops unused ones
+        cl.SetInputConnection(src)
+        cl.SetTolerance(0.0)
+        cl.PointMergingOn()
+        src = cl.GetOutputPort()
     tf = vtk.vtkTriangleFilter()
-    tf.SetInputConnection(cl.GetOutputPort())
+    tf.SetInputConnection(src)
     tf.PassLinesOff()
     tf.PassVertsOff()
     tf.Update()
     timings["cleanup_s"] = time.perf_counter() - t0
 
     pts, tris = plymesh.from_vtk(tf.GetOutput())
+    if a.raw:  # the points of the pieces left out are still there
+        used = np.unique(tris)
+        remap = np.full(len(pts), -1, dtype=np.int64)
+        remap[used] = np.arange(len(used))
+        pts, tris = pts[used], remap[tris].astype(tris.dtype)
     del fe, vol  # free the volume before the numpy work on big meshes
     if world is not None and not a.voxel_coords:
         pts = pts @ world[:3, :3].T + world[:3, 3]
@@ -295,6 +309,7 @@ def main():
         "spacing_mm": a.spacing,
         "sigma_mm": a.sigma,
         "interp": a.interp,
+        "raw": a.raw,
         "outer_mm": a.outer,
         "grid": list(dims),
         "raw_isosurface_tris": raw_tris,

@@ -630,7 +630,7 @@ Verdict Decimator::evaluate(VertexIndex v, double level) {
   return Verdict::Removed;
 }
 
-// Target mode: a vertex at the same point as a loop vertex goes onto it,
+// A vertex at the same point as a loop vertex (its twin) goes onto it,
 // whatever its class and distances, if the fan from there is allowed: that
 // fill is the surface as it was without the zero-area triangles between the
 // two, so it changes nothing a measure sees, and the zero-length edge goes.

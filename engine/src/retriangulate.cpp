@@ -1,7 +1,8 @@
 // Keeve et al. 3.5 (after Schroeder et al. 1992): each remaining polygon is
 // split in two along a SPLIT LINE between non-neighbouring loop vertices; the
 // SPLIT PLANE holds the line and is orthogonal to the AVERAGE PLANE. A split
-// counts only if every vertex of each half lies strictly on its own side; its
+// counts only if every vertex of each half lies strictly on its own side (but
+// an end's neighbour at the end's very point, see split()); its
 // quality is (smallest distance of a vertex to the plane) / (split length),
 // and the best quality wins, if it reaches 1 / TRIANGLE ASPECT RATIO.
 // 3.6: a split line that is already an edge of the mesh, or a final triangle

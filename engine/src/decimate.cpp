@@ -650,10 +650,7 @@ bool Decimator::onto_twin(VertexIndex v) {
     if (!same_point(fan_.pts[j], p)) continue;
     // On a boundary only the fan from an end is the collapse onto it.
     if (!fan_.closed && j != 0 && j + 1 != k) continue;
-    if (fan_.closed && k == 3 &&
-        (m_.triangle_exists(fan_.loop[0], fan_.loop[1], fan_.loop[2]) ||
-         (m_.seam_edge(fan_.loop[0], fan_.loop[1]) && m_.seam_edge(fan_.loop[1], fan_.loop[2]))))
-      continue;
+    if (fan_.closed && k == 3 && Retriangulator::tetrahedron(m_, fan_)) continue;
     double w = 1.0;
     if (!fan_fill(j, fan_tris_, w) || !fan_edges_free(j)) continue;
     retri_.mutable_triangles().assign(fan_tris_.begin(), fan_tris_.end());

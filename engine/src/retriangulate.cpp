@@ -16,13 +16,15 @@
 
 namespace pare::engine {
 
+bool Retriangulator::tetrahedron(const MeshState& m, const Fan& fan) {
+  return m.triangle_exists(fan.loop[0], fan.loop[1], fan.loop[2]) ||
+         (m.seam_edge(fan.loop[0], fan.loop[1]) && m.seam_edge(fan.loop[1], fan.loop[2]));
+}
+
 bool Retriangulator::blocked(const MeshState& m, const Fan& fan) {
   const std::size_t n = fan.tris.size();
   switch (fan.cls) {
-    case VertexClass::Simple:
-      // A tetrahedron, here or possibly across a chunk seam.
-      return n == 3 && (m.triangle_exists(fan.loop[0], fan.loop[1], fan.loop[2]) ||
-                        (m.seam_edge(fan.loop[0], fan.loop[1]) && m.seam_edge(fan.loop[1], fan.loop[2])));
+    case VertexClass::Simple: return n == 3 && tetrahedron(m, fan);
     case VertexClass::Boundary:
       // note: the new boundary edge closes the polygon; if it exists already the
       // removal would collapse a hole (3.6).

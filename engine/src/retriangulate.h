@@ -28,6 +28,9 @@ class Retriangulator {
   // (run's Blocked): the boundary's closing edge, a crease's line, a
   // tetrahedron's last triangle? Fills other than run's ask it too.
   static bool blocked(const MeshState& m, const Fan& fan);
+  // A closed fan of three whose one fill is a triangle already there (a
+  // tetrahedron), or may be across a chunk seam.
+  static bool tetrahedron(const MeshState& m, const Fan& fan);
   const std::vector<VertexIndex>& triangles() const { return out_; }
   std::vector<VertexIndex>& mutable_triangles() { return out_; }
   // On Ok, the smallest ratio (distance / split length) among the splits
